@@ -1,0 +1,1 @@
+"""The core library: pure numpy/scipy, knows nothing of FMI."""

@@ -1,0 +1,97 @@
+"""Parameters of the paper's plant and controllers (Table 1, decoded in shared/notes/paper-notes.md).
+
+Every gain and exponent is per channel; the defaults are Table 1's values, which the paper
+gives identically for all six channels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: The six channels in the order used for every 6-vector in this project.
+CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
+POSITION_CHANNELS = ("X", "Y", "Z")
+ATTITUDE_CHANNELS = ("theta", "phi", "psi")
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """Rigid-body parameters of eq. (1), (5), (7).
+
+    Attributes
+    ----------
+    J1, J2, J3 : float
+        Moments of inertia about the body x, y, z axes [kg m^2].
+    KF : float
+        Air-resistance (drag) coefficient [N s/m].
+    M : float
+        Mass [kg].
+    G : float
+        Gravitational acceleration [m/s^2].
+    """
+
+    J1: float = 0.0552
+    J2: float = 0.0552
+    J3: float = 0.11
+    KF: float = 0.012
+    M: float = 2.0
+    G: float = 9.8
+
+
+@dataclass(frozen=True)
+class FixedTimeESOGains:
+    """Gains of the fixed-time ESO of eq. (11) for one channel.
+
+    The exponents follow the paper: A1 = A, A2 = 2A - 1, A3 = 3A - 2 and likewise for B.
+    """
+
+    M1: float = 36.0
+    M2: float = 432.0
+    M3: float = 1728.0
+    N1: float = 36.0
+    N2: float = 432.0
+    N3: float = 1728.0
+    A: float = 0.9
+    B: float = 1.2
+    K: float = 0.5
+    B0: float = 0.09
+
+    @property
+    def exponents_A(self) -> tuple[float, float, float]:
+        return (self.A, 2.0 * self.A - 1.0, 3.0 * self.A - 2.0)
+
+    @property
+    def exponents_B(self) -> tuple[float, float, float]:
+        return (self.B, 2.0 * self.B - 1.0, 3.0 * self.B - 2.0)
+
+
+@dataclass(frozen=True)
+class FixedTimeFeedbackGains:
+    """Gains of the fixed-time continuous feedback of eq. (15) for one channel.
+
+    ``l1p`` and ``l1pp`` stand for the paper's lambda'_1 and lambda''_1 (likewise for 2).
+    """
+
+    eta: float = 0.8
+    l1: float = 3000.0
+    l1p: float = 3000.0
+    l1pp: float = 500.0
+    l2: float = 2500.0
+    l2p: float = 125.0
+    l2pp: float = 100.0
+
+    @property
+    def h1(self) -> float:
+        return self.eta / (2.0 - self.eta)
+
+    @property
+    def h2(self) -> float:
+        return self.eta
+
+    @property
+    def h1p(self) -> float:
+        return (4.0 - 3.0 * self.eta) / (2.0 - self.eta)
+
+    @property
+    def h2p(self) -> float:
+        return (4.0 - 3.0 * self.eta) / (3.0 - 2.0 * self.eta)
