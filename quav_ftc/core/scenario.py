@@ -48,7 +48,12 @@ Fault profiles (eq. 39-42): every rho is 1 before its onset (``faults.onset``, o
 - ``step``: ``value``;
 - ``ramp``: linear from 1 at the onset to ``value`` at onset + ``duration``, then ``value``;
 - ``sine``: ``base + amplitude sin(frequency (t - t0))`` with t0 = 0 when ``time`` is
-  ``"absolute"`` (the default: eq. 42 writes sin(t)) or t0 = onset when ``time`` is ``"since_onset"``.
+  ``"absolute"`` (the default: eq. 42 writes sin(t)) or t0 = onset when ``time`` is ``"since_onset"``;
+- ``intermittent``: ``value`` for the first ``duty`` fraction of every ``period`` counted from the
+  onset, 1 for the rest of it (an actuator that cuts in and out).
+
+``faults.losses`` (optional) lists total-loss intervals, ``{"channel": "X", "start": 5, "end": 6}``:
+rho of that channel is 0 for ``start <= t <= end``, whatever its profile says.
 
 Channels without a profile stay healthy. A profile whose range leaves [0, 1] is reported with a
 :class:`ScenarioWarning` at load time and clipped to [0, 1] when evaluated (the plant rejects rho
@@ -73,7 +78,7 @@ SCENARIO_VERSION = 1
 FAULT_CASES = ("none", "constant", "time_varying")
 REFERENCE_TYPES = ("helix",)
 DISTURBANCE_TERM_TYPES = ("sign_sin", "sin", "cos", "constant")
-FAULT_PROFILE_TYPES = ("step", "ramp", "sine")
+FAULT_PROFILE_TYPES = ("step", "ramp", "sine", "intermittent")
 SINE_TIME_ORIGINS = ("absolute", "since_onset")
 #: Slack [s] on window edges and fault onsets (sampled times are k * dt with rounding errors).
 TIME_TOLERANCE = 1e-9
@@ -188,6 +193,9 @@ class FaultProfile:
     time: str = "absolute"
     #: Overrides the scenario's fault onset for this channel when not None.
     onset: float | None = None
+    #: ``intermittent``: cycle length [s] and the fraction of it with the fault present.
+    period: float = 1.0
+    duty: float = 0.5
 
     def unclipped_trace(self, t: np.ndarray, onset: float) -> np.ndarray:
         """rho(t) for t at or after ``onset``, before clipping to [0, 1]."""
@@ -199,6 +207,9 @@ class FaultProfile:
             else:
                 fraction = np.ones(t.shape)
             return 1.0 + (self.value - 1.0) * fraction
+        if self.type == "intermittent":
+            phase = np.mod(t - onset + TIME_TOLERANCE, self.period)
+            return np.where(phase < self.duty * self.period, self.value, 1.0)
         origin = onset if self.time == "since_onset" else 0.0
         return self.base + self.amplitude * np.sin(self.frequency * (t - origin))
 
@@ -206,7 +217,7 @@ class FaultProfile:
         """The smallest and largest rho the profile asks for (ramp includes the healthy start 1)."""
         if self.type == "step":
             return self.value, self.value
-        if self.type == "ramp":
+        if self.type in ("ramp", "intermittent"):
             return min(1.0, self.value), max(1.0, self.value)
         return self.base - abs(self.amplitude), self.base + abs(self.amplitude)
 
@@ -218,6 +229,8 @@ class Faults:
     onset: float = 25.0
     #: channel name -> profile; channels not listed keep rho = 1.
     profiles: dict = field(default_factory=dict)
+    #: :class:`TotalLoss` intervals (rho = 0), applied over the profiles.
+    losses: tuple = ()
 
     def trace(self, t: np.ndarray) -> np.ndarray:
         """Effectiveness rho_i per channel, clipped to [0, 1], shape (N, 6)."""
@@ -227,7 +240,19 @@ class Faults:
             faulty = t >= onset - TIME_TOLERANCE
             column = out[:, CHANNELS.index(channel)]
             column[faulty] = np.clip(profile.unclipped_trace(t[faulty], onset), 0.0, 1.0)
+        for loss in self.losses:
+            lost = (t >= loss.start - TIME_TOLERANCE) & (t <= loss.end + TIME_TOLERANCE)
+            out[lost, CHANNELS.index(loss.channel)] = 0.0
         return out
+
+
+@dataclass(frozen=True)
+class TotalLoss:
+    """Total loss of one channel's actuator (rho = 0) for ``start <= t <= end``."""
+
+    channel: str
+    start: float
+    end: float
 
 
 # --------------------------------------------------------------------------------------------
@@ -269,6 +294,7 @@ class Scenario:
     def fault_onset(self) -> float:
         """The earliest onset of any effectiveness fault, or ``inf`` when there is none."""
         onsets = [self.faults.onset if p.onset is None else p.onset for p in self.faults.profiles.values()]
+        onsets += [loss.start for loss in self.faults.losses]
         return min(onsets, default=math.inf)
 
     @property
@@ -354,6 +380,7 @@ class Scenario:
                 "profiles": {
                     channel: _profile_to_dict(profile) for channel, profile in self.faults.profiles.items()
                 },
+                **({"losses": [_fields_of(loss) for loss in self.faults.losses]} if self.faults.losses else {}),
             },
         }
 
@@ -377,6 +404,7 @@ _PROFILE_KEYS = {
     "step": ("value",),
     "ramp": ("value", "duration"),
     "sine": ("base", "amplitude", "frequency", "time"),
+    "intermittent": ("value", "period", "duty"),
 }
 
 
@@ -460,7 +488,7 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
     ------
     ValueError
         Naming ``source`` and the offending element, e.g.
-        ``"s.json: faults.profiles.theta.type: unknown profile 'stp' (expected step, ramp, sine)"``.
+        ``"s.json: faults.profiles.theta.type: unknown profile 'stp' (expected step, ramp, sine, intermittent)"``.
     """
     root = _Element(data, source).object(
         ("version", "name", "description", "duration", "sample_time", "initial_state", "reference",
@@ -548,13 +576,29 @@ def _read_term(element: _Element) -> DisturbanceTerm:
 
 
 def _read_faults(element: _Element) -> Faults:
-    element.object(("onset", "profiles"))
+    element.object(("onset", "profiles", "losses"))
     onset = element.number("onset", 25.0)
     profiles = {}
     if "profiles" in element.value:
         for channel, profile in _read_channel_map(element.child("profiles")).items():
             profiles[channel] = _read_profile(profile)
-    return Faults(onset=onset, profiles=profiles)
+    losses = ()
+    if "losses" in element.value:
+        listed = element.child("losses")
+        if not isinstance(listed.value, list):
+            listed.fail("expected a list of {channel, start, end} intervals")
+        losses = tuple(_read_loss(_Element(item, listed.source, f"{listed.path}[{i}]"))
+                       for i, item in enumerate(listed.value))
+    return Faults(onset=onset, profiles=profiles, losses=losses)
+
+
+def _read_loss(element: _Element) -> TotalLoss:
+    element.object(("channel", "start", "end"), required=("channel", "start", "end"))
+    channel = element.choice("channel", CHANNELS, "channel")
+    start, end = element.number("start"), element.number("end")
+    if end < start:
+        element.child("end").fail(f"must not be before start ({start}), got {end}")
+    return TotalLoss(channel=channel, start=start, end=end)
 
 
 def _read_profile(element: _Element) -> FaultProfile:
@@ -571,6 +615,11 @@ def _read_profile(element: _Element) -> FaultProfile:
         element.child("duration").fail(f"must not be negative, got {values['duration']}")
     if kind == "sine":
         values["time"] = element.choice("time", SINE_TIME_ORIGINS, "sine time origin", default="absolute")
+    if kind == "intermittent":
+        if values["period"] <= 0:
+            element.child("period").fail(f"must be positive, got {values['period']}")
+        if not 0 < values["duty"] <= 1:
+            element.child("duty").fail(f"must be in (0, 1], got {values['duty']}")
     if "onset" in element.value:
         values["onset"] = element.number("onset")
     return FaultProfile(type=kind, **values)

@@ -219,7 +219,7 @@ def _edited(base, path, value):
     "path, value, message",
     [
         (("faults", "profiles", "theta", "type"), "stp",
-         "s.json: faults.profiles.theta.type: unknown profile 'stp' (expected step, ramp, sine)"),
+         "s.json: faults.profiles.theta.type: unknown profile 'stp' (expected step, ramp, sine, intermittent)"),
         (("faults", "profiles", "theta", "value"), "half",
          "s.json: faults.profiles.theta.value: expected a finite number, got 'half'"),
         (("faults", "profiles", "theta", "valeu"), 0.5, "s.json: faults.profiles.theta: unknown key 'valeu'"),
