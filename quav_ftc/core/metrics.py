@@ -1,0 +1,231 @@
+"""Per-channel performance metrics of one closed-loop run (:class:`~quav_ftc.core.result.SimulationResult`).
+
+Units are SI throughout: metres for X, Y, Z, radians for theta, phi, psi; the bands are given in
+metres and degrees (:class:`MetricSettings`) and converted. The tracking error is
+``e = y - y_d`` (:meth:`SimulationResult.channel_error`); theta_d and phi_d are the AISC outputs.
+
+Windows (all inclusive of their end samples):
+
+- the *evaluation window* ``[transient_end, end of run]`` (default ``transient_end`` = 5 s, which
+  leaves out the initial transient from the paper's initial offsets, X 0 vs 0.5 m and psi 59 vs
+  60 deg): ``rmse``, ``iae``, ``max_abs_error``, ``control_effort``, ``max_abs_control``,
+  ``chattering_index``, ``eso_estimation_error``;
+- the *disturbance window* (the scenario's, 10-20 s in the paper): ``rmse_disturbed``;
+- the *post-fault window* ``[onset, end]``: ``rmse_post_fault``, ``max_abs_error_post_fault``,
+  ``recovery_time_s``;
+- the *initial transient* ``[0, transient_end)``: ``settling_time_s``, ``overshoot``.
+
+Definitions:
+
+``rmse``
+    sqrt(mean(e^2)) over the window's samples.
+``iae``
+    integral of |e| dt (trapezoidal rule).
+``max_abs_error``
+    max |e|.
+``recovery_time_s``
+    time after the fault onset until |e| enters the band and stays inside it to the end of the run;
+    0 if |e| never leaves the band after the onset; ``None`` if it is still outside at the end.
+``settling_time_s``
+    the same from t = 0 (how fast the initial offset is removed); ``None`` if not settled.
+``overshoot``
+    how far the error crosses zero to the side opposite its initial value during the initial
+    transient, max(0, max(-sgn(e(0)) e)); ``None`` when |e(0)| is inside the band (no initial
+    step to overshoot).
+``control_effort``
+    RMS of the applied virtual control of the channel (U_X ... U_psi).
+``max_abs_control``
+    max |U| of the channel.
+``chattering_index``
+    total variation of the applied control per second: sum |U[k+1] - U[k]| / window length.
+``eso_estimation_error``
+    RMS of Z3 - (true total disturbance) per channel.
+
+A diverged run (``status != "ok"``) gets ``None`` for every metric: numbers over the part before
+the divergence would look better than the run was.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import ATTITUDE_CHANNELS, CHANNELS
+from .result import CONTROL_NAMES, SimulationResult
+
+METRIC_NAMES = (
+    "rmse",
+    "iae",
+    "max_abs_error",
+    "rmse_disturbed",
+    "rmse_post_fault",
+    "max_abs_error_post_fault",
+    "recovery_time_s",
+    "settling_time_s",
+    "overshoot",
+    "control_effort",
+    "max_abs_control",
+    "chattering_index",
+    "eso_estimation_error",
+)
+
+
+@dataclass(frozen=True)
+class MetricSettings:
+    """Windows and bands of the metrics (see the module docstring).
+
+    Attributes
+    ----------
+    transient_end : float
+        End of the initial transient [s]; the evaluation window starts here.
+    position_band_m : float
+        |e| band of X, Y, Z for recovery and settling [m].
+    attitude_band_deg : float
+        |e| band of theta, phi, psi for recovery and settling [deg].
+    """
+
+    transient_end: float = 5.0
+    position_band_m: float = 0.05
+    attitude_band_deg: float = 1.0
+
+    def band(self, channel: str) -> float:
+        """The band of ``channel`` in SI units (m or rad)."""
+        if channel in ATTITUDE_CHANNELS:
+            return math.radians(self.attitude_band_deg)
+        return self.position_band_m
+
+
+# --------------------------------------------------------------------------------------------
+# Signal metrics on plain arrays
+
+
+def window_mask(t: np.ndarray, start: float, end: float = math.inf) -> np.ndarray:
+    """Samples with ``start <= t <= end``."""
+    return (t >= start) & (t <= end)
+
+
+def rms(x: np.ndarray) -> float:
+    """Root mean square; ``None`` for an empty signal."""
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else None
+
+
+def integral_abs(t: np.ndarray, x: np.ndarray) -> float:
+    """Trapezoidal integral of |x| dt."""
+    return float(np.trapezoid(np.abs(x), t)) if x.size > 1 else 0.0
+
+
+def max_abs(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else None
+
+
+def total_variation_rate(t: np.ndarray, x: np.ndarray) -> float:
+    """Total variation of ``x`` per unit time: sum |x[k+1] - x[k]| / (t[-1] - t[0])."""
+    if x.size < 2 or t[-1] <= t[0]:
+        return None
+    return float(np.sum(np.abs(np.diff(x))) / (t[-1] - t[0]))
+
+
+def time_to_stay_within(t: np.ndarray, error: np.ndarray, band: float, start: float) -> float | None:
+    """Time after ``start`` until |error| is within ``band`` for the rest of the signal.
+
+    Returns 0 when it never leaves the band after ``start`` and ``None`` when it is outside the band
+    at the last sample. The entry instant is the first sample after the last one outside.
+    """
+    after = t >= start
+    times, outside = t[after], np.abs(error[after]) > band
+    if times.size == 0:
+        return None
+    if not outside.any():
+        return 0.0
+    last_outside = np.flatnonzero(outside)[-1]
+    if last_outside == times.size - 1:
+        return None
+    return float(times[last_outside + 1] - start)
+
+
+def overshoot(error: np.ndarray, band: float) -> float | None:
+    """Largest crossing of zero opposite to the initial error's sign; ``None`` if |e(0)| <= band."""
+    if error.size == 0 or abs(error[0]) <= band:
+        return None
+    return float(max(0.0, np.max(-np.sign(error[0]) * error)))
+
+
+# --------------------------------------------------------------------------------------------
+# A run's metrics
+
+
+def channel_metrics(
+    result: SimulationResult,
+    channel: str,
+    *,
+    fault_onset: float = math.inf,
+    disturbance_window: tuple[float, float] | None = None,
+    settings: MetricSettings = MetricSettings(),
+) -> dict:
+    """All of :data:`METRIC_NAMES` for one channel of one run (``None`` where undefined).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    channel : str
+        One of :data:`~quav_ftc.core.params.CHANNELS`.
+    fault_onset : float
+        Onset of the actuator fault [s]; ``inf`` (no fault) makes the post-fault metrics ``None``.
+    disturbance_window : (float, float) or None
+        Start and end of the external disturbance [s]; ``None`` makes ``rmse_disturbed`` ``None``.
+    settings : MetricSettings
+        Windows and bands.
+    """
+    if channel not in CHANNELS:
+        raise ValueError(f"unknown channel {channel!r} (expected one of {', '.join(CHANNELS)})")
+    if result.status != "ok":
+        return dict.fromkeys(METRIC_NAMES)
+    t = result.t
+    error = result.channel_error(channel)
+    index = CHANNELS.index(channel)
+    control = result.control[:, CONTROL_NAMES.index(f"U_{channel}")]
+    band = settings.band(channel)
+
+    evaluation = window_mask(t, settings.transient_end)
+    transient = t < settings.transient_end
+    te, ee, ue = t[evaluation], error[evaluation], control[evaluation]
+    metrics = {
+        "rmse": rms(ee),
+        "iae": integral_abs(te, ee),
+        "max_abs_error": max_abs(ee),
+        "rmse_disturbed": None,
+        "rmse_post_fault": None,
+        "max_abs_error_post_fault": None,
+        "recovery_time_s": None,
+        "settling_time_s": time_to_stay_within(t, error, band, 0.0),
+        "overshoot": overshoot(error[transient], band),
+        "control_effort": rms(ue),
+        "max_abs_control": max_abs(ue),
+        "chattering_index": total_variation_rate(te, ue),
+        "eso_estimation_error": rms(result.eso[evaluation, index, 2] - result.total_disturbance[evaluation, index]),
+    }
+    if disturbance_window is not None:
+        metrics["rmse_disturbed"] = rms(error[window_mask(t, *disturbance_window)])
+    if math.isfinite(fault_onset) and fault_onset <= t[-1]:
+        post = window_mask(t, fault_onset)
+        metrics["rmse_post_fault"] = rms(error[post])
+        metrics["max_abs_error_post_fault"] = max_abs(error[post])
+        metrics["recovery_time_s"] = time_to_stay_within(t, error, band, fault_onset)
+    return metrics
+
+
+def run_metrics(result: SimulationResult, scenario=None, settings: MetricSettings = MetricSettings()) -> dict:
+    """``{channel: {metric: value}}`` for every channel; windows taken from ``scenario`` when given.
+
+    ``scenario`` is a :class:`~quav_ftc.core.scenario.Scenario` (its fault onset and disturbance
+    window); without it the post-fault and disturbance-window metrics are ``None``.
+    """
+    onset = math.inf if scenario is None else scenario.fault_onset
+    window = None if scenario is None else (scenario.disturbances.start, scenario.disturbances.end)
+    return {
+        channel: channel_metrics(result, channel, fault_onset=onset, disturbance_window=window, settings=settings)
+        for channel in CHANNELS
+    }
