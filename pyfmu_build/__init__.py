@@ -1,0 +1,22 @@
+"""pyfmu_build: Python slaves as FMI 2.0 co-simulation FMUs behind a C wrapper that embeds CPython.
+
+Write a :class:`Slave` subclass (see :mod:`pyfmu_build.slave` for a complete example), then build
+it with ``pyfmu-build SLAVE.py --out DIR`` or :func:`build_fmu`.
+
+This package is also bundled into every FMU it builds (``resources/python/pyfmu_build``); only
+the runtime modules (variables, slave, runtime, _bootstrap) are imported there, so this file must
+not import the builder eagerly.
+"""
+
+from .slave import Slave
+from .variables import Boolean, Integer, Real, String
+
+__all__ = ["Slave", "Real", "Integer", "Boolean", "String"]
+
+
+def __getattr__(name):
+    if name == "build_fmu":
+        from .builder import build_fmu
+
+        return build_fmu
+    raise AttributeError(f"module 'pyfmu_build' has no attribute {name!r}")

@@ -1,0 +1,210 @@
+"""The slave base class: what a Python model implements to become an FMI 2.0 co-simulation FMU.
+
+Example
+-------
+A first-order lag ``y' = (k u - y) / tau``, one Euler step per communication step::
+
+    from pyfmu_build import Slave, Real, Integer, Boolean, String
+
+    class Lag(Slave):
+        '''First-order lag.'''
+
+        default_experiment = {"start_time": 0.0, "stop_time": 1.0, "step_size": 1e-3}
+
+        k = Real(1.0, causality="parameter", variability="tunable", description="gain")
+        tau = Real(0.1, causality="parameter", unit="s", description="time constant")
+        u = Real(0.0, causality="input", description="input signal")
+        y = Real(causality="output", description="lagged signal")
+        steps = Integer(causality="output", initial="exact", start=0)
+        frozen = Boolean(False, causality="input", variability="discrete")
+        label = String("lag", causality="parameter")
+
+        def setup(self, start_time):
+            # parameters and inputs hold their initial values here; compute the initial outputs
+            self.y = 0.0
+            self.steps = 0
+
+        def step(self, time, step_size):
+            if not self.frozen:
+                self.y += step_size * (self.k * self.u - self.y) / self.tau
+            self.steps += 1
+
+Build it with ``pyfmu-build lag.py --out build/`` (or :func:`pyfmu_build.build_fmu`).
+
+The same class runs without any FMU, which is how to unit-test a slave::
+
+    lag = Lag()
+    lag.u = 1.0
+    lag.setup(0.0)
+    lag.step(0.0, 0.01)
+    assert abs(lag.y - 0.1) < 1e-12
+
+Life cycle (what the C wrapper calls)
+-------------------------------------
+- ``fmi2Instantiate``: the class is instantiated (``__init__``), every variable holds its start
+  value (zero/False/"" when ``initial='calculated'``).
+- ``fmi2Set*`` before and during initialisation change parameters and inputs (FMI rules apply).
+- ``setup(start_time)``: called at ``fmi2ExitInitializationMode`` and, during initialisation mode,
+  before a ``fmi2Get*`` that follows a ``fmi2Set*`` (so the host sees consistent initial outputs).
+  It may therefore run more than once per simulation: compute everything from the parameters and
+  inputs, do not accumulate.
+- ``step(time, step_size)``: one call per ``fmi2DoStep``; advance from ``time`` to
+  ``time + step_size`` (the step size may change from call to call). Return ``None``/``True`` on
+  success, or ``False`` to refuse the step (``fmi2Discard``; the host is told to stop via
+  ``fmi2GetBooleanStatus(fmi2Terminated)``). An exception is ``fmi2Error`` with its traceback
+  sent to the host's logger.
+- ``teardown()``: at ``fmi2Terminate``, at ``fmi2Reset`` and at ``fmi2FreeInstance`` (once per
+  ``setup``).
+- ``fmi2Reset`` builds a fresh instance of the class (start values again).
+
+State (``fmi2GetFMUstate``/``fmi2SerializeFMUstate``) is every variable value plus a deep copy of
+the instance's own attributes (``snapshot``/``restore``; override them when an attribute cannot be
+deep-copied or pickled).
+"""
+
+from __future__ import annotations
+
+import array
+import copy
+from pathlib import Path
+
+from .variables import TYPE_ORDER, Boolean, Integer, Real, String, Variable, is_identifier
+
+_LOG_LEVELS = {"info": 0, "warning": 1, "error": 3}
+
+
+class Slave:
+    """Base class of a Python co-simulation slave. Subclass it, declare variables, implement step.
+
+    Class attributes a subclass may set
+    -----------------------------------
+    model_identifier : str
+        The FMU's modelIdentifier (file name of the binary, a C identifier); default: class name.
+    description : str
+        The model's description; default: first line of the class docstring.
+    default_experiment : dict
+        Keys among "start_time", "stop_time", "step_size", "tolerance" (DefaultExperiment).
+    bundle : tuple of str
+        Top-level modules/packages the slave imports that must travel inside the FMU (for example
+        ``("quav_ftc",)``). A name is looked up next to the slave file first, then on ``sys.path``
+        of the building interpreter. Inside the FMU they are imported under a name private to the
+        FMU, so two FMUs bundling different versions of a module do not collide.
+    can_get_and_set_state : bool
+        Whether the FMU offers fmi2Get/SetFMUstate and serialisation (default True).
+
+    Attributes available to a running slave
+    ---------------------------------------
+    instance_name : str
+        The instance name given by the host.
+    resources : pathlib.Path or None
+        The FMU's resources directory (None when run outside an FMU).
+    """
+
+    model_identifier: str = ""
+    description: str = ""
+    default_experiment: dict = {}
+    bundle: tuple = ()
+    can_get_and_set_state: bool = True
+
+    #: Filled per subclass: [(variable, value_reference)] in value-reference order.
+    _pyfmu_variables: list = []
+    _pyfmu_counts: tuple = (0, 0, 0, 0)
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        declared = {}
+        for klass in reversed(cls.__mro__):
+            for attribute, value in vars(klass).items():
+                if isinstance(value, Variable):
+                    declared.pop(attribute, None)
+                    declared[attribute] = value
+        by_type = {kind: [] for kind in TYPE_ORDER}
+        for variable in declared.values():
+            by_type[type(variable)].append(variable)
+        table, names, counts = [], {}, []
+        for kind in TYPE_ORDER:
+            for index, variable in enumerate(by_type[kind]):
+                if variable.index not in (-1, index):
+                    raise ValueError(f"{cls.__name__}.{variable.attribute}: a variable object can be "
+                                     "declared in one class only (declare a new one per attribute)")
+                if variable.name in names:
+                    raise ValueError(f"{cls.__name__}: FMI name '{variable.name}' is declared twice "
+                                     f"(attributes {names[variable.name]} and {variable.attribute})")
+                names[variable.name] = variable.attribute
+                variable.index = index
+                table.append((variable, len(table)))
+            counts.append(len(by_type[kind]))
+        cls._pyfmu_variables = table
+        cls._pyfmu_counts = tuple(counts)
+        if cls.model_identifier and not is_identifier(cls.model_identifier):
+            raise ValueError(f"{cls.__name__}.model_identifier {cls.model_identifier!r} is not a C identifier")
+        unknown = set(cls.default_experiment) - {"start_time", "stop_time", "step_size", "tolerance"}
+        if unknown:
+            raise ValueError(f"{cls.__name__}.default_experiment: unknown keys {sorted(unknown)} "
+                             "(allowed: start_time, stop_time, step_size, tolerance)")
+
+    def __init__(self, *, instance_name: str = "standalone", resources: Path | None = None):
+        self.instance_name = instance_name
+        self.resources = resources
+        self._pyfmu_log = []
+        self._pyfmu_reset_values()
+
+    # ------------------------------------------------------------------ methods to override
+    def setup(self, start_time: float) -> None:
+        """Compute initial outputs from parameters and inputs (may run more than once)."""
+
+    def step(self, time: float, step_size: float) -> bool | None:
+        """Advance the model from ``time`` to ``time + step_size``; return False to refuse."""
+        raise NotImplementedError(f"{type(self).__name__} must implement step(time, step_size)")
+
+    def teardown(self) -> None:
+        """Release what setup() acquired."""
+
+    def snapshot(self):
+        """Everything besides the variables that defines the slave's state (default: deep copy)."""
+        return copy.deepcopy({key: value for key, value in vars(self).items()
+                              if not key.startswith("_pyfmu_")})
+
+    def restore(self, snapshot) -> None:
+        """Undo to a ``snapshot()`` result (it may be restored more than once: copy it)."""
+        for key in [key for key in vars(self) if not key.startswith("_pyfmu_")]:
+            del self.__dict__[key]
+        self.__dict__.update(copy.deepcopy(snapshot))
+
+    # ------------------------------------------------------------------ services
+    def log(self, message: str, level: str = "info") -> None:
+        """Send ``message`` to the host's logger after the current FMI call.
+
+        ``level`` is "info" (shown when the host enables debug logging), "warning" or "error"
+        (always shown; "error" does not by itself fail the call - raise an exception for that).
+        """
+        if level not in _LOG_LEVELS:
+            raise ValueError(f"log level must be one of {sorted(_LOG_LEVELS)}, not {level!r}")
+        self._pyfmu_log.append((_LOG_LEVELS[level], str(message)))
+
+    @classmethod
+    def variables(cls) -> list:
+        """The declared variables as ``[(variable, value_reference)]`` in value-reference order."""
+        return list(cls._pyfmu_variables)
+
+    # ------------------------------------------------------------------ internals
+    def _pyfmu_reset_values(self) -> None:
+        """Fill the value buffers with start values, in place (the C side may hold pointers)."""
+        table = type(self)._pyfmu_variables
+        reals = [v.initial_value for v, _ in table if isinstance(v, Real)]
+        integers = [v.initial_value for v, _ in table if isinstance(v, Integer)]
+        booleans = [int(v.initial_value) for v, _ in table if isinstance(v, Boolean)]
+        strings = [v.initial_value for v, _ in table if isinstance(v, String)]
+        if "_pyfmu_reals" in self.__dict__:
+            self._pyfmu_reals[:] = array.array("d", reals)
+            self._pyfmu_integers[:] = array.array("i", integers)
+            self._pyfmu_booleans[:] = array.array("i", booleans)
+            self._pyfmu_strings[:] = strings
+        else:
+            self._pyfmu_reals = array.array("d", reals)
+            self._pyfmu_integers = array.array("i", integers)
+            self._pyfmu_booleans = array.array("i", booleans)
+            self._pyfmu_strings = strings
+
+
+__all__ = ["Slave", "Real", "Integer", "Boolean", "String"]

@@ -1,0 +1,261 @@
+"""Variable declarations of a slave: ``Real``, ``Integer``, ``Boolean`` and ``String``.
+
+Each declaration is a descriptor placed in the class body of a :class:`~pyfmu_build.slave.Slave`
+subclass. It records the FMI 2.0 attributes of one scalar variable and, on an instance, reads and
+writes that variable's slot in a typed value buffer. The C wrapper reads and writes the same
+buffers directly, so ``fmi2GetReal``/``fmi2SetReal`` (and the Integer and Boolean variants) never
+enter Python.
+
+The combinations of causality, variability and initial follow the FMI 2.0 standard
+(section 2.2.7, tables of allowed combinations); anything else raises ``ValueError`` when the
+class is defined, naming the variable.
+"""
+
+from __future__ import annotations
+
+import keyword
+import math
+import re
+
+CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
+VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
+INITIALS = ("exact", "approx", "calculated")
+
+#: causality -> variabilities FMI 2.0 allows for it ("independent" is the time, passed to step()).
+_ALLOWED_VARIABILITY = {
+    "parameter": ("fixed", "tunable"),
+    "calculatedParameter": ("fixed", "tunable"),
+    "input": ("discrete", "continuous"),
+    "output": ("constant", "discrete", "continuous"),
+    "local": ("constant", "fixed", "tunable", "discrete", "continuous"),
+}
+
+#: (causality, variability) -> (allowed initial values, default initial); None = no initial attribute.
+def _initial_rule(causality: str, variability: str) -> tuple[tuple, str | None]:
+    if variability == "constant":
+        return ("exact",), "exact"
+    if causality == "parameter":
+        return ("exact",), "exact"
+    if causality == "calculatedParameter":
+        return ("approx", "calculated"), "calculated"
+    if causality == "input":
+        return (None,), None
+    if causality == "local" and variability in ("fixed", "tunable"):
+        return ("approx", "calculated"), "calculated"
+    return ("exact", "approx", "calculated"), "calculated"
+
+
+# Settable-state bits, shared with the C wrapper (PYFMU_SET_* in pyfmu_wrapper.c).
+SET_INSTANTIATED = 1
+SET_INITIALIZATION = 2
+SET_STEP = 4
+
+_FMI_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\[\]]*$")
+
+
+class Variable:
+    """One scalar FMI variable declared in a slave class body.
+
+    Parameters
+    ----------
+    start : value, optional
+        Start value. Required (defaulting to zero/false/empty) for inputs, parameters and
+        variables with ``initial`` "exact" or "approx"; not allowed when ``initial`` is
+        "calculated".
+    causality : str
+        "parameter", "calculatedParameter", "input", "output" or "local" (default).
+    variability : str, optional
+        "constant", "fixed", "tunable", "discrete" or "continuous". Default: "fixed" for
+        (calculated) parameters, "continuous" for other Real variables, "discrete" otherwise.
+    initial : str, optional
+        "exact", "approx" or "calculated"; default as in the FMI 2.0 standard.
+    description : str
+        Free text written to modelDescription.xml.
+    name : str, optional
+        FMI name when it differs from the attribute name (for example "position.x").
+    unit : str, optional
+        Unit, Real variables only (written as ``unit`` and declared in UnitDefinitions).
+    """
+
+    type_name = ""
+    _zero: object = None
+
+    def __init__(self, start=None, *, causality="local", variability=None, initial=None,
+                 description="", name=None, unit=None):
+        self.start = start
+        self.causality = causality
+        self.variability = variability
+        self.initial = initial
+        self.description = description
+        self.name = name
+        self.unit = unit
+        self.attribute = None
+        #: index of this variable in its type's value buffer, set by the Slave class
+        self.index = -1
+        #: value reference, set by the Slave class
+        self.value_reference = -1
+
+    def __set_name__(self, owner, attribute):
+        self.attribute = attribute
+        if self.name is None:
+            self.name = attribute
+        self._validate(owner.__name__)
+
+    def _fail(self, owner_name, message):
+        raise ValueError(f"{owner_name}.{self.attribute} ({self.type_name} '{self.name}'): {message}")
+
+    def _validate(self, owner_name: str) -> None:
+        if not _FMI_NAME.match(self.name):
+            self._fail(owner_name, "the FMI name may hold letters, digits, '_', '.', '[' and ']' only")
+        if self.causality not in CAUSALITIES:
+            self._fail(owner_name, f"causality must be one of {CAUSALITIES}, not {self.causality!r}")
+        if self.variability is None:
+            if self.causality in ("parameter", "calculatedParameter"):
+                self.variability = "fixed"
+            else:
+                self.variability = "continuous" if self.type_name == "Real" else "discrete"
+        if self.variability not in VARIABILITIES:
+            self._fail(owner_name, f"variability must be one of {VARIABILITIES}, not {self.variability!r}")
+        if self.variability == "continuous" and self.type_name != "Real":
+            self._fail(owner_name, "only Real variables can be continuous (use variability='discrete')")
+        if self.variability not in _ALLOWED_VARIABILITY[self.causality]:
+            self._fail(owner_name, f"causality {self.causality!r} allows variability "
+                                   f"{_ALLOWED_VARIABILITY[self.causality]}, not {self.variability!r}")
+        allowed, default = _initial_rule(self.causality, self.variability)
+        if self.initial is None:
+            self.initial = default
+        if self.initial not in allowed:
+            self._fail(owner_name, f"causality {self.causality!r} with variability {self.variability!r} "
+                                   f"allows initial {allowed}, not {self.initial!r}")
+        needs_start = self.causality == "input" or self.initial in ("exact", "approx")
+        if needs_start and self.start is None:
+            self.start = self._zero
+        if not needs_start and self.start is not None:
+            self._fail(owner_name, f"a start value is not allowed with initial='{self.initial}' "
+                                   "(the slave calculates it in setup())")
+        if self.start is not None:
+            self.start = self._check_value(self.start, owner_name)
+        if self.unit is not None and self.type_name != "Real":
+            self._fail(owner_name, "only Real variables have a unit")
+
+    def _check_value(self, value, owner_name):
+        return value
+
+    @property
+    def settable_in(self) -> int:
+        """Bit mask of the FMI states in which fmi2Set* may change this variable."""
+        if self.variability == "constant":
+            return 0
+        mask = 0
+        if self.initial in ("exact", "approx") or self.causality == "input":
+            mask |= SET_INSTANTIATED
+        if self.initial == "exact" or self.causality == "input":
+            mask |= SET_INITIALIZATION
+        if self.causality == "input" or (self.causality == "parameter" and self.variability == "tunable"):
+            mask |= SET_STEP
+        return mask
+
+    @property
+    def initial_value(self):
+        """The buffer's value at instantiation: the start value, or zero when calculated."""
+        return self._zero if self.start is None else self.start
+
+    def __repr__(self):
+        return (f"{self.type_name}({self.name!r}, causality={self.causality!r}, "
+                f"variability={self.variability!r}, initial={self.initial!r}, start={self.start!r})")
+
+
+class Real(Variable):
+    """A ``fmi2Real`` (double) variable; see :class:`Variable` for the parameters."""
+
+    type_name = "Real"
+    _zero = 0.0
+
+    def _check_value(self, value, owner_name):
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            self._fail(owner_name, f"start must be a number, not {value!r}")
+        if not math.isfinite(value):
+            self._fail(owner_name, f"start must be finite, not {value!r}")
+        return value
+
+    def __get__(self, slave, owner=None):
+        if slave is None:
+            return self
+        return slave._pyfmu_reals[self.index]
+
+    def __set__(self, slave, value):
+        slave._pyfmu_reals[self.index] = value
+
+
+class Integer(Variable):
+    """A ``fmi2Integer`` (32-bit int) variable; see :class:`Variable` for the parameters."""
+
+    type_name = "Integer"
+    _zero = 0
+
+    def _check_value(self, value, owner_name):
+        if isinstance(value, bool) or not isinstance(value, int) or not -2**31 <= value < 2**31:
+            self._fail(owner_name, f"start must be a 32-bit integer, not {value!r}")
+        return value
+
+    def __get__(self, slave, owner=None):
+        if slave is None:
+            return self
+        return slave._pyfmu_integers[self.index]
+
+    def __set__(self, slave, value):
+        slave._pyfmu_integers[self.index] = value
+
+
+class Boolean(Variable):
+    """A ``fmi2Boolean`` variable, read as a Python bool; see :class:`Variable`."""
+
+    type_name = "Boolean"
+    _zero = False
+
+    def _check_value(self, value, owner_name):
+        if not isinstance(value, bool):
+            self._fail(owner_name, f"start must be True or False, not {value!r}")
+        return value
+
+    def __get__(self, slave, owner=None):
+        if slave is None:
+            return self
+        return slave._pyfmu_booleans[self.index] != 0
+
+    def __set__(self, slave, value):
+        slave._pyfmu_booleans[self.index] = 1 if value else 0
+
+
+class String(Variable):
+    """A ``fmi2String`` variable, read as a Python str; see :class:`Variable`."""
+
+    type_name = "String"
+    _zero = ""
+
+    def _check_value(self, value, owner_name):
+        if not isinstance(value, str) or "\0" in value:
+            self._fail(owner_name, f"start must be a str without NUL characters, not {value!r}")
+        return value
+
+    def __get__(self, slave, owner=None):
+        if slave is None:
+            return self
+        return slave._pyfmu_strings[self.index]
+
+    def __set__(self, slave, value):
+        if not isinstance(value, str) or "\0" in value:
+            raise TypeError(f"String variable '{self.name}' takes a str without NUL characters, "
+                            f"not {value!r}")
+        slave._pyfmu_strings[self.index] = value
+
+
+#: Order of the types in the value-reference space: Reals first, then Integers, Booleans, Strings.
+TYPE_ORDER = (Real, Integer, Boolean, String)
+
+
+def is_identifier(name: str) -> bool:
+    """True when ``name`` can serve as an FMI modelIdentifier (a C identifier)."""
+    return name.isidentifier() and not keyword.iskeyword(name) and name.isascii()
