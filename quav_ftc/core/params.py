@@ -55,6 +55,12 @@ class FixedTimeESOGains:
     B: float = 1.2
     K: float = 0.5
     B0: float = 0.09
+    #: Width eps of the smooth sign substitute: ``K tanh(E1 / eps)`` replaces ``K sgn(E1)``;
+    #: the paper's simulations use ``tanh(E1)``, i.e. eps = 1.
+    tanh_width: float = 1.0
+    #: Sign with which the K term enters Z3' (the paper prints ``+K sgn(E1)``; -1 gives the
+    #: usual robustifying form).
+    robust_sign: float = 1.0
 
     @property
     def exponents_A(self) -> tuple[float, float, float]:
@@ -95,3 +101,41 @@ class FixedTimeFeedbackGains:
     @property
     def h2p(self) -> float:
         return (4.0 - 3.0 * self.eta) / (3.0 - 2.0 * self.eta)
+
+
+@dataclass(frozen=True)
+class LinearESOGains:
+    """Linear ESO of eq. (10) for one channel, bandwidth-parameterised (Gao 2003).
+
+    beta = (3 wo, 3 wo^2, wo^3) places the observer's three poles at -wo; ``b0`` is the input
+    gain the observer assumes.
+    """
+
+    wo: float = 12.0
+    b0: float = 1.0
+
+    @property
+    def betas(self) -> tuple[float, float, float]:
+        return (3.0 * self.wo, 3.0 * self.wo**2, self.wo**3)
+
+
+@dataclass(frozen=True)
+class ADRCLawGains:
+    """ADRC law of eq. (10), ``u = (K1 (v1 - Z1) + K2 (v2 - Z2) - Z3) / b0``, for one channel.
+
+    Bandwidth parameterisation: K1 = wc^2, K2 = 2 wc (closed loop (s + wc)^2). ``R`` and ``h0``
+    are the speed factor and filter factor of Han's tracking differentiator (fhan).
+    """
+
+    wc: float = 4.0
+    b0: float = 1.0
+    R: float = 100.0
+    h0: float = 0.01
+
+    @property
+    def K1(self) -> float:
+        return self.wc**2
+
+    @property
+    def K2(self) -> float:
+        return 2.0 * self.wc
