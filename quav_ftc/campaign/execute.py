@@ -1,0 +1,132 @@
+"""One campaign run, start to finish: simulate a row's scenario and turn the result into a table
+record. This is what a Dask worker executes; it needs only ``quav_ftc`` importable.
+
+A run never raises: an exception becomes status ``failed`` with the exception as reason, a
+simulation the simulator stopped (non-finite or absurd state) is ``diverged`` with the
+simulator's reason.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from ..core.params import CHANNELS
+from .spec import RunRow, SuccessCriterion
+from .table import METRICS, metric_column
+
+#: Module the FMU co-simulation backend (issue 4) is expected in.
+FMU_BACKEND_MODULE = "quav_ftc.cosim"
+
+
+class BackendUnavailable(RuntimeError):
+    """The requested simulation backend does not exist in this installation."""
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """Everything a worker needs for one run, built on the client (no files are read on workers).
+
+    Attributes
+    ----------
+    row : RunRow
+        The run's parameters.
+    scenario : quav_ftc.core.scenario.Scenario
+        The row's scenario (see :mod:`.rows`).
+    preset : object
+        The core preset, with the row's B0 mismatch applied.
+    criterion : SuccessCriterion
+        When the run counts as a success.
+    metric_settings : quav_ftc.core.metrics.MetricSettings
+        Windows and bands of the metrics.
+    """
+
+    row: RunRow
+    scenario: object
+    preset: object
+    criterion: SuccessCriterion
+    metric_settings: object
+
+
+def simulate_task(task: RunTask):
+    """Run the task's scenario on its backend; returns the :class:`SimulationResult`.
+
+    Raises
+    ------
+    BackendUnavailable
+        For ``backend = "fmu"`` while the FMU co-simulation master does not exist yet.
+    """
+    backend = task.row["backend"]
+    if backend == "core":
+        from ..core.simulator import simulate
+
+        return simulate(task.scenario, task.preset, task.row["controller"])
+    require_backend(backend)
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def require_backend(backend: str) -> None:
+    """Raise :class:`BackendUnavailable` unless ``backend`` can run here."""
+    if backend == "core":
+        return
+    if backend == "fmu":
+        raise BackendUnavailable(
+            "backend 'fmu' (FMU co-simulation, issue 4) is not available yet: the co-simulation "
+            f"master ({FMU_BACKEND_MODULE}) has not landed; use backend 'core'")
+    raise BackendUnavailable(f"unknown backend {backend!r}")
+
+
+def execute_run(task: RunTask) -> dict:
+    """Simulate one run and return its results-table record (never raises)."""
+    started = time.perf_counter()
+    row = task.row
+    record = {"run_id": row.run_id, "sample": row.sample, "seed": row.seed, **row.values}
+    try:
+        result = simulate_task(task)
+        record["status"] = result.status
+        record["reason"] = "" if result.status == "ok" else result.message
+        if result.status == "ok":
+            record.update(table_metrics(result, task.scenario, task.metric_settings))
+    except Exception as exc:  # a run's failure is data for the table, not the end of the campaign
+        record["status"] = "failed"
+        record["reason"] = f"{type(exc).__name__}: {exc}"
+    record["success"] = int(is_success(record, task.criterion))
+    record["wall_time_s"] = time.perf_counter() - started
+    return record
+
+
+def table_metrics(result, scenario, settings) -> dict:
+    """The table's metric columns for a finished run, from :mod:`quav_ftc.core.metrics`.
+
+    A recovery time the metrics leave undefined although the fault happened within the run (the
+    error is still outside its band at the end) is recorded as ``inf``: never recovered. An empty
+    cell means "not defined" (no fault in the run, or no samples in the window).
+    """
+    from ..core import metrics
+
+    per_channel = metrics.run_metrics(result, scenario, settings)
+    fault_in_run = scenario.fault_onset <= result.t[-1]
+    columns = {}
+    for m in METRICS:
+        for c in CHANNELS:
+            value = per_channel[c][m]
+            if value is None and m == "recovery_time_s" and fault_in_run:
+                value = math.inf
+            columns[metric_column(m, c)] = None if value is None else float(value)
+    return columns
+
+
+def is_success(record: dict, criterion: SuccessCriterion) -> bool:
+    """Status ok, and every criterion channel back in its band within the allowed time.
+
+    A run without any fault has nothing to recover from: its recovery time is empty and only its
+    status counts. A run that never recovered has recovery time ``inf``.
+    """
+    if record.get("status") != "ok":
+        return False
+    for channel in criterion.channels:
+        recovery = record.get(metric_column("recovery_time_s", channel))
+        if recovery is not None and not recovery <= criterion.max_recovery_time_s:
+            return False
+    return True

@@ -1,0 +1,141 @@
+"""A campaign row made concrete: the scenario it runs and the preset it runs with.
+
+This is the one place where campaign parameters meet the core's scenario format, so a row run by
+a campaign, exported as a scenario file, or replayed is the same run.
+
+- The base scenario (a paper fault case or a scenario file) gives the reference, the disturbances,
+  the initial state and the timing; the campaign's ``duration_s`` / ``sample_time_s`` override
+  the timing.
+- The row's fault parameters *replace* the base scenario's faults: every channel whose level
+  ``rho_<channel>`` is below 1 gets the row's ``fault_profile`` from ``fault_onset_s`` on;
+  channels at level 1 stay healthy; ``loss_channel`` (if not ``none``) has rho = 0 for
+  ``[loss_start_s, loss_start_s + loss_duration_s]``.
+- ``disturbance_scale`` multiplies every disturbance amplitude; ``initial_error_*`` is added to
+  the base initial position [m] and attitude [deg].
+- ``b0_scale`` is a controller setting, not part of a scenario: it multiplies every input gain
+  B0/b0 in the preset (the controller's assumed input gain; the plant's is unchanged).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from ..core import scenario as scenario_format
+from ..core.params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
+from .spec import PAPER_FAULT_CASES, CampaignSpec, RunRow
+
+#: Field names that hold a controller's assumed input gain, wherever they sit in a preset.
+INPUT_GAIN_FIELDS = ("B0", "b0")
+
+
+def base_scenario(spec: CampaignSpec) -> scenario_format.Scenario:
+    """The campaign's base scenario with its timing overrides applied.
+
+    Raises
+    ------
+    ValueError
+        The base scenario file cannot be read or is malformed (message names the file).
+    """
+    name = spec.base_scenario
+    if name in PAPER_FAULT_CASES:
+        base = scenario_format.paper_scenario(name)
+    else:
+        path = Path(name)
+        if not path.is_absolute():
+            path = Path(spec.base_dir) / path
+        base = scenario_format.load_scenario(path)
+    changes = {}
+    if spec.duration_s is not None:
+        changes["duration"] = float(spec.duration_s)
+    if spec.sample_time_s is not None:
+        changes["sample_time"] = float(spec.sample_time_s)
+    return dataclasses.replace(base, **changes) if changes else base
+
+
+def row_scenario(base: scenario_format.Scenario, row: RunRow, campaign_name: str = "campaign"
+                 ) -> scenario_format.Scenario:
+    """The scenario that run ``row`` simulates, derived from ``base`` (see the module docstring)."""
+    v = row.values
+    initial = base.initial
+    initial = dataclasses.replace(
+        initial,
+        position_m=tuple(p + v[f"initial_error_{c}"] for p, c in zip(initial.position_m, POSITION_CHANNELS)),
+        attitude_deg=tuple(a + v[f"initial_error_{c}"] for a, c in zip(initial.attitude_deg, ATTITUDE_CHANNELS)),
+    )
+    scale = v["disturbance_scale"]
+    disturbances = dataclasses.replace(base.disturbances, channels={
+        channel: tuple(dataclasses.replace(term, amplitude=term.amplitude * scale) for term in terms)
+        for channel, terms in base.disturbances.channels.items()})
+    return dataclasses.replace(
+        base,
+        name=f"{campaign_name}_run{row.run_id}",
+        description=(f"Run {row.run_id} of campaign {campaign_name!r} (sample {row.sample}, seed "
+                     f"{row.seed}); controller {v['controller']}, backend {v['backend']}, "
+                     f"b0_scale {v['b0_scale']!r}."),
+        initial=initial,
+        disturbances=disturbances,
+        faults=row_faults(row),
+    )
+
+
+def row_faults(row: RunRow) -> scenario_format.Faults:
+    """The effectiveness faults of ``row``: its profile on every channel below level 1, and its
+    total-loss interval."""
+    v = row.values
+    profiles = {}
+    for channel in CHANNELS:
+        level = v[f"rho_{channel}"]
+        if level < 1.0:
+            profiles[channel] = _profile(v["fault_profile"], level, v)
+    losses = ()
+    if v["loss_channel"] != "none" and v["loss_duration_s"] > 0:
+        losses = (scenario_format.TotalLoss(channel=v["loss_channel"], start=v["loss_start_s"],
+                                            end=v["loss_start_s"] + v["loss_duration_s"]),)
+    return scenario_format.Faults(onset=v["fault_onset_s"], profiles=profiles, losses=losses)
+
+
+def _profile(kind: str, level: float, v: dict) -> scenario_format.FaultProfile:
+    FaultProfile = scenario_format.FaultProfile
+    if kind == "step":
+        return FaultProfile(type="step", value=level)
+    if kind == "ramp":
+        return FaultProfile(type="ramp", value=level, duration=v["ramp_time_s"])
+    if kind == "sine":
+        # Measured from the onset, so the sampled onset time decides where the sine starts.
+        return FaultProfile(type="sine", base=level, amplitude=v["sine_amplitude"],
+                            frequency=v["sine_rate_rad_s"], time="since_onset")
+    return FaultProfile(type="intermittent", value=level, period=v["intermittent_period_s"],
+                        duty=v["intermittent_duty"])
+
+
+def scale_input_gains(config, factor: float):
+    """A copy of a (frozen dataclass) preset with every B0/b0 field multiplied by ``factor``.
+
+    Walks nested dataclasses, tuples and dicts, so it does not depend on how the preset groups
+    its per-channel gains.
+    """
+    if factor == 1.0:
+        return config
+    return _scaled(config, factor)
+
+
+def _scaled(value, factor: float):
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        changes = {}
+        for f in dataclasses.fields(value):
+            current = getattr(value, f.name)
+            if f.name in INPUT_GAIN_FIELDS and isinstance(current, (int, float)):
+                changes[f.name] = current * factor
+            else:
+                scaled = _scaled(current, factor)
+                if scaled is not current:
+                    changes[f.name] = scaled
+        return dataclasses.replace(value, **changes) if changes else value
+    if isinstance(value, tuple):
+        items = tuple(_scaled(item, factor) for item in value)
+        return items if any(a is not b for a, b in zip(items, value)) else value
+    if isinstance(value, dict):
+        items = {k: _scaled(item, factor) for k, item in value.items()}
+        return items if any(items[k] is not value[k] for k in value) else value
+    return value

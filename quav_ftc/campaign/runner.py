@@ -1,0 +1,201 @@
+"""Running a campaign on Dask distributed: a LocalCluster on this machine by default, or an
+existing cluster given by its scheduler address.
+
+Runs are submitted as independent tasks; each finished run is appended to the results table the
+moment its future completes (see :mod:`.table`), so an interrupted campaign keeps every finished
+run, and ``resume=True`` submits only the runs the table does not hold yet.
+
+Workers need ``quav_ftc`` importable (the same version as the client): on this machine the
+LocalCluster's worker processes import it from the client's environment; on a multi-machine
+cluster install the package on every worker (see docs/campaign.md). Workers read no files: the
+client builds each run's scenario and preset and sends them with the task.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+from .execute import RunTask, execute_run, require_backend
+from .rows import base_scenario, row_scenario, scale_input_gains
+from .spec import CampaignSpec, parse_campaign
+from .table import ResultsTable, read_table, recorded_ids
+
+TABLE_NAME = "results.csv"
+SPEC_COPY_NAME = "campaign.json"
+
+
+@dataclass(frozen=True)
+class CampaignProgress:
+    """What a call of :func:`run_campaign` did.
+
+    Attributes
+    ----------
+    table : Path
+        The results table.
+    total : int
+        Runs in the campaign.
+    skipped : int
+        Runs already in the table before this call (resume).
+    done : int
+        Runs this call recorded.
+    statuses : dict
+        Status -> count over the runs this call recorded.
+    """
+
+    table: Path
+    total: int
+    skipped: int
+    done: int
+    statuses: dict
+
+    @property
+    def remaining(self) -> int:
+        return self.total - self.skipped - self.done
+
+
+def build_tasks(spec: CampaignSpec) -> list[RunTask]:
+    """Every run of ``spec`` with its scenario and preset made concrete (on the client).
+
+    Raises
+    ------
+    ValueError
+        The base scenario or the preset is not usable (message names the file or the name).
+    """
+    from ..core.presets import get_preset
+
+    base = base_scenario(spec)
+    preset = get_preset(spec.preset)
+    return [RunTask(row=row, scenario=row_scenario(base, row, spec.name),
+                    preset=scale_input_gains(preset, row["b0_scale"]), criterion=spec.success,
+                    metric_settings=spec.metric_settings)
+            for row in spec.rows()]
+
+
+def prepare_output(spec: CampaignSpec, out_dir: Path, resume: bool) -> set[int]:
+    """Create ``out_dir`` (keeping a copy of the campaign) and return the run ids already recorded.
+
+    Raises
+    ------
+    ValueError
+        ``out_dir`` holds results of another campaign, or results while ``resume`` is off.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"{out_dir}: exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec_copy, table = out_dir / SPEC_COPY_NAME, out_dir / TABLE_NAME
+    done: set[int] = set()
+    if table.exists():
+        done = recorded_ids(read_table(table))
+        if done and not resume:
+            raise ValueError(f"{table}: already holds {len(done)} runs; pass --resume to continue "
+                             "that campaign, or choose another --out")
+        if spec_copy.exists():
+            recorded = parse_campaign(json.loads(spec_copy.read_text()), source=str(spec_copy),
+                                      base_dir=spec.base_dir)
+            if recorded.fingerprint() != spec.fingerprint():
+                raise ValueError(f"{spec_copy}: the results in {out_dir} are from a different "
+                                 f"campaign than {spec.source} (their runs would not match); use "
+                                 "another --out")
+    spec_copy.write_text(json.dumps(spec.to_dict(), indent=2) + "\n")
+    return done
+
+
+def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | None = None,
+                 workers: int = 2, resume: bool = False, limit: int | None = None,
+                 progress: bool = True) -> CampaignProgress:
+    """Run the campaign's missing runs on Dask and append each to ``out_dir/results.csv``.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The campaign.
+    out_dir : str or Path
+        Folder for the results table and a copy of the campaign.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``). Without it a LocalCluster of
+        ``workers`` single-threaded worker processes is started and stopped here.
+    workers : int
+        Worker processes of the LocalCluster (ignored with ``scheduler``).
+    resume : bool
+        Continue a table that already holds runs of this campaign (skipping them).
+    limit : int, optional
+        Run at most this many of the missing runs (in run-id order), e.g. to do a campaign in parts.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Raises
+    ------
+    ValueError
+        Unusable output folder, base scenario or preset; mismatching campaign on resume.
+    BackendUnavailable
+        A pending run asks for a backend that is not available.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    if limit is not None and limit < 0:
+        raise ValueError(f"limit must not be negative, got {limit}")
+    out_dir = Path(out_dir)
+    done = prepare_output(spec, out_dir, resume)
+    tasks = build_tasks(spec)
+    pending = [task for task in tasks if task.row.run_id not in done]
+    if limit is not None:
+        pending = pending[:limit]
+    for backend in sorted({task.row["backend"] for task in pending}):
+        require_backend(backend)
+    statuses: Counter = Counter()
+    table_path = out_dir / TABLE_NAME
+    with ResultsTable(table_path) as table:
+        if pending:
+            _execute_on_dask(pending, table, statuses, scheduler=scheduler, workers=workers,
+                             progress=progress, label=spec.name)
+    return CampaignProgress(table=table_path, total=len(tasks), skipped=len(done),
+                            done=sum(statuses.values()), statuses=dict(statuses))
+
+
+def _execute_on_dask(tasks: list[RunTask], table: ResultsTable, statuses: Counter, *,
+                     scheduler: str | None, workers: int, progress: bool, label: str) -> None:
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    try:
+        client = Client(cluster if cluster is not None else scheduler,
+                        timeout="20s" if scheduler else None)
+    except OSError as exc:
+        if cluster is not None:
+            cluster.close()
+        raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from exc
+    try:
+        futures = client.map(execute_run, tasks, pure=False)
+        by_key = {future.key: task for future, task in zip(futures, tasks)}
+        with tqdm(total=len(tasks), desc=f"campaign {label}", unit="run",
+                  disable=not progress) as bar:
+            for future in as_completed(futures):
+                try:
+                    record = future.result()
+                except Exception as exc:  # the worker died or the task could not be shipped
+                    record = failed_record(by_key[future.key], exc)
+                table.append(record)
+                statuses[record["status"]] += 1
+                bar.set_postfix(statuses, refresh=False)
+                bar.update(1)
+                future.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def failed_record(task: RunTask, exc: BaseException) -> dict:
+    """The table record of a run whose task never returned (e.g. its worker was killed)."""
+    row = task.row
+    return {"run_id": row.run_id, "sample": row.sample, "seed": row.seed, **row.values,
+            "status": "failed", "reason": f"{type(exc).__name__}: {exc}", "success": 0}

@@ -1,0 +1,424 @@
+"""The campaign file: what to sweep, and its expansion into concrete run rows.
+
+A campaign file is JSON (data, not code)::
+
+    {
+      "version": 1,
+      "name": "example",
+      "base_scenario": "none",          # a paper fault case, or a scenario file relative to this file
+      "preset": "paper",
+      "duration_s": 4.0,                # overrides the base scenario's duration (optional)
+      "sample_time_s": 0.002,           # overrides its sample time (optional)
+      "samples": 10,                    # random draws; each is crossed with every grid point
+      "seed": 7,
+      "success": {"max_recovery_time_s": 2.0, "channels": ["X", "Y", "Z", "psi"]},
+      "metrics": {"transient_end_s": 1.0, "position_band_m": 0.05, "attitude_band_deg": 1.0},
+      "parameters": {
+        "controller": {"grid": ["adrc", "cc1", "cc2"]},
+        "rho_X": {"uniform": [0.3, 1.0]},
+        "fault_profile": {"choice": ["step", "ramp", "sine", "intermittent"]},
+        "fault_onset_s": 1.0
+      }
+    }
+
+Each entry of ``parameters`` is one of
+
+- a bare value: the same in every run;
+- ``{"grid": [v, ...]}``: every value, crossed with every other grid parameter;
+- ``{"choice": [v, ...]}``: one value drawn per sample, equally likely;
+- ``{"uniform": [low, high]}``: a float drawn per sample;
+- ``{"normal": [mean, std]}``: a float drawn per sample (checked against the parameter's range
+  when drawn).
+
+The campaign has ``samples * (number of grid points)`` runs. Sample ``s`` draws its random values
+from its own stream seeded by ``(seed, s)``, and the *same* draws are used at every grid point:
+with ``controller`` on the grid, each controller meets exactly the same faults (a paired
+comparison), and adding a grid value never changes the faults the others met.
+
+Parameters not named in the file keep the defaults of :data:`PARAMETERS` (no fault, no extra
+error), so a campaign names only what it sweeps.
+
+``metrics`` sets the windows and bands of :class:`quav_ftc.core.metrics.MetricSettings`
+(``transient_end_s`` = its ``transient_end``; short campaign runs want it well below the default
+5 s); ``success`` says when a run counts as a success (:class:`SuccessCriterion`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..core.metrics import MetricSettings
+from ..core.params import CHANNELS
+
+CONTROLLERS = ("adrc", "cc1", "cc2")
+#: "core" is the reference simulator; "fmu" is the FMU co-simulation (issue 4).
+BACKENDS = ("core", "fmu")
+FAULT_PROFILES = ("step", "ramp", "sine", "intermittent")
+PAPER_FAULT_CASES = ("none", "constant", "time_varying")
+FILE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One sweepable quantity of a run.
+
+    Attributes
+    ----------
+    name : str
+        Column name in the results table and key in the campaign file.
+    default : float or str
+        Value when the campaign does not name it.
+    check : callable
+        ``check(value) -> str or None``: the reason the value is not allowed, None if it is.
+    doc : str
+        Meaning and unit, shown in docs/campaign.md.
+    """
+
+    name: str
+    default: Any
+    check: Callable[[Any], str | None]
+    doc: str
+
+    @property
+    def is_text(self) -> bool:
+        return isinstance(self.default, str)
+
+
+def _one_of(allowed: tuple[str, ...]) -> Callable[[Any], str | None]:
+    def check(value: Any) -> str | None:
+        if value not in allowed:
+            return f"{value!r} is not one of {', '.join(allowed)}"
+        return None
+
+    return check
+
+
+def _number(low: float = -np.inf, high: float = np.inf, *, low_open: bool = False,
+            integer: bool = False) -> Callable[[Any], str | None]:
+    def check(value: Any) -> str | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"{value!r} is not a number"
+        if not np.isfinite(value):
+            return f"{value!r} is not finite"
+        if integer and value != int(value):
+            return f"{value!r} is not an integer"
+        if value < low or (low_open and value == low) or value > high:
+            bracket = "(" if low_open else "["
+            return f"{value!r} is outside {bracket}{low}, {high}]"
+        return None
+
+    return check
+
+
+def _parameters() -> tuple[Parameter, ...]:
+    params = [
+        Parameter("controller", "cc2", _one_of(CONTROLLERS), "controller: adrc, cc1 or cc2"),
+        Parameter("backend", "core", _one_of(BACKENDS),
+                  "simulation backend: core (reference simulator) or fmu (FMU co-simulation)"),
+        Parameter("fault_onset_s", 0.0, _number(0.0), "time the effectiveness fault starts [s]"),
+        Parameter("fault_profile", "step", _one_of(FAULT_PROFILES),
+                  "how each channel's effectiveness goes from 1 to its level: step, ramp, sine, "
+                  "intermittent"),
+    ]
+    params += [Parameter(f"rho_{c}", 1.0, _number(0.0, 1.0),
+                         f"effectiveness level of channel {c} after the onset (1 = healthy)")
+               for c in CHANNELS]
+    params += [
+        Parameter("ramp_time_s", 1.0, _number(0.0, low_open=True),
+                  "ramp profile: time from 1 to the level [s]"),
+        Parameter("sine_amplitude", 0.1, _number(0.0, 1.0),
+                  "sine profile: rho = level + amplitude sin(w (t - onset)), clipped to [0, 1]"),
+        Parameter("sine_rate_rad_s", 1.0, _number(0.0, low_open=True),
+                  "sine profile: angular rate w [rad/s]"),
+        Parameter("intermittent_period_s", 1.0, _number(0.0, low_open=True),
+                  "intermittent profile: the fault is present for the first duty fraction of each "
+                  "period after the onset [s]"),
+        Parameter("intermittent_duty", 0.5, _number(0.0, 1.0, low_open=True),
+                  "intermittent profile: fraction of each period with the fault present"),
+        Parameter("loss_channel", "none", _one_of(("none",) + CHANNELS),
+                  "channel whose effectiveness is 0 (total loss) during the loss interval, or none"),
+        Parameter("loss_start_s", 0.0, _number(0.0), "start of the total-loss interval [s]"),
+        Parameter("loss_duration_s", 0.0, _number(0.0), "length of the total-loss interval [s]"),
+        Parameter("disturbance_scale", 1.0, _number(0.0),
+                  "factor on every disturbance amplitude of the base scenario"),
+    ]
+    params += [Parameter(f"initial_error_{c}", 0.0, _number(),
+                         f"added to the base scenario's initial {c} "
+                         + ("[m]" if c in ("X", "Y", "Z") else "[deg]"))
+               for c in CHANNELS]
+    params += [Parameter("b0_scale", 1.0, _number(0.0, low_open=True),
+                         "B0 mismatch: the controller's input gain B0 times this factor, in every "
+                         "channel")]
+    return tuple(params)
+
+
+#: Every sweepable parameter, in results-table column order.
+PARAMETERS: tuple[Parameter, ...] = _parameters()
+PARAMETER_BY_NAME = {p.name: p for p in PARAMETERS}
+DISTRIBUTIONS = ("grid", "choice", "uniform", "normal")
+
+
+@dataclass(frozen=True)
+class SuccessCriterion:
+    """When a run counts as a success: it finished (status ok) and every listed channel recovered
+    within ``max_recovery_time_s`` of the fault onset."""
+
+    max_recovery_time_s: float = 2.0
+    channels: tuple[str, ...] = ("X", "Y", "Z", "psi")
+
+
+@dataclass(frozen=True)
+class RunRow:
+    """One concrete run of a campaign: every parameter has a value.
+
+    Attributes
+    ----------
+    run_id : int
+        Position in the campaign (``sample * grid_points + grid_index``); stable for a given file.
+    sample : int
+        Index of the random draw this run uses.
+    seed : int
+        Seed of that draw's random stream (reproduces its values).
+    values : dict
+        Parameter name -> value, every name of :data:`PARAMETERS`.
+    """
+
+    run_id: int
+    sample: int
+    seed: int
+    values: dict
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A parsed, checked campaign file. Build with :func:`load_campaign` or :func:`parse_campaign`."""
+
+    name: str
+    base_scenario: str
+    preset: str
+    samples: int
+    seed: int
+    parameters: dict
+    duration_s: float | None = None
+    sample_time_s: float | None = None
+    success: SuccessCriterion = field(default_factory=SuccessCriterion)
+    metric_settings: MetricSettings = field(default_factory=MetricSettings)
+    #: Folder a relative ``base_scenario`` path is resolved against.
+    base_dir: str = "."
+    #: Where it came from, for error messages.
+    source: str = "<campaign>"
+
+    @property
+    def grid_names(self) -> tuple[str, ...]:
+        return tuple(n for n, v in self.parameters.items() if isinstance(v, dict) and "grid" in v)
+
+    @property
+    def grid_points(self) -> list[dict]:
+        names = self.grid_names
+        axes = [self.parameters[n]["grid"] for n in names]
+        return [dict(zip(names, combo)) for combo in itertools.product(*axes)]
+
+    @property
+    def run_count(self) -> int:
+        return self.samples * len(self.grid_points)
+
+    def sample_seed(self, sample: int) -> int:
+        """Seed of sample ``sample``'s random stream, derived from the campaign seed."""
+        return int(np.random.SeedSequence([self.seed, sample]).generate_state(1, np.uint32)[0])
+
+    def rows(self) -> list[RunRow]:
+        """Every run of the campaign, in run-id order."""
+        grid = self.grid_points
+        rows = []
+        for sample in range(self.samples):
+            seed = self.sample_seed(sample)
+            drawn = self._draw(sample, seed)
+            for g, point in enumerate(grid):
+                values = {p.name: p.default for p in PARAMETERS}
+                values.update(drawn)
+                values.update(point)
+                rows.append(RunRow(sample * len(grid) + g, sample, seed, values))
+        return rows
+
+    def row(self, run_id: int) -> RunRow:
+        """The run with id ``run_id`` (ValueError if the campaign has no such run)."""
+        if not 0 <= run_id < self.run_count:
+            raise ValueError(f"{self.source}: no run {run_id} (the campaign has runs 0.."
+                             f"{self.run_count - 1})")
+        return self.rows()[run_id]
+
+    def _draw(self, sample: int, seed: int) -> dict:
+        rng = np.random.default_rng(seed)
+        values = {}
+        # Draw in the file's parameter order so a run depends only on its file and sample index.
+        for name, spec in self.parameters.items():
+            if not isinstance(spec, dict):
+                values[name] = spec
+            elif "choice" in spec:
+                values[name] = spec["choice"][int(rng.integers(len(spec["choice"])))]
+            elif "uniform" in spec:
+                values[name] = float(rng.uniform(*spec["uniform"]))
+            elif "normal" in spec:
+                value = float(rng.normal(*spec["normal"]))
+                reason = PARAMETER_BY_NAME[name].check(value)
+                if reason:
+                    raise ValueError(f"{self.source}: parameters.{name}: sample {sample} drew "
+                                     f"{reason}; narrow the distribution")
+                values[name] = value
+        return values
+
+    def fingerprint(self) -> str:
+        """A digest of everything that decides the runs: a resumed table must match it."""
+        content = {k: v for k, v in self.to_dict().items() if k not in ("name",)}
+        text = json.dumps(content, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def to_dict(self) -> dict:
+        data = {"version": FILE_VERSION, "name": self.name, "base_scenario": self.base_scenario,
+                "preset": self.preset, "samples": self.samples, "seed": self.seed,
+                "success": {"max_recovery_time_s": self.success.max_recovery_time_s,
+                            "channels": list(self.success.channels)},
+                "metrics": {"transient_end_s": self.metric_settings.transient_end,
+                            "position_band_m": self.metric_settings.position_band_m,
+                            "attitude_band_deg": self.metric_settings.attitude_band_deg},
+                "parameters": self.parameters}
+        if self.duration_s is not None:
+            data["duration_s"] = self.duration_s
+        if self.sample_time_s is not None:
+            data["sample_time_s"] = self.sample_time_s
+        return data
+
+
+_TOP_KEYS = {"version", "name", "description", "base_scenario", "preset", "duration_s",
+             "sample_time_s", "samples", "seed", "success", "metrics", "parameters"}
+
+
+def load_campaign(path: str | Path) -> CampaignSpec:
+    """Read and check a campaign file.
+
+    Raises
+    ------
+    ValueError
+        The file is not valid JSON or an element is wrong; the message names the file and element.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read campaign file: {exc.strerror}") from exc
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON: {exc}") from exc
+    return parse_campaign(data, source=str(path), base_dir=str(path.parent))
+
+
+def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = ".") -> CampaignSpec:
+    """Check a campaign given as a dict (the parsed JSON) and build its :class:`CampaignSpec`."""
+
+    def fail(where: str, why: str) -> None:
+        raise ValueError(f"{source}: {where}: {why}")
+
+    if not isinstance(data, dict):
+        fail("top level", "a campaign file holds a JSON object")
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        fail(unknown[0], f"unknown key (expected one of {', '.join(sorted(_TOP_KEYS))})")
+    if data.get("version", FILE_VERSION) != FILE_VERSION:
+        fail("version", f"unsupported version {data['version']!r} (this reads {FILE_VERSION})")
+    for key in ("samples", "seed"):
+        if key not in data:
+            fail(key, "missing")
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < (1 if key == "samples" else 0):
+            fail(key, f"{value!r} is not an integer >= {1 if key == 'samples' else 0}")
+    for key in ("duration_s", "sample_time_s"):
+        if key in data and _number(0.0, low_open=True)(data[key]):
+            fail(key, _number(0.0, low_open=True)(data[key]))
+    base = data.get("base_scenario", "none")
+    if not isinstance(base, str) or not base:
+        fail("base_scenario", f"{base!r} is neither a paper fault case ({', '.join(PAPER_FAULT_CASES)}) "
+                              "nor a scenario file path")
+    preset = data.get("preset", "paper")
+    if not isinstance(preset, str):
+        fail("preset", f"{preset!r} is not a preset name")
+
+    success = data.get("success", {})
+    if not isinstance(success, dict) or set(success) - {"max_recovery_time_s", "channels"}:
+        fail("success", "expected an object with max_recovery_time_s and/or channels")
+    criterion = SuccessCriterion()
+    max_rec = success.get("max_recovery_time_s", criterion.max_recovery_time_s)
+    if _number(0.0, low_open=True)(max_rec):
+        fail("success.max_recovery_time_s", _number(0.0, low_open=True)(max_rec))
+    channels = success.get("channels", list(criterion.channels))
+    if not isinstance(channels, list) or not channels or any(c not in CHANNELS for c in channels):
+        fail("success.channels", f"{channels!r}: expected a non-empty list of {', '.join(CHANNELS)}")
+
+    metric_keys = {"transient_end_s": "transient_end", "position_band_m": "position_band_m",
+                   "attitude_band_deg": "attitude_band_deg"}
+    metric_data = data.get("metrics", {})
+    if not isinstance(metric_data, dict) or set(metric_data) - set(metric_keys):
+        fail("metrics", f"expected an object with some of {', '.join(metric_keys)}")
+    for key, value in metric_data.items():
+        reason = _number(0.0, low_open=key != "transient_end_s")(value)
+        if reason:
+            fail(f"metrics.{key}", reason)
+    settings = MetricSettings(**{metric_keys[k]: float(v) for k, v in metric_data.items()})
+
+    parameters = data.get("parameters", {})
+    if not isinstance(parameters, dict):
+        fail("parameters", "expected an object: parameter name -> value or distribution")
+    for name, spec in parameters.items():
+        _check_parameter(name, spec, lambda why, n=name: fail(f"parameters.{n}", why))
+
+    return CampaignSpec(name=str(data.get("name", Path(source).stem)), base_scenario=base,
+                        preset=preset, samples=data["samples"], seed=data["seed"],
+                        parameters=dict(parameters), duration_s=data.get("duration_s"),
+                        sample_time_s=data.get("sample_time_s"),
+                        success=SuccessCriterion(float(max_rec), tuple(channels)),
+                        metric_settings=settings,
+                        base_dir=base_dir, source=source)
+
+
+def _check_parameter(name: str, spec: Any, fail: Callable[[str], None]) -> None:
+    if name not in PARAMETER_BY_NAME:
+        fail(f"unknown parameter (expected one of {', '.join(PARAMETER_BY_NAME)})")
+    param = PARAMETER_BY_NAME[name]
+    if not isinstance(spec, dict):
+        reason = param.check(spec)
+        if reason:
+            fail(reason)
+        return
+    if len(spec) != 1 or next(iter(spec)) not in DISTRIBUTIONS:
+        fail(f"{spec!r}: expected a value or exactly one of "
+             + ", ".join(f'{{"{d}": ...}}' for d in DISTRIBUTIONS))
+    kind, args = next(iter(spec.items()))
+    if kind in ("grid", "choice"):
+        if not isinstance(args, list) or not args:
+            fail(f"{kind}: expected a non-empty list of values")
+        for value in args:
+            reason = param.check(value)
+            if reason:
+                fail(f"{kind}: {reason}")
+        return
+    if param.is_text:
+        fail(f"{kind}: a text parameter takes a value, grid or choice")
+    if not isinstance(args, list) or len(args) != 2 or any(_number()(a) for a in args):
+        fail(f"{kind}: expected [{'low, high' if kind == 'uniform' else 'mean, std'}] as two numbers")
+    if kind == "uniform":
+        if args[0] > args[1]:
+            fail(f"uniform: low {args[0]} is above high {args[1]}")
+        for bound in args:
+            reason = param.check(bound)
+            if reason:
+                fail(f"uniform: bound {reason}")
+    elif args[1] < 0:
+        fail(f"normal: std {args[1]} is negative")
