@@ -15,6 +15,7 @@ import sys
 #: Subcommand name -> module that implements it.
 SUBCOMMANDS = {
     "reproduce": "quav_ftc.reproduce",
+    "campaign": "quav_ftc.campaign.cli",
 }
 
 
