@@ -77,11 +77,13 @@ def require_backend(backend: str) -> None:
     raise BackendUnavailable(f"unknown backend {backend!r}")
 
 
-def execute_run(task: RunTask) -> dict:
-    """Simulate one run and return its results-table record (never raises)."""
+def run_task(task: RunTask):
+    """Simulate one run; returns (its results-table record, the SimulationResult or None when the
+    run failed). Never raises."""
     started = time.perf_counter()
     row = task.row
     record = {"run_id": row.run_id, "sample": row.sample, "seed": row.seed, **row.values}
+    result = None
     try:
         result = simulate_task(task)
         record["status"] = result.status
@@ -93,7 +95,12 @@ def execute_run(task: RunTask) -> dict:
         record["reason"] = f"{type(exc).__name__}: {exc}"
     record["success"] = int(is_success(record, task.criterion))
     record["wall_time_s"] = time.perf_counter() - started
-    return record
+    return record, result
+
+
+def execute_run(task: RunTask) -> dict:
+    """Simulate one run and return its results-table record (what a worker sends back)."""
+    return run_task(task)[0]
 
 
 def table_metrics(result, scenario, settings) -> dict:

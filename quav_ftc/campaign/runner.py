@@ -167,8 +167,7 @@ def _execute_on_dask(tasks: list[RunTask], table: ResultsTable, statuses: Counte
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR)
     try:
-        client = Client(cluster if cluster is not None else scheduler,
-                        timeout="20s" if scheduler else None)
+        client = Client(cluster) if cluster is not None else Client(scheduler, timeout="20s")
     except OSError as exc:
         if cluster is not None:
             cluster.close()

@@ -1,0 +1,91 @@
+"""Replaying one campaign run from its run file (a scenario file + preset + controller + backend +
+B0 mismatch), on this machine, without Dask.
+
+A run file is what :func:`quav_ftc.campaign.summary.export_run` writes::
+
+    {"scenario": "example_run12.scenario.json", "preset": "paper", "controller": "cc2",
+     "backend": "core", "b0_scale": 1.0, "campaign": "example", "run_id": 12,
+     "metrics": {"transient_end_s": 1.0, "position_band_m": 0.05, "attitude_band_deg": 1.0}}
+
+The scenario path is relative to the run file. The scenario file alone is an ordinary scenario
+(quav_ftc.core.scenario): with ``b0_scale`` 1 it is the whole run.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..core.metrics import MetricSettings
+from ..core.scenario import load_scenario
+from .execute import RunTask, run_task
+from .rows import scale_input_gains
+from .spec import PARAMETER_BY_NAME, RunRow, SuccessCriterion
+
+RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "campaign", "run_id",
+                 "metrics"}
+
+
+def load_run_file(path: str | Path) -> tuple[dict, object]:
+    """Read a run file and its scenario; returns (the run file's content, the scenario).
+
+    Raises
+    ------
+    ValueError
+        Unreadable file, unknown or missing key, bad value (message names the file and key).
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read run file: {exc.strerror}") from exc
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a run file holds a JSON object")
+    unknown = sorted(set(data) - RUN_FILE_KEYS)
+    if unknown:
+        raise ValueError(f"{path}: {unknown[0]}: unknown key (expected {', '.join(sorted(RUN_FILE_KEYS))})")
+    for key in ("scenario", "preset", "controller"):
+        if not isinstance(data.get(key), str):
+            raise ValueError(f"{path}: {key}: missing or not a string")
+    data.setdefault("backend", "core")
+    data.setdefault("b0_scale", 1.0)
+    for key in ("controller", "backend", "b0_scale"):
+        reason = PARAMETER_BY_NAME[key].check(data[key])
+        if reason:
+            raise ValueError(f"{path}: {key}: {reason}")
+    return data, load_scenario(path.parent / data["scenario"])
+
+
+def replay_run_file(path: str | Path) -> dict:
+    """Simulate the run a run file describes.
+
+    Returns
+    -------
+    dict
+        ``status``, ``reason``, ``success`` (per the default criterion of
+        :class:`~.spec.SuccessCriterion`), ``wall_time_s`` and ``metrics``:
+        ``{channel: {metric: value}}`` from :func:`quav_ftc.core.metrics.run_metrics` (None when
+        the run did not finish).
+    """
+    from ..core.metrics import run_metrics
+    from ..core.presets import get_preset
+
+    data, scenario = load_run_file(path)
+    settings_data = data.get("metrics", {})
+    defaults = MetricSettings()
+    settings = MetricSettings(
+        transient_end=settings_data.get("transient_end_s", defaults.transient_end),
+        position_band_m=settings_data.get("position_band_m", defaults.position_band_m),
+        attitude_band_deg=settings_data.get("attitude_band_deg", defaults.attitude_band_deg))
+    preset = scale_input_gains(get_preset(data["preset"]), data["b0_scale"])
+    # The executor reads only controller and backend from the row: the scenario holds the rest.
+    values = {p.name: p.default for p in PARAMETER_BY_NAME.values()}
+    values.update(controller=data["controller"], backend=data["backend"], b0_scale=data["b0_scale"])
+    row = RunRow(run_id=int(data.get("run_id", 0)), sample=0, seed=0, values=values)
+    record, result = run_task(RunTask(row=row, scenario=scenario, preset=preset,
+                                      criterion=SuccessCriterion(), metric_settings=settings))
+    return {"run_file": str(path), "status": record["status"], "reason": record["reason"],
+            "success": record["success"], "wall_time_s": record["wall_time_s"],
+            "metrics": run_metrics(result, scenario, settings) if record["status"] == "ok" else None}
