@@ -1,0 +1,251 @@
+"""Figures of the main job, equivalent to the paper's Figures 3-24, plus control, fault and ESO views.
+
+Every function draws on its own :class:`matplotlib.figure.Figure` (no pyplot state), so figures can
+be made in worker processes. Positions are drawn in m, angles in degrees. In every comparison the
+three controllers are overlaid and the reference is dashed.
+
+File names (``write_figures``) carry the paper's figure numbers:
+
+- ``fig03..06_disturbance_{X,Y,Z,psi}.png``: eq. (37) per channel;
+- ``fig07_constant_trajectory.png`` / ``fig16_time_varying_trajectory.png``: 3-D flight paths;
+- ``fig08..11_constant_response_{X,Y,Z,psi}.png`` / ``fig17..20_time_varying_response_*``;
+- ``fig12..15_constant_error_{X,Y,Z,psi}.png`` / ``fig21..24_time_varying_error_*``;
+- without a paper number: ``none_*`` (the same for the no-fault run), ``{case}_control.png`` (applied
+  virtual controls), ``{case}_effectiveness.png`` (rho), ``{case}_eso_error.png`` (Z3 minus the true
+  total disturbance), and ``discretisation_{controller}_U.png`` when two discretisations are compared.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .core.params import ATTITUDE_CHANNELS, CHANNELS
+from .core.result import CONTROL_NAMES, SimulationResult
+
+TRACKED_CHANNELS = ("X", "Y", "Z", "psi")
+CONTROLLER_LABELS = {"adrc": "ADRC", "cc1": "Composite Controller 1", "cc2": "Composite Controller 2"}
+CONTROLLER_STYLES = {"adrc": {"color": "tab:blue"}, "cc1": {"color": "tab:green"}, "cc2": {"color": "tab:red"}}
+#: Paper figure number of the first figure of each block, per fault case.
+PAPER_FIGURES = {
+    "constant": {"trajectory": 7, "response": 8, "error": 12},
+    "time_varying": {"trajectory": 16, "response": 17, "error": 21},
+}
+FIRST_DISTURBANCE_FIGURE = 3
+CASE_TITLES = {
+    "none": "no actuator fault",
+    "constant": "actuator constant fault",
+    "time_varying": "actuator time-varying fault",
+}
+_DPI = 110
+
+
+def _unit(channel: str) -> tuple[float, str]:
+    """Scale from SI and unit label for drawing ``channel``."""
+    return (180.0 / math.pi, "deg") if channel in ATTITUDE_CHANNELS else (1.0, "m")
+
+
+def _channel_label(channel: str) -> str:
+    return {"theta": "pitch theta", "phi": "roll phi", "psi": "yaw psi"}.get(channel, f"position {channel}")
+
+
+def _save(figure: Figure, path: Path) -> Path:
+    figure.tight_layout()
+    figure.savefig(path, dpi=_DPI)
+    return path
+
+
+def _new_axes(title: str, xlabel: str, ylabel: str, size=(7.0, 3.6)):
+    figure = Figure(figsize=size)
+    axes = figure.add_subplot()
+    axes.set_title(title, fontsize=10)
+    axes.set_xlabel(xlabel)
+    axes.set_ylabel(ylabel)
+    axes.grid(True, alpha=0.3)
+    return figure, axes
+
+
+def _label(controller: str, result: SimulationResult) -> str:
+    label = CONTROLLER_LABELS.get(controller, controller)
+    if result.status != "ok":
+        label += f" (diverged at {result.t[-1]:.2f} s)"
+    return label
+
+
+def plot_disturbance(scenario, channel: str, path: Path) -> Path:
+    """One channel's external disturbance F over the scenario (paper Figures 3-6)."""
+    t = np.linspace(0.0, scenario.duration, 20001)
+    force = scenario.disturbance_trace(t)[:, CHANNELS.index(channel)]
+    figure, axes = _new_axes(f"Disturbance in the {_channel_label(channel)} channel", "t [s]", f"F_{channel}")
+    axes.plot(t, force, color="k", linewidth=1.0)
+    return _save(figure, path)
+
+
+def plot_trajectory(results: dict, fault_case: str, path: Path) -> Path:
+    """3-D flight paths of every controller and the dashed reference (paper Figures 7 and 16)."""
+    figure = Figure(figsize=(6.4, 5.6))
+    axes = figure.add_subplot(projection="3d")
+    reference = next(iter(results.values())).reference
+    axes.plot(reference[:, 0], reference[:, 1], reference[:, 2], "k--", linewidth=1.0, label="reference")
+    for controller, result in results.items():
+        axes.plot(result.state[:, 0], result.state[:, 1], result.state[:, 2], linewidth=0.9,
+                  label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
+    axes.set_xlabel("X [m]")
+    axes.set_ylabel("Y [m]")
+    axes.set_zlabel("Z [m]")
+    axes.set_title(f"Flight trajectories, {CASE_TITLES.get(fault_case, fault_case)} and disturbance", fontsize=10)
+    axes.legend(fontsize=8, loc="upper left")
+    return _save(figure, path)
+
+
+def plot_response(results: dict, fault_case: str, channel: str, path: Path) -> Path:
+    """One channel's output of every controller against the dashed reference (Figures 8-11, 17-20)."""
+    scale, unit = _unit(channel)
+    index = CHANNELS.index(channel)
+    figure, axes = _new_axes(
+        f"Response of {_channel_label(channel)}, {CASE_TITLES.get(fault_case, fault_case)} and disturbance",
+        "t [s]", f"{channel} [{unit}]",
+    )
+    for controller, result in results.items():
+        axes.plot(result.t, scale * result.state[:, index], linewidth=0.9, label=_label(controller, result),
+                  **CONTROLLER_STYLES.get(controller, {}))
+    longest = max(results.values(), key=lambda r: r.t.size)
+    axes.plot(longest.t, scale * longest.reference[:, index], "k--", linewidth=1.0, label="reference")
+    axes.legend(fontsize=8)
+    return _save(figure, path)
+
+
+def plot_error(results: dict, fault_case: str, channel: str, path: Path) -> Path:
+    """One channel's tracking error y - y_d of every controller (Figures 12-15, 21-24)."""
+    scale, unit = _unit(channel)
+    figure, axes = _new_axes(
+        f"Tracking error of {_channel_label(channel)}, {CASE_TITLES.get(fault_case, fault_case)} and disturbance",
+        "t [s]", f"e_{channel} [{unit}]",
+    )
+    for controller, result in results.items():
+        axes.plot(result.t, scale * result.channel_error(channel), linewidth=0.9, label=_label(controller, result),
+                  **CONTROLLER_STYLES.get(controller, {}))
+    axes.axhline(0.0, color="k", linestyle="--", linewidth=0.8)
+    axes.legend(fontsize=8)
+    return _save(figure, path)
+
+
+def plot_controls(results: dict, fault_case: str, path: Path) -> Path:
+    """Applied virtual controls U_X, U_Y, U_Z, U_psi of every controller (chattering shows here)."""
+    figure = Figure(figsize=(8.0, 7.0))
+    for row, channel in enumerate(TRACKED_CHANNELS):
+        axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
+        column = CONTROL_NAMES.index(f"U_{channel}")
+        for controller, result in results.items():
+            axes.plot(result.t, result.control[:, column], linewidth=0.6, label=_label(controller, result),
+                      **CONTROLLER_STYLES.get(controller, {}))
+        axes.set_ylabel(f"U_{channel}")
+        axes.grid(True, alpha=0.3)
+        if row == 0:
+            axes.set_title(f"Applied controls, {CASE_TITLES.get(fault_case, fault_case)}", fontsize=10)
+            axes.legend(fontsize=7)
+    axes.set_xlabel("t [s]")
+    return _save(figure, path)
+
+
+def plot_eso_error(results: dict, fault_case: str, path: Path) -> Path:
+    """Z3 minus the true total disturbance, per tracked channel and controller."""
+    figure = Figure(figsize=(8.0, 7.0))
+    for row, channel in enumerate(TRACKED_CHANNELS):
+        axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
+        index = CHANNELS.index(channel)
+        for controller, result in results.items():
+            axes.plot(result.t, result.eso[:, index, 2] - result.total_disturbance[:, index], linewidth=0.6,
+                      label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
+        axes.set_ylabel(f"Z3 error {channel}")
+        axes.grid(True, alpha=0.3)
+        if row == 0:
+            axes.set_title(f"ESO total-disturbance estimation error, {CASE_TITLES.get(fault_case, fault_case)}",
+                           fontsize=10)
+            axes.legend(fontsize=7)
+    axes.set_xlabel("t [s]")
+    return _save(figure, path)
+
+
+def plot_effectiveness(scenario, path: Path) -> Path:
+    """The actuator effectiveness rho_i of the scenario."""
+    t = np.linspace(0.0, scenario.duration, 20001)
+    rho = scenario.effectiveness_trace(t)
+    figure, axes = _new_axes(f"Actuator effectiveness, {scenario.name}", "t [s]", "rho")
+    for index, channel in enumerate(CHANNELS):
+        axes.plot(t, rho[:, index], linewidth=1.0, label=channel)
+    axes.set_ylim(-0.05, 1.05)
+    axes.legend(fontsize=8, ncol=6)
+    return _save(figure, path)
+
+
+def plot_discretisation(results: dict, controller: str, path: Path, window: tuple[float, float] = (0.0, 2.0)) -> Path:
+    """Applied controls of one controller under two (or more) discretisations, side by side.
+
+    ``results`` maps a discretisation label to its run; the left column shows the whole run, the
+    right one ``window`` [s] at full sample resolution, where a period-2 oscillation shows.
+    """
+    figure = Figure(figsize=(10.0, 7.5))
+    for row, channel in enumerate(TRACKED_CHANNELS):
+        column = CONTROL_NAMES.index(f"U_{channel}")
+        for side in range(2):
+            axes = figure.add_subplot(len(TRACKED_CHANNELS), 2, 2 * row + side + 1)
+            for label, result in results.items():
+                keep = slice(None) if side == 0 else (result.t >= window[0]) & (result.t <= window[1])
+                axes.plot(result.t[keep], result.control[keep, column], linewidth=0.6, label=label)
+            axes.grid(True, alpha=0.3)
+            if side == 0:
+                axes.set_ylabel(f"U_{channel}")
+            if row == 0:
+                span = "whole run" if side == 0 else f"{window[0]:g}-{window[1]:g} s"
+                axes.set_title(f"{CONTROLLER_LABELS.get(controller, controller)}: applied U, {span}", fontsize=9)
+                axes.legend(fontsize=7)
+            if row == len(TRACKED_CHANNELS) - 1:
+                axes.set_xlabel("t [s]")
+    return _save(figure, path)
+
+
+def figure_batches(scenarios: dict, runs: dict, out_dir: Path) -> list[list[tuple]]:
+    """The figures of one reproduction as batches of ``(function, args)`` jobs, one batch per fault case.
+
+    A batch shares its runs, so sending it to a worker process pickles them once (see :func:`draw`).
+
+    Parameters
+    ----------
+    scenarios : dict
+        fault case -> scenario.
+    runs : dict
+        fault case -> {controller: SimulationResult}.
+    out_dir : Path
+        Folder the PNG files go to.
+    """
+    disturbed = next(iter(scenarios.values()))
+    batches = [[
+        (plot_disturbance, (disturbed, channel, out_dir / f"fig{FIRST_DISTURBANCE_FIGURE + offset:02d}_disturbance_{channel}.png"))
+        for offset, channel in enumerate(TRACKED_CHANNELS)
+    ]]
+    for case, results in runs.items():
+        numbers = PAPER_FIGURES.get(case)
+
+        def name(kind, offset=0, channel=""):
+            prefix = f"fig{numbers[kind] + offset:02d}_" if numbers else ""
+            return out_dir / f"{prefix}{case}_{kind}{'_' + channel if channel else ''}.png"
+
+        batch = [(plot_trajectory, (results, case, name("trajectory")))]
+        for offset, channel in enumerate(TRACKED_CHANNELS):
+            batch.append((plot_response, (results, case, channel, name("response", offset, channel))))
+            batch.append((plot_error, (results, case, channel, name("error", offset, channel))))
+        batch.append((plot_controls, (results, case, out_dir / f"{case}_control.png")))
+        batch.append((plot_eso_error, (results, case, out_dir / f"{case}_eso_error.png")))
+        if math.isfinite(scenarios[case].fault_onset):
+            batch.append((plot_effectiveness, (scenarios[case], out_dir / f"{case}_effectiveness.png")))
+        batches.append(batch)
+    return batches
+
+
+def draw(batch: list[tuple]) -> list[Path]:
+    """Run a batch of ``(function, args)`` figure jobs; returns the files written."""
+    return [function(*args) for function, args in batch]

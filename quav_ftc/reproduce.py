@@ -1,0 +1,364 @@
+"""``quav-ftc reproduce``: the paper's simulations (section 4), its figures and a metrics table.
+
+Runs the three controllers (``adrc``, ``cc1``, ``cc2``) on the three paper scenarios (fault cases
+``none``, ``constant``, ``time_varying``) for one preset, in parallel processes, and writes into
+``--out``:
+
+- ``metrics.json``: ``{fault_case: {controller: {channel: {metric: value}}}}``
+  (:mod:`quav_ftc.core.metrics`; ``null`` where a metric is undefined or the run diverged);
+- ``metrics.md``: the same as tables;
+- ``runs.json``: per run the status (``ok`` / ``diverged`` and why), the preset, the scenario;
+- ``scenarios/``: the scenario files used (load them with ``quav_ftc.core.scenario.load_scenario``);
+- ``figures/``: PNG figures named after the paper's Figures 3-24 (:mod:`quav_ftc.plots`).
+
+``--quick`` cuts every scenario to :data:`QUICK_DURATION` s (the fault at 25 s stays in) for tests;
+``--write-regression PATH`` stores the metrics as a pinned regression file (the tests' is
+``tests/data/reproduce_quick_<preset>.json``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from .cli import UserError
+from .core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
+
+CONTROLLERS = ("adrc", "cc1", "cc2")
+#: Duration [s] of every run under ``--quick``: the 25 s fault onset plus 5 s of recovery.
+QUICK_DURATION = 30.0
+#: Columns of the markdown table (all metrics are in metrics.json).
+TABLE_METRICS = (
+    "rmse", "max_abs_error", "rmse_disturbed", "rmse_post_fault", "recovery_time_s", "settling_time_s",
+    "overshoot", "control_effort", "max_abs_control", "chattering_index", "eso_estimation_error",
+)
+TABLE_CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "reproduce",
+        help="run the paper's simulations and write figures and metrics",
+        description=__doc__.split("\n\n")[0],
+    )
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
+    parser.add_argument("--quick", action="store_true", help=f"cut every run to {QUICK_DURATION:g} s (for tests)")
+    parser.add_argument("--preset", default="paper", help="controller/plant preset (default: paper)")
+    parser.add_argument(
+        "--scenario-dir", type=Path, default=None,
+        help="read paper_none.json, paper_constant.json, paper_time_varying.json from this folder "
+        "instead of the shipped ones",
+    )
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel processes")
+    parser.add_argument("--no-figures", action="store_true", help="skip the figures (metrics only)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--write-regression", type=Path, default=None, metavar="PATH",
+                        help="also write the metrics as a regression file (see tests/test_reproduce.py)")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    summary = reproduce(
+        args.out,
+        preset=args.preset,
+        quick=args.quick,
+        scenario_dir=args.scenario_dir,
+        jobs=args.jobs,
+        figures=not args.no_figures,
+        progress=not args.no_progress,
+    )
+    if args.write_regression is not None:
+        write_regression(summary, args.write_regression)
+    failed = [key for key, info in summary["runs"].items() if info["status"] != "ok"]
+    print(f"wrote {args.out}/metrics.json, metrics.md, runs.json" + (", figures/" if not args.no_figures else ""))
+    if failed:
+        print(f"{len(failed)} run(s) did not finish: {', '.join(failed)} (see runs.json)")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# Inputs
+
+
+def load_scenarios(scenario_dir: Path | None = None, quick: bool = False) -> dict[str, Scenario]:
+    """The three fault-case scenarios, from ``scenario_dir`` or the shipped files; cut short when ``quick``."""
+    scenarios = {}
+    for case in FAULT_CASES:
+        if scenario_dir is None:
+            scenario = paper_scenario(case)
+        else:
+            path = Path(scenario_dir) / f"paper_{case}.json"
+            try:
+                scenario = load_scenario(path)
+            except ValueError as exc:
+                raise UserError(str(exc)) from None
+        if quick:
+            scenario = dataclasses.replace(
+                scenario, duration=min(scenario.duration, QUICK_DURATION),
+                description=f"{scenario.description} [--quick: cut to {QUICK_DURATION:g} s]",
+            )
+        scenarios[case] = scenario
+    return scenarios
+
+
+def _check_preset(name: str):
+    from .core.presets import get_preset
+
+    try:
+        return get_preset(name)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _prepare_out_dir(out: Path) -> Path:
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: exists and is not a folder")
+    try:
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+        (out / "scenarios").mkdir(exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {out}: cannot create folder ({exc.strerror or exc})") from None
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Running
+
+
+def _simulate_run(preset, controller: str, scenario: Scenario):
+    """One closed-loop run (in a worker process)."""
+    from .core.simulator import simulate
+
+    return simulate(scenario, preset, controller)
+
+
+def run_simulations(tasks: dict, jobs: int, progress: bool) -> dict:
+    """Run ``{key: (preset, controller, scenario)}`` over ``jobs`` processes; returns ``{key: result}``."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(tasks), unit="run", desc="simulating", disable=not progress)
+    results = {}
+    try:
+        if jobs <= 1:
+            for key, task in tasks.items():
+                results[key] = _simulate_run(*task)
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = {pool.submit(_simulate_run, *task): key for key, task in tasks.items()}
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    bar.update()
+    finally:
+        bar.close()
+    return {key: results[key] for key in tasks}
+
+
+#: Labels of eq. (15)'s discretisations (``Preset.feedback_discretisation``) in the comparison.
+DISCRETISATION_LABELS = {"implicit": "implicit (consistent)", "explicit": "explicit (as printed)"}
+#: The fault case of that comparison.
+COMPARISON_CASE = "constant"
+
+
+def discretisation_variants(preset) -> dict:
+    """``{label: preset}``: ``preset`` with each eq. (15) discretisation, for the side-by-side of cc2's U."""
+    return {
+        label: dataclasses.replace(preset, name=f"{preset.name}[{choice}]", feedback_discretisation=choice)
+        for choice, label in DISCRETISATION_LABELS.items()
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Outputs
+
+
+def _format(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float) and (value == 0 or 1e-3 <= abs(value) < 1e4):
+        return f"{value:.4g}"
+    return f"{value:.3g}"
+
+
+def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str:
+    """The metrics as one markdown table per fault case (rows: channel x controller)."""
+    lines = [
+        f"# Metrics, preset `{preset}`{' (--quick)' if quick else ''}",
+        "",
+        "Units: m for X, Y, Z; rad for theta, phi, psi; s for times; control in the channel's input units.",
+        "Definitions and windows: docs/reproduce.md (`quav_ftc/core/metrics.py`). `-`: undefined or run diverged.",
+    ]
+    for case, per_controller in metrics.items():
+        lines += ["", f"## Fault case `{case}`", ""]
+        for controller in per_controller:
+            info = runs[f"{case}/{controller}"]
+            if info["status"] != "ok":
+                lines.append(f"- {controller}: **{info['status']}** at t = {info['end_time']:.3f} s: {info['message']}")
+        lines += [
+            "| channel | controller | " + " | ".join(TABLE_METRICS) + " |",
+            "|---|---|" + "---|" * len(TABLE_METRICS),
+        ]
+        for channel in TABLE_CHANNELS:
+            for controller, per_channel in per_controller.items():
+                row = [_format(per_channel[channel][m]) for m in TABLE_METRICS]
+                lines.append(f"| {channel} | {controller} | " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def discretisation_markdown(discretisation: dict) -> str:
+    """cc2 under both eq. (15) discretisations, tracked channels only."""
+    columns = ("rmse", "max_abs_error", "control_effort", "max_abs_control", "chattering_index")
+    lines = [
+        "", f"## Discretisation of eq. (15): cc2, fault case `{COMPARISON_CASE}`", "",
+        "| channel | discretisation | " + " | ".join(columns) + " |",
+        "|---|---|" + "---|" * len(columns),
+    ]
+    for channel in ("X", "Y", "Z", "psi"):
+        for label, per_channel in discretisation.items():
+            lines.append(f"| {channel} | {label} | " + " | ".join(_format(per_channel[channel][m]) for m in columns) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _finite_or_none(metrics: dict) -> dict:
+    """JSON has no inf/nan: those become null."""
+    def clean(value):
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        return value
+
+    return clean(metrics)
+
+
+def reproduce(
+    out,
+    *,
+    preset: str = "paper",
+    quick: bool = False,
+    scenario_dir=None,
+    jobs: int = 2,
+    figures: bool = True,
+    progress: bool = True,
+) -> dict:
+    """Run the reproduction and write its outputs into ``out`` (see the module docstring).
+
+    Returns
+    -------
+    dict
+        ``{"preset", "quick", "metrics", "runs"}``: the metrics as in metrics.json and the run
+        records as in runs.json.
+    """
+    from .core.metrics import run_metrics
+
+    chosen = _check_preset(preset)
+    if jobs < 1:
+        raise UserError(f"--jobs must be at least 1, got {jobs}")
+    scenarios = load_scenarios(scenario_dir, quick)
+    out = _prepare_out_dir(out)
+
+    tasks = {f"{case}/{controller}": (chosen, controller, scenarios[case])
+             for case in FAULT_CASES for controller in CONTROLLERS}
+    # The side-by-side of eq. (15)'s discretisations: cc2 on the constant-fault case; the variant
+    # equal to the preset itself reuses that run.
+    same_as_preset = {}
+    for label, variant in discretisation_variants(chosen).items():
+        if dataclasses.replace(variant, name=chosen.name) == chosen:
+            same_as_preset[label] = f"{COMPARISON_CASE}/cc2"
+        else:
+            tasks[f"discretisation/{label}"] = (variant, "cc2", scenarios[COMPARISON_CASE])
+    results = run_simulations(tasks, jobs, progress)
+    compared = {
+        label: results[same_as_preset.get(label, f"discretisation/{label}")] for label in DISCRETISATION_LABELS.values()
+    }
+
+    metrics = _finite_or_none({
+        case: {controller: run_metrics(results[f"{case}/{controller}"], scenarios[case]) for controller in CONTROLLERS}
+        for case in FAULT_CASES
+    })
+    discretisation = _finite_or_none(
+        {label: run_metrics(result, scenarios[COMPARISON_CASE]) for label, result in compared.items()}
+    )
+    runs = {key: _run_record(tasks[key], result) for key, result in results.items()}
+
+    for case, scenario in scenarios.items():
+        save_scenario(scenario, out / "scenarios" / f"paper_{case}.json")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    (out / "discretisation.json").write_text(json.dumps(discretisation, indent=1) + "\n")
+    (out / "runs.json").write_text(json.dumps(runs, indent=1) + "\n")
+    (out / "metrics.md").write_text(
+        metrics_markdown(metrics, runs, preset, quick) + discretisation_markdown(discretisation)
+    )
+    if figures:
+        _write_figures(scenarios, results, compared, out / "figures", jobs, progress)
+    return {"preset": preset, "quick": quick, "metrics": metrics, "discretisation": discretisation, "runs": runs}
+
+
+def _run_record(task, result) -> dict:
+    preset, controller, scenario = task
+    return {
+        "status": result.status,
+        "message": result.message,
+        "end_time": float(result.t[-1]) if result.t.size else 0.0,
+        "preset": preset.name,
+        "controller": controller,
+        "scenario": scenario.name,
+        "duration": scenario.duration,
+    }
+
+
+def _write_figures(scenarios, results, compared, folder: Path, jobs: int, progress: bool) -> None:
+    """Draw every figure, one batch per fault case per worker (a batch pickles its runs once)."""
+    from tqdm import tqdm
+
+    from . import plots
+
+    runs = {case: {c: results[f"{case}/{c}"] for c in CONTROLLERS} for case in FAULT_CASES}
+    batches = plots.figure_batches(scenarios, runs, folder)
+    batches.append([(plots.plot_discretisation, (compared, "cc2", folder / "discretisation_cc2_U.png"))])
+    bar = tqdm(total=sum(len(b) for b in batches), unit="figure", desc="plotting", disable=not progress)
+    try:
+        if jobs <= 1:
+            for batch in batches:
+                bar.update(len(plots.draw(batch)))
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for done in as_completed([pool.submit(plots.draw, batch) for batch in batches]):
+                    bar.update(len(done.result()))
+    finally:
+        bar.close()
+
+
+def write_regression(summary: dict, path) -> Path:
+    """Write the metrics of a run as a pinned regression file (compared by tests/test_reproduce.py)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    record = {
+        "regenerate": f"quav-ftc reproduce --preset {summary['preset']}{' --quick' if summary['quick'] else ''} "
+        f"--no-figures --out /tmp/quav-regression --write-regression {path}",
+        "preset": summary["preset"],
+        "quick": summary["quick"],
+        "status": {key: info["status"] for key, info in summary["runs"].items()},
+        "metrics": summary["metrics"],
+        "discretisation": summary["discretisation"],
+    }
+    path.write_text(json.dumps(record, indent=1) + "\n")
+    return path
+
+
+def main(argv=None) -> int:
+    """``python -m quav_ftc.reproduce ...``: the same as ``quav-ftc reproduce ...``."""
+    from .cli import main as cli_main
+
+    return cli_main(["reproduce", *(argv or [])])
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    sys.exit(main(sys.argv[1:]))
