@@ -33,7 +33,8 @@ CONTROLLERS = ("adrc", "cc1", "cc2")
 QUICK_DURATION = 30.0
 #: Columns of the markdown table (all metrics are in metrics.json).
 TABLE_METRICS = (
-    "rmse", "max_abs_error", "rmse_disturbed", "rmse_post_fault", "recovery_time_s", "settling_time_s",
+    "rmse", "max_abs_error", "rmse_disturbed", "rmse_post_fault", "recovery_time_s", "recovery_time_relative_s",
+    "settling_time_s",
     "overshoot", "control_effort", "max_abs_control", "chattering_index", "eso_estimation_error",
 )
 TABLE_CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
@@ -198,7 +199,7 @@ def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str
         for controller in per_controller:
             info = runs[f"{case}/{controller}"]
             if info["status"] != "ok":
-                lines.append(f"- {controller}: **{info['status']}** at t = {info['end_time']:.3f} s: {info['message']}")
+                lines += [f"- {controller}: **{info['status']}** at t = {info['end_time']:.3f} s: {info['message']}", ""]
         lines += [
             "| channel | controller | " + " | ".join(TABLE_METRICS) + " |",
             "|---|---|" + "---|" * len(TABLE_METRICS),

@@ -12,7 +12,9 @@ Windows (all inclusive of their end samples):
   ``chattering_index``, ``eso_estimation_error``;
 - the *disturbance window* (the scenario's, 10-20 s in the paper): ``rmse_disturbed``;
 - the *post-fault window* ``[onset, end]``: ``rmse_post_fault``, ``max_abs_error_post_fault``,
-  ``recovery_time_s``;
+  ``recovery_time_s``, ``recovery_time_relative_s``;
+- the *pre-fault window* ``[onset - pre_fault_window, onset)`` (default 5 s): the level that
+  ``recovery_time_relative_s`` returns to;
 - the *initial transient* ``[0, transient_end)``: ``settling_time_s``, ``overshoot``.
 
 Definitions:
@@ -26,8 +28,14 @@ Definitions:
 ``recovery_time_s``
     time after the fault onset until |e| enters the band and stays inside it to the end of the run;
     0 if |e| never leaves the band after the onset; ``None`` if it is still outside at the end.
+``recovery_time_relative_s``
+    the same with the run's own pre-fault accuracy as the band: ``relative_band_factor`` (2) times
+    max |e| over the pre-fault window, but at least ``relative_band_floor`` (1e-3) times the fixed
+    band (so that a numerically exact pre-fault track does not make the band zero). It tells how
+    long the fault costs a controller relative to how well it tracked before, where the fixed band
+    only tells whether the fault pushed it out of an absolute tolerance.
 ``settling_time_s``
-    the same from t = 0 (how fast the initial offset is removed); ``None`` if not settled.
+    the same as ``recovery_time_s`` from t = 0 (how fast the initial offset is removed); ``None`` if not settled.
 ``overshoot``
     how far the error crosses zero to the side opposite its initial value during the initial
     transient, max(0, max(-sgn(e(0)) e)); ``None`` when |e(0)| is inside the band (no initial
@@ -63,6 +71,7 @@ METRIC_NAMES = (
     "rmse_post_fault",
     "max_abs_error_post_fault",
     "recovery_time_s",
+    "recovery_time_relative_s",
     "settling_time_s",
     "overshoot",
     "control_effort",
@@ -84,11 +93,20 @@ class MetricSettings:
         |e| band of X, Y, Z for recovery and settling [m].
     attitude_band_deg : float
         |e| band of theta, phi, psi for recovery and settling [deg].
+    pre_fault_window : float
+        Length [s] of the window before the onset whose max |e| sets the relative band.
+    relative_band_factor : float
+        Relative band = this times that max |e| ...
+    relative_band_floor : float
+        ... but at least this fraction of the fixed band.
     """
 
     transient_end: float = 5.0
     position_band_m: float = 0.05
     attitude_band_deg: float = 1.0
+    pre_fault_window: float = 5.0
+    relative_band_factor: float = 2.0
+    relative_band_floor: float = 1e-3
 
     def band(self, channel: str) -> float:
         """The band of ``channel`` in SI units (m or rad)."""
@@ -200,6 +218,7 @@ def channel_metrics(
         "rmse_post_fault": None,
         "max_abs_error_post_fault": None,
         "recovery_time_s": None,
+        "recovery_time_relative_s": None,
         "settling_time_s": time_to_stay_within(t, error, band, 0.0),
         "overshoot": overshoot(error[transient], band),
         "control_effort": rms(ue),
@@ -214,6 +233,10 @@ def channel_metrics(
         metrics["rmse_post_fault"] = rms(error[post])
         metrics["max_abs_error_post_fault"] = max_abs(error[post])
         metrics["recovery_time_s"] = time_to_stay_within(t, error, band, fault_onset)
+        before = (t >= fault_onset - settings.pre_fault_window) & (t < fault_onset)
+        if before.any():
+            relative = max(settings.relative_band_factor * max_abs(error[before]), settings.relative_band_floor * band)
+            metrics["recovery_time_relative_s"] = time_to_stay_within(t, error, relative, fault_onset)
     return metrics
 
 

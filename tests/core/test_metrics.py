@@ -162,3 +162,23 @@ def test_unknown_channel():
     t = np.arange(0, 1, DT)
     with pytest.raises(ValueError, match="unknown channel 'roll'"):
         channel_metrics(synthetic_result(t), "roll")
+
+
+def test_relative_recovery_returns_to_the_pre_fault_level():
+    # pre-fault |e| = 0.002 (inside the fixed 0.05 m band); the fault adds 0.04 exp(-(t - 25)/tau):
+    # fixed band never left (0), relative band 2 * 0.002 reached when 0.04 exp(-s/tau) = 0.002.
+    t = np.arange(0, 40 + DT / 2, DT)
+    onset, tau = 25.0, 0.3
+    base = 0.002 * np.cos(2 * math.pi * t)
+    e = base + np.where(t >= onset, 0.04 * np.exp(-(t - onset) / tau), 0.0)
+    m = channel_metrics(synthetic_result(t, errors={"Y": e}), "Y", fault_onset=onset)
+    assert m["recovery_time_s"] == 0.0
+    # |e| <= 0.004 needs 0.04 exp(-s/tau) <= 0.004 - base(s); base(s) = 0.002 cos(2 pi s) ~ tells
+    # the exact crossing: solve on a fine grid independently
+    s = np.arange(0, 5, 1e-6)
+    outside = np.abs(0.002 * np.cos(2 * math.pi * (onset + s)) + 0.04 * np.exp(-s / tau)) > 0.004
+    assert m["recovery_time_relative_s"] == pytest.approx(s[np.flatnonzero(outside)[-1]], abs=DT)
+    # a pre-fault error of exactly zero uses the floor: 1e-3 of 0.05 m
+    exact = np.where(t >= onset, 0.04 * np.exp(-(t - onset) / tau), 0.0)
+    m = channel_metrics(synthetic_result(t, errors={"Y": exact}), "Y", fault_onset=onset)
+    assert m["recovery_time_relative_s"] == pytest.approx(tau * math.log(0.04 / 5e-5), abs=DT)
