@@ -75,6 +75,17 @@ def _label(controller: str, result: SimulationResult) -> str:
     return label
 
 
+def _fit_y_to(axes, signals) -> None:
+    """Scale the y axis to ``signals`` (the finished runs), so that a diverged run cannot flatten them."""
+    finite = [x[np.isfinite(x)] for x in signals]
+    finite = [x for x in finite if x.size]
+    if not finite:
+        return
+    low, high = min(float(x.min()) for x in finite), max(float(x.max()) for x in finite)
+    margin = 0.05 * (high - low) if high > low else max(abs(high), 1e-9) * 0.05
+    axes.set_ylim(low - margin, high + margin)
+
+
 def plot_disturbance(scenario, channel: str, path: Path) -> Path:
     """One channel's external disturbance F over the scenario (paper Figures 3-6)."""
     t = np.linspace(0.0, scenario.duration, 20001)
@@ -88,11 +99,18 @@ def plot_trajectory(results: dict, fault_case: str, path: Path) -> Path:
     """3-D flight paths of every controller and the dashed reference (paper Figures 7 and 16)."""
     figure = Figure(figsize=(6.4, 5.6))
     axes = figure.add_subplot(projection="3d")
-    reference = next(iter(results.values())).reference
+    reference = max(results.values(), key=lambda r: r.t.size).reference
     axes.plot(reference[:, 0], reference[:, 1], reference[:, 2], "k--", linewidth=1.0, label="reference")
     for controller, result in results.items():
         axes.plot(result.state[:, 0], result.state[:, 1], result.state[:, 2], linewidth=0.9,
                   label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
+    finished = [r.state[:, :3] for r in results.values() if r.status == "ok"] + [reference[:, :3]]
+    points = np.vstack(finished)
+    low, high = points.min(axis=0), points.max(axis=0)
+    margin = 0.05 * np.maximum(high - low, 1e-6)
+    axes.set_xlim(low[0] - margin[0], high[0] + margin[0])
+    axes.set_ylim(low[1] - margin[1], high[1] + margin[1])
+    axes.set_zlim(low[2] - margin[2], high[2] + margin[2])
     axes.set_xlabel("X [m]")
     axes.set_ylabel("Y [m]")
     axes.set_zlabel("Z [m]")
@@ -114,22 +132,41 @@ def plot_response(results: dict, fault_case: str, channel: str, path: Path) -> P
                   **CONTROLLER_STYLES.get(controller, {}))
     longest = max(results.values(), key=lambda r: r.t.size)
     axes.plot(longest.t, scale * longest.reference[:, index], "k--", linewidth=1.0, label="reference")
+    _fit_y_to(axes, [scale * r.state[:, index] for r in results.values() if r.status == "ok"]
+              + [scale * longest.reference[:, index]])
     axes.legend(fontsize=8)
     return _save(figure, path)
 
 
-def plot_error(results: dict, fault_case: str, channel: str, path: Path) -> Path:
-    """One channel's tracking error y - y_d of every controller (Figures 12-15, 21-24)."""
+def plot_error(results: dict, fault_case: str, channel: str, path: Path, zoom_from: float = 5.0) -> Path:
+    """One channel's tracking error y - y_d of every controller (Figures 12-15, 21-24).
+
+    The upper panel shows the whole run, the lower one ``t >= zoom_from`` on its own scale (the
+    initial offset would otherwise hide the errors under disturbance and fault).
+    """
     scale, unit = _unit(channel)
-    figure, axes = _new_axes(
-        f"Tracking error of {_channel_label(channel)}, {CASE_TITLES.get(fault_case, fault_case)} and disturbance",
-        "t [s]", f"e_{channel} [{unit}]",
-    )
-    for controller, result in results.items():
-        axes.plot(result.t, scale * result.channel_error(channel), linewidth=0.9, label=_label(controller, result),
-                  **CONTROLLER_STYLES.get(controller, {}))
-    axes.axhline(0.0, color="k", linestyle="--", linewidth=0.8)
-    axes.legend(fontsize=8)
+    figure = Figure(figsize=(7.0, 5.6))
+    for row in range(2):
+        axes = figure.add_subplot(2, 1, row + 1)
+        shown = []
+        for controller, result in results.items():
+            keep = slice(None) if row == 0 else result.t >= zoom_from
+            error = scale * result.channel_error(channel)[keep]
+            axes.plot(result.t[keep], error, linewidth=0.9, label=_label(controller, result),
+                      **CONTROLLER_STYLES.get(controller, {}))
+            if result.status == "ok":
+                shown.append(error)
+        axes.axhline(0.0, color="k", linestyle="--", linewidth=0.8)
+        _fit_y_to(axes, shown)
+        axes.grid(True, alpha=0.3)
+        axes.set_ylabel(f"e_{channel} [{unit}]")
+        if row == 0:
+            axes.set_title(f"Tracking error of {_channel_label(channel)}, "
+                           f"{CASE_TITLES.get(fault_case, fault_case)} and disturbance", fontsize=10)
+            axes.legend(fontsize=8)
+        else:
+            axes.set_title(f"from t = {zoom_from:g} s", fontsize=9)
+            axes.set_xlabel("t [s]")
     return _save(figure, path)
 
 
@@ -142,6 +179,7 @@ def plot_controls(results: dict, fault_case: str, path: Path) -> Path:
         for controller, result in results.items():
             axes.plot(result.t, result.control[:, column], linewidth=0.6, label=_label(controller, result),
                       **CONTROLLER_STYLES.get(controller, {}))
+        _fit_y_to(axes, [r.control[:, column] for r in results.values() if r.status == "ok"])
         axes.set_ylabel(f"U_{channel}")
         axes.grid(True, alpha=0.3)
         if row == 0:
@@ -160,6 +198,8 @@ def plot_eso_error(results: dict, fault_case: str, path: Path) -> Path:
         for controller, result in results.items():
             axes.plot(result.t, result.eso[:, index, 2] - result.total_disturbance[:, index], linewidth=0.6,
                       label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
+        _fit_y_to(axes, [r.eso[:, index, 2] - r.total_disturbance[:, index] for r in results.values()
+                         if r.status == "ok"])
         axes.set_ylabel(f"Z3 error {channel}")
         axes.grid(True, alpha=0.3)
         if row == 0:
