@@ -10,9 +10,10 @@ Windows (all inclusive of their end samples):
   leaves out the initial transient from the paper's initial offsets, X 0 vs 0.5 m and psi 59 vs
   60 deg): ``rmse``, ``iae``, ``max_abs_error``, ``control_effort``, ``max_abs_control``,
   ``chattering_index``, ``eso_estimation_error``;
-- the *disturbance window* (the scenario's, 10-20 s in the paper): ``rmse_disturbed``;
+- the *disturbance window* (the scenario's, 10-20 s in the paper): ``rmse_disturbed``,
+  ``max_abs_error_disturbed``;
 - the *post-fault window* ``[onset, end]``: ``rmse_post_fault``, ``max_abs_error_post_fault``,
-  ``recovery_time_s``, ``recovery_time_relative_s``;
+  ``recovery_time_s``, ``recovery_time_relative_s``, ``chattering_index_post_fault``;
 - the *pre-fault window* ``[onset - pre_fault_window, onset)`` (default 5 s): the level that
   ``recovery_time_relative_s`` returns to;
 - the *initial transient* ``[0, transient_end)``: ``settling_time_s``, ``overshoot``.
@@ -46,6 +47,8 @@ Definitions:
     max |U| of the channel.
 ``chattering_index``
     total variation of the applied control per second: sum |U[k+1] - U[k]| / window length.
+``chattering_index_post_fault``
+    the same over the post-fault window (the paper's chattering claim is about the faulty phase).
 ``eso_estimation_error``
     RMS of Z3 - (true total disturbance) per channel.
 
@@ -68,6 +71,7 @@ METRIC_NAMES = (
     "iae",
     "max_abs_error",
     "rmse_disturbed",
+    "max_abs_error_disturbed",
     "rmse_post_fault",
     "max_abs_error_post_fault",
     "recovery_time_s",
@@ -77,6 +81,7 @@ METRIC_NAMES = (
     "control_effort",
     "max_abs_control",
     "chattering_index",
+    "chattering_index_post_fault",
     "eso_estimation_error",
 )
 
@@ -215,6 +220,7 @@ def channel_metrics(
         "iae": integral_abs(te, ee),
         "max_abs_error": max_abs(ee),
         "rmse_disturbed": None,
+        "max_abs_error_disturbed": None,
         "rmse_post_fault": None,
         "max_abs_error_post_fault": None,
         "recovery_time_s": None,
@@ -224,15 +230,19 @@ def channel_metrics(
         "control_effort": rms(ue),
         "max_abs_control": max_abs(ue),
         "chattering_index": total_variation_rate(te, ue),
+        "chattering_index_post_fault": None,
         "eso_estimation_error": rms(result.eso[evaluation, index, 2] - result.total_disturbance[evaluation, index]),
     }
     if disturbance_window is not None:
-        metrics["rmse_disturbed"] = rms(error[window_mask(t, *disturbance_window)])
+        disturbed = window_mask(t, *disturbance_window)
+        metrics["rmse_disturbed"] = rms(error[disturbed])
+        metrics["max_abs_error_disturbed"] = max_abs(error[disturbed])
     if math.isfinite(fault_onset) and fault_onset <= t[-1]:
         post = window_mask(t, fault_onset)
         metrics["rmse_post_fault"] = rms(error[post])
         metrics["max_abs_error_post_fault"] = max_abs(error[post])
         metrics["recovery_time_s"] = time_to_stay_within(t, error, band, fault_onset)
+        metrics["chattering_index_post_fault"] = total_variation_rate(t[post], control[post])
         before = (t >= fault_onset - settings.pre_fault_window) & (t < fault_onset)
         if before.any():
             relative = max(settings.relative_band_factor * max_abs(error[before]), settings.relative_band_floor * band)

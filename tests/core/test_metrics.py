@@ -115,9 +115,11 @@ def test_channel_metrics_on_a_synthetic_run():
     assert m["settling_time_s"] == pytest.approx(onset + tau * math.log(0.2 / 0.05), abs=DT)
     assert m["overshoot"] == 0.0
     assert m["rmse_disturbed"] == 0.0
+    assert m["max_abs_error_disturbed"] == 0.0
     assert m["control_effort"] == pytest.approx(math.sqrt((10 * 9 + 35 * 1) / 45), rel=1e-3)
     assert m["max_abs_control"] == 3.0
     assert m["chattering_index"] == pytest.approx(4.0 / 45.0, rel=1e-9)  # two jumps of 2
+    assert m["chattering_index_post_fault"] == 0.0  # u_x is constant after 20 s
     assert m["eso_estimation_error"] == pytest.approx(0.02)
 
 
@@ -148,6 +150,7 @@ def test_run_metrics_takes_windows_from_the_scenario():
     z_error = np.where((t >= 10) & (t <= 20), 0.1, 0.0) + np.where(t >= 25, 0.3, 0.0)
     metrics = run_metrics(synthetic_result(t, errors={"Z": z_error}), scenario)
     assert metrics["Z"]["rmse_disturbed"] == pytest.approx(0.1)
+    assert metrics["Z"]["max_abs_error_disturbed"] == pytest.approx(0.1)
     assert metrics["Z"]["rmse_post_fault"] == pytest.approx(0.3)
     assert metrics["Z"]["recovery_time_s"] is None  # 0.3 m until the end
 
@@ -182,3 +185,16 @@ def test_relative_recovery_returns_to_the_pre_fault_level():
     exact = np.where(t >= onset, 0.04 * np.exp(-(t - onset) / tau), 0.0)
     m = channel_metrics(synthetic_result(t, errors={"Y": exact}), "Y", fault_onset=onset)
     assert m["recovery_time_relative_s"] == pytest.approx(tau * math.log(0.04 / 5e-5), abs=DT)
+
+
+def test_chattering_after_the_fault_only():
+    # U_psi = 0 before the onset, a +-0.5 period-2 oscillation after it: TV per second = 1.0 / DT after,
+    # and over the whole evaluation window [5, 30] the same total spread over 25 s.
+    t = np.arange(0, 30 + DT / 2, DT)
+    onset = 25.0
+    k = np.arange(t.size)
+    u = np.where(t >= onset, 0.5 * (-1.0) ** k, 0.0)
+    m = channel_metrics(synthetic_result(t, controls={"psi": u}), "psi", fault_onset=onset)
+    assert m["chattering_index_post_fault"] == pytest.approx(1.0 / DT, rel=1e-9)
+    steps_after = np.count_nonzero(t >= onset)  # jumps of 1.0 between consecutive post-fault samples, plus the entry 0.5
+    assert m["chattering_index"] == pytest.approx(((steps_after - 1) * 1.0 + 0.5) / 25.0, rel=1e-9)
