@@ -70,7 +70,7 @@ from pathlib import Path
 
 from .variables import TYPE_ORDER, Boolean, Integer, Real, String, Variable, is_identifier
 
-_LOG_LEVELS = {"info": 0, "warning": 1, "error": 3}
+_LOG_LEVELS = {"info": 0, "warning": 1}
 
 
 class Slave:
@@ -175,8 +175,8 @@ class Slave:
     def log(self, message: str, level: str = "info") -> None:
         """Send ``message`` to the host's logger after the current FMI call.
 
-        ``level`` is "info" (shown when the host enables debug logging), "warning" or "error"
-        (always shown; "error" does not by itself fail the call - raise an exception for that).
+        ``level`` is "info" (shown when the host enables debug logging) or "warning" (always
+        shown; the FMI call then returns fmi2Warning). To fail a call, raise an exception.
         """
         if level not in _LOG_LEVELS:
             raise ValueError(f"log level must be one of {sorted(_LOG_LEVELS)}, not {level!r}")

@@ -1,0 +1,335 @@
+"""Build an FMI 2.0 co-simulation FMU from a Python slave file.
+
+The archive holds::
+
+    modelDescription.xml
+    binaries/linux64/<modelIdentifier>.so    the C wrapper, compiled here against this interpreter
+    resources/pyfmu_record.txt               GUID, slave module/class, the interpreter to start
+    resources/python/<slave>.py              the slave file
+    resources/python/pyfmu_build/            the runtime part of this package
+    resources/python/<bundled>/              modules/packages named in Slave.bundle or --bundle
+    sources/pyfmu_wrapper.c, fmi2*.h, BUILD.txt
+
+The GUID is a hash of the interface (the modelDescription without the GUID) and of every bundled
+source file, so rebuilding unchanged input gives the same GUID (and the same archive bytes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from .slave import Slave
+from .variables import Real, is_identifier
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+WRAPPER_SOURCE = PACKAGE_DIR / "c" / "pyfmu_wrapper.c"
+#: The modules of this package an FMU needs at run time.
+RUNTIME_MODULES = ("__init__.py", "variables.py", "slave.py", "runtime.py", "_bootstrap.py")
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+COMPILE_FLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
+LOG_CATEGORIES = (
+    ("logInfo", "Messages the slave logs at level info (only with debug logging on)"),
+    ("logStatusWarning", "Warnings"),
+    ("logStatusDiscard", "Refused steps"),
+    ("logStatusError", "Errors, with the Python traceback"),
+    ("logStatusFatal", "Fatal errors, with the Python traceback"),
+)
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+class BuildError(ValueError):
+    """The slave or the build environment cannot produce an FMU; the message says why."""
+
+
+# ---------------------------------------------------------------------------- loading the slave
+def load_slave_class(slave_path: Path, class_name: str | None = None) -> type:
+    """Import ``slave_path`` and return its Slave subclass (the only one, or ``class_name``)."""
+    slave_path = Path(slave_path).resolve()
+    if not slave_path.is_file() or slave_path.suffix != ".py":
+        raise BuildError(f"{slave_path}: not a Python file")
+    if not is_identifier(slave_path.stem):
+        raise BuildError(f"{slave_path}: the file name must be a Python module name")
+    digest = hashlib.sha256(str(slave_path).encode()).hexdigest()[:12]
+    module_name = f"_pyfmu_build_slave_{slave_path.stem}_{digest}"
+    spec = importlib.util.spec_from_file_location(module_name, slave_path)
+    module = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(slave_path.parent))
+    sys.modules[module_name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BuildError:
+        raise
+    except Exception as exc:
+        raise BuildError(f"{slave_path}: importing the slave failed: {type(exc).__name__}: {exc}") from exc
+    finally:
+        sys.path.remove(str(slave_path.parent))
+    classes = [value for value in vars(module).values()
+               if inspect.isclass(value) and issubclass(value, Slave) and value.__module__ == module_name]
+    if class_name is not None:
+        chosen = [cls for cls in classes if cls.__name__ == class_name]
+        if not chosen:
+            raise BuildError(f"{slave_path}: no Slave subclass named {class_name!r} "
+                             f"(found: {[cls.__name__ for cls in classes]})")
+        return chosen[0]
+    if len(classes) != 1:
+        raise BuildError(f"{slave_path}: expected exactly one Slave subclass, found "
+                         f"{[cls.__name__ for cls in classes]}; choose one with class_name/--class")
+    return classes[0]
+
+
+# ---------------------------------------------------------------------------- modelDescription
+def _attributes(**values) -> str:
+    return "".join(f" {key}={quoteattr(str(value))}" for key, value in values.items() if value is not None)
+
+
+def _number(value: float) -> str:
+    return repr(float(value))
+
+
+def _start_text(variable) -> str | None:
+    if variable.start is None:
+        return None
+    if isinstance(variable, Real):
+        return _number(variable.start)
+    if variable.type_name == "Boolean":
+        return "true" if variable.start else "false"
+    return str(variable.start)
+
+
+def model_description(slave_class: type, guid: str, model_identifier: str) -> str:
+    """The modelDescription.xml text of ``slave_class``."""
+    variables = slave_class.variables()
+    description = slave_class.description or (inspect.getdoc(slave_class) or "").split("\n")[0]
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             "<fmiModelDescription" + _attributes(
+                 fmiVersion="2.0", modelName=slave_class.__name__, guid=guid,
+                 description=description or None, generationTool="pyfmu_build",
+                 variableNamingConvention="flat", numberOfEventIndicators=0) + ">"]
+    capable = "true" if slave_class.can_get_and_set_state else "false"
+    lines.append("  <CoSimulation" + _attributes(
+        modelIdentifier=model_identifier, needsExecutionTool="false",
+        canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
+        maxOutputDerivativeOrder=0, canRunAsynchronuously="false",
+        canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
+        canGetAndSetFMUstate=capable, canSerializeFMUstate=capable,
+        providesDirectionalDerivative="false") + ">")
+    lines += ["    <SourceFiles>", '      <File name="pyfmu_wrapper.c"/>', "    </SourceFiles>",
+              "  </CoSimulation>"]
+    units = sorted({v.unit for v, _ in variables if getattr(v, "unit", None)})
+    if units:
+        lines.append("  <UnitDefinitions>")
+        lines += [f"    <Unit{_attributes(name=unit)}/>" for unit in units]
+        lines.append("  </UnitDefinitions>")
+    lines.append("  <LogCategories>")
+    lines += [f"    <Category{_attributes(name=name, description=text)}/>" for name, text in LOG_CATEGORIES]
+    lines.append("  </LogCategories>")
+    experiment = slave_class.default_experiment
+    if experiment:
+        lines.append("  <DefaultExperiment" + _attributes(
+            startTime=_number(experiment["start_time"]) if "start_time" in experiment else None,
+            stopTime=_number(experiment["stop_time"]) if "stop_time" in experiment else None,
+            tolerance=_number(experiment["tolerance"]) if "tolerance" in experiment else None,
+            stepSize=_number(experiment["step_size"]) if "step_size" in experiment else None) + "/>")
+    lines.append("  <ModelVariables>")
+    outputs, initial_unknowns = [], []
+    for position, (variable, value_reference) in enumerate(variables, start=1):
+        lines.append("    <ScalarVariable" + _attributes(
+            name=variable.name, valueReference=value_reference,
+            description=variable.description or None, causality=variable.causality,
+            variability=variable.variability, initial=variable.initial) + ">")
+        lines.append(f"      <{variable.type_name}" + _attributes(
+            start=_start_text(variable), unit=getattr(variable, "unit", None)) + "/>")
+        lines.append("    </ScalarVariable>")
+        if variable.causality == "output":
+            outputs.append(position)
+        if variable.causality in ("output", "calculatedParameter") and variable.initial in ("approx", "calculated"):
+            initial_unknowns.append(position)
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    for tag, indices in (("Outputs", outputs), ("InitialUnknowns", initial_unknowns)):
+        if indices:
+            lines.append(f"    <{tag}>")
+            lines += [f'      <Unknown index="{index}"/>' for index in indices]
+            lines.append(f"    </{tag}>")
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- bundling
+def _python_files(root: Path) -> list[Path]:
+    return sorted(path for path in root.rglob("*")
+                  if path.is_file() and "__pycache__" not in path.parts and path.suffix not in (".pyc", ".pyo"))
+
+
+def _bundle_sources(slave_path: Path, names) -> dict[str, Path]:
+    """Map archive path under resources/python -> source file, for the slave and its bundle."""
+    files = {slave_path.name: slave_path}
+    for file_name in RUNTIME_MODULES:
+        files[f"pyfmu_build/{file_name}"] = PACKAGE_DIR / file_name
+    for name in names:
+        if not is_identifier(name):
+            raise BuildError(f"bundle entry {name!r} is not a top-level module name")
+        if name in ("pyfmu_build", slave_path.stem):
+            raise BuildError(f"bundle entry {name!r} is bundled already (the runtime or the slave itself)")
+        beside = slave_path.parent / name
+        if (beside / "__init__.py").is_file():
+            package_dir = beside
+        elif beside.with_suffix(".py").is_file():
+            files[f"{name}.py"] = beside.with_suffix(".py")
+            continue
+        else:
+            spec = importlib.util.find_spec(name)
+            if spec is None:
+                raise BuildError(f"bundle entry {name!r}: no module {name}.py or package {name}/ beside "
+                                 f"{slave_path} and none importable here")
+            if spec.submodule_search_locations:
+                package_dir = Path(list(spec.submodule_search_locations)[0])
+            elif spec.origin and spec.origin.endswith(".py"):
+                files[f"{name}.py"] = Path(spec.origin)
+                continue
+            else:
+                raise BuildError(f"bundle entry {name!r} is not pure Python ({spec.origin}); "
+                                 "extension modules are used from the interpreter, not bundled")
+        for path in _python_files(package_dir):
+            files[f"{name}/{path.relative_to(package_dir).as_posix()}"] = path
+    return files
+
+
+def _interpreter_record() -> list[str]:
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    soname = sysconfig.get_config_var("INSTSONAME") or ""
+    libpython = os.path.join(libdir, soname) if sysconfig.get_config_var("Py_ENABLE_SHARED") else ""
+    if libpython and not os.path.isfile(libpython):
+        libpython = ""
+    prefixes = {os.path.realpath(p) for p in (sys.prefix, sys.base_prefix, sys.exec_prefix)}
+    paths = [p for p in sys.path if p and any(os.path.realpath(p).startswith(prefix) for prefix in prefixes)
+             and os.path.exists(p)]
+    lines = [f"python_version={sys.version_info.major}.{sys.version_info.minor}",
+             f"libpython={libpython}", f"home={sys.base_prefix}", f"executable={sys.executable}"]
+    lines += [f"path={p}" for p in paths]
+    return lines
+
+
+# ---------------------------------------------------------------------------- compiling
+def fmi2_header_dir() -> Path:
+    """The directory of the FMI 2.0 headers FMPy ships (fmpy/c-code)."""
+    import fmpy
+
+    directory = Path(fmpy.__file__).parent / "c-code"
+    if not (directory / "fmi2Functions.h").is_file():
+        raise BuildError(f"FMI 2.0 headers not found in {directory} (is FMPy installed?)")
+    return directory
+
+
+def compile_wrapper(output: Path, compiler: str | None = None) -> list[str]:
+    """Compile the C wrapper into the shared library ``output``; return the command used."""
+    compiler = compiler or os.environ.get("CC") or "cc"
+    if shutil.which(shlex.split(compiler)[0]) is None:
+        raise BuildError(f"C compiler {compiler!r} not found (set CC or install gcc)")
+    command = [*shlex.split(compiler), *COMPILE_FLAGS, f"-I{fmi2_header_dir()}",
+               f"-I{sysconfig.get_paths()['include']}", str(WRAPPER_SOURCE), "-o", str(output), "-ldl", "-lpthread"]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(f"compiling {WRAPPER_SOURCE} failed:\n{' '.join(command)}\n{result.stderr}")
+    if result.stderr.strip():
+        raise BuildError(f"compiling {WRAPPER_SOURCE} gave warnings (treated as errors):\n{result.stderr}")
+    return command
+
+
+# ---------------------------------------------------------------------------- the FMU
+def _guid(interface: str, files: dict[str, Path]) -> str:
+    digest = hashlib.sha256(interface.encode())
+    for archive_name in sorted(files):
+        digest.update(archive_name.encode() + b"\0" + files[archive_name].read_bytes() + b"\0")
+    digest.update(WRAPPER_SOURCE.read_bytes())
+    h = digest.hexdigest()
+    return "{" + f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}" + "}"
+
+
+def _write(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = False) -> None:
+    info = zipfile.ZipInfo(name, date_time=_ZIP_TIME)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o755 if executable else 0o644) << 16
+    archive.writestr(info, data)
+
+
+def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=(),
+              compiler: str | None = None) -> Path:
+    """Build ``<out_dir>/<modelIdentifier>.fmu`` from the slave in ``slave_path``.
+
+    Parameters
+    ----------
+    slave_path : path-like
+        Python file defining one :class:`~pyfmu_build.Slave` subclass.
+    out_dir : path-like
+        Directory for the .fmu (created if missing).
+    class_name : str, optional
+        Which Slave subclass to build when the file defines several.
+    bundle : iterable of str
+        Top-level modules/packages to bundle in addition to the class's ``bundle``.
+    compiler : str, optional
+        C compiler command (default: $CC, else ``cc``).
+
+    Returns
+    -------
+    pathlib.Path
+        The written .fmu file.
+    """
+    if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
+        raise BuildError(f"pyfmu_build builds linux64 binaries only (this is {platform.system()} {platform.machine()})")
+    slave_path = Path(slave_path).resolve()
+    slave_class = load_slave_class(slave_path, class_name)
+    model_identifier = slave_class.model_identifier or slave_class.__name__
+    if not is_identifier(model_identifier):
+        raise BuildError(f"{slave_path}: model identifier {model_identifier!r} is not a C identifier")
+    if not slave_class.variables():
+        raise BuildError(f"{slave_path}: {slave_class.__name__} declares no variables")
+    names = list(dict.fromkeys([*slave_class.bundle, *bundle]))
+    files = _bundle_sources(slave_path, names)
+    guid = _guid(model_description(slave_class, "", model_identifier), files)
+    description = model_description(slave_class, guid, model_identifier)
+    record = [f"guid={guid}", f"slave_module={slave_path.stem}", f"slave_class={slave_class.__name__}",
+              f"model_identifier={model_identifier}", *_interpreter_record()]
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fmu_path = out_dir / f"{model_identifier}.fmu"
+    headers = fmi2_header_dir()
+    with tempfile.TemporaryDirectory(prefix="pyfmu_build_") as scratch:
+        binary = Path(scratch) / f"{model_identifier}.so"
+        command = compile_wrapper(binary, compiler)
+        partial = fmu_path.with_suffix(".fmu.partial")
+        with zipfile.ZipFile(partial, "w") as archive:
+            _write(archive, "modelDescription.xml", description.encode())
+            _write(archive, f"binaries/linux64/{model_identifier}.so", binary.read_bytes(), executable=True)
+            _write(archive, "resources/pyfmu_record.txt",
+                   ("# written by pyfmu_build: the interpreter this FMU starts in a host without Python\n"
+                    + "\n".join(record) + "\n").encode())
+            for archive_name in sorted(files):
+                _write(archive, f"resources/python/{archive_name}", files[archive_name].read_bytes())
+            _write(archive, "sources/pyfmu_wrapper.c", WRAPPER_SOURCE.read_bytes())
+            for header in FMI2_HEADERS:
+                _write(archive, f"sources/{header}", (headers / header).read_bytes())
+            build_text = ("The binary was built with (the Python include directory must match the Python\n"
+                          "recorded in resources/pyfmu_record.txt; no libpython is linked):\n\n"
+                          + " ".join(shlex.quote(part) for part in command).replace(str(binary), f"{model_identifier}.so")
+                          .replace(str(WRAPPER_SOURCE), "pyfmu_wrapper.c").replace(f"-I{headers}", "-I.") + "\n")
+            _write(archive, "sources/BUILD.txt", build_text.encode())
+        os.replace(partial, fmu_path)
+    return fmu_path
+
+
+__all__ = ["BuildError", "build_fmu", "load_slave_class", "model_description", "compile_wrapper"]

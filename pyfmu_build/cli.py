@@ -1,0 +1,34 @@
+"""``pyfmu-build SLAVE.py [--out DIR]``: build an FMI 2.0 co-simulation FMU from a Python slave."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .builder import BuildError, build_fmu
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pyfmu-build", description=__doc__.splitlines()[0].split(": ", 1)[1])
+    parser.add_argument("slave", help="Python file defining one pyfmu_build.Slave subclass")
+    parser.add_argument("--out", default=".", help="directory for the .fmu (default: current directory)")
+    parser.add_argument("--class", dest="class_name", help="Slave subclass to build when the file has several")
+    parser.add_argument("--bundle", action="append", default=[], metavar="MODULE",
+                        help="top-level module or package to bundle into resources/ (repeatable; adds to "
+                             "the class's `bundle`)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        path = build_fmu(args.slave, args.out, class_name=args.class_name, bundle=args.bundle)
+    except BuildError as exc:
+        print(f"pyfmu-build: error: {exc}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
