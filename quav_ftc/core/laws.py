@@ -97,16 +97,20 @@ def implicit_fixed_time_feedback(
         else:
             break
         slope = 1.0 + dt * (dt * sa + sb)
-        step = gv / slope
-        candidate = v - step
-        if not lo < candidate < hi:
+        if slope == math.inf:
+            # v or xi1 + dt v is exactly 0, where the slope is infinite: no Newton information.
             candidate = 0.5 * (lo + hi)
-        if candidate == v or hi - lo <= 4e-16 * (abs(lo) + abs(hi)) + 1e-300:
+        else:
+            step = gv / slope
+            if abs(step) <= 1e-15 * abs(v):
+                break
+            candidate = v - step
+            if not lo < candidate < hi:
+                candidate = 0.5 * (lo + hi)
+        if hi - lo <= 4e-16 * (abs(lo) + abs(hi)) + 1e-300:
             v = candidate
             break
         v = candidate
-        if abs(step) <= 1e-15 * abs(v) + 1e-300:
-            break
     return (v - xi2) / dt, iterations
 
 

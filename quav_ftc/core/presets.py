@@ -1,0 +1,204 @@
+"""Presets: every modelling and discretisation choice of a run, bundled and named.
+
+A :class:`Preset` is frozen; derive variants with :func:`dataclasses.replace` (or
+:func:`with_gains` for per-channel gains). :func:`get_preset` returns the named ones
+(:data:`PRESET_NAMES`); docs/core.md explains each choice and the measurements behind it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from .params import (
+    CHANNELS,
+    ADRCLawGains,
+    FixedTimeESOGains,
+    FixedTimeFeedbackGains,
+    LinearESOGains,
+    PlantParameters,
+)
+
+#: How the ESO's Z3 and B0 enter the applied input (eq. 15 contains neither).
+#: ``input_gain``: B0 is the observer's estimate of the channel's input gain, the standard ADRC
+#: closure ``u = (U0 + r'' - Z3) / B0`` and the ESO is fed ``u`` (its ``B0 u`` term models the
+#: input's effect; Z3 absorbs the rest, ``(rho - B0) u``).
+#: ``law_gain``: B0 is the gain from eq. (15)'s output U to the channel's acceleration, so the
+#: applied input is ``u = B0 U0 + r'' - Z3`` (cc2) and the ESO is fed ``U = u / B0`` (its
+#: ``B0 U`` is then exactly the applied input); an ADRC law already yields an acceleration
+#: ``a0``, so cc1 applies ``u = a0 - Z3`` and feeds ``u / B0``.
+CLOSURES = ("input_gain", "law_gain")
+#: Sources of the attitude references' derivatives (theta_d, phi_d come from the AISC).
+ATTITUDE_REFERENCE_MODES = ("tracking_differentiator", "zero")
+#: What the position ESOs are fed as their input: the commanded virtual control, or the one the
+#: thrust actually realises through the measured attitude (rigid_body coupling).
+POSITION_ESO_INPUTS = ("commanded", "realised")
+#: The ADRC law's rate reference: Han's TD output v2 (``td``) or 0 as printed in eq. (10) (``none``).
+ADRC_RATE_REFERENCES = ("td", "none")
+
+
+def _six(value):
+    return (value,) * len(CHANNELS)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Everything a run needs besides the scenario.
+
+    Attributes
+    ----------
+    name, description : str
+        Identification; the description says what the preset is for.
+    plant : PlantParameters
+        Rigid-body parameters (Table 1).
+    coupling : {"paper", "rigid_body"}
+        Translation coupling of :class:`~quav_ftc.core.plant.Plant`.
+    sample_time : float
+        Controller sample time [s] (the paper: 1 ms). A scenario's own sample time wins.
+    plant_substeps : int
+        Classical RK4 steps of the plant per sample (inputs zero-order held).
+    eso : tuple of 6 FixedTimeESOGains
+        Fixed-time ESO (eq. 11) per channel, used by cc1 and cc2.
+    eso_substeps : int
+        Forward-Euler sub-steps of every ESO per sample.
+    feedback : tuple of 6 FixedTimeFeedbackGains
+        Eq. (15) per channel, used by cc2.
+    feedback_discretisation : {"implicit", "explicit"}
+        ``explicit`` samples eq. (15) at the start of the interval (as printed);
+        ``implicit`` holds the value that makes the sampled error dynamics backward Euler
+        (:func:`~quav_ftc.core.laws.implicit_fixed_time_feedback`).
+    closure : {"input_gain", "law_gain"}
+        How Z3 and B0 enter the applied input for cc1 and cc2 (:data:`CLOSURES`).
+    linear_eso : tuple of 6 LinearESOGains
+        Linear ESO (eq. 10) per channel, used by adrc (its b0 is the closure's divisor).
+    adrc_law : tuple of 6 ADRCLawGains
+        ADRC law and tracking differentiator per channel, used by adrc and cc1.
+    adrc_rate_reference : {"td", "none"}
+        The ADRC law's rate reference (:data:`ADRC_RATE_REFERENCES`).
+    attitude_reference : {"tracking_differentiator", "zero"}
+        cc2's theta_d, phi_d derivatives: a Han TD on the AISC output (its v1, v2, fhan are the
+        reference and its derivatives) or the raw AISC output with zero derivatives.
+    attitude_td_R, attitude_td_h0 : float
+        Speed and filter factor of that TD.
+    position_eso_input : {"commanded", "realised"}
+        :data:`POSITION_ESO_INPUTS`.
+    min_vertical_accel : float
+        Lower bound [m/s^2] on U_Z fed to the AISC (the thrust can only push upwards).
+    max_tilt : float
+        Bound [rad] on |theta_d| and |phi_d|.
+    """
+
+    name: str = "custom"
+    description: str = ""
+    plant: PlantParameters = field(default_factory=PlantParameters)
+    coupling: str = "paper"
+    sample_time: float = 1e-3
+    plant_substeps: int = 1
+    eso: tuple = _six(FixedTimeESOGains())
+    eso_substeps: int = 1
+    feedback: tuple = _six(FixedTimeFeedbackGains())
+    feedback_discretisation: str = "implicit"
+    closure: str = "input_gain"
+    linear_eso: tuple = _six(LinearESOGains())
+    adrc_law: tuple = _six(ADRCLawGains())
+    adrc_rate_reference: str = "td"
+    attitude_reference: str = "tracking_differentiator"
+    attitude_td_R: float = 200.0
+    attitude_td_h0: float = 0.005
+    position_eso_input: str = "commanded"
+    min_vertical_accel: float = 0.98
+    max_tilt: float = math.radians(60.0)
+
+    def __post_init__(self) -> None:
+        choices = {
+            "coupling": ("paper", "rigid_body"),
+            "feedback_discretisation": ("explicit", "implicit"),
+            "closure": CLOSURES,
+            "adrc_rate_reference": ADRC_RATE_REFERENCES,
+            "attitude_reference": ATTITUDE_REFERENCE_MODES,
+            "position_eso_input": POSITION_ESO_INPUTS,
+        }
+        for name, options in choices.items():
+            if getattr(self, name) not in options:
+                raise ValueError(f"preset {self.name!r}: {name} must be one of {options}, got {getattr(self, name)!r}")
+        for name in ("eso", "feedback", "linear_eso", "adrc_law"):
+            if len(getattr(self, name)) != len(CHANNELS):
+                raise ValueError(f"preset {self.name!r}: {name} needs one entry per channel {CHANNELS}")
+        if not (math.isfinite(self.sample_time) and self.sample_time > 0):
+            raise ValueError(f"preset {self.name!r}: sample_time must be > 0, got {self.sample_time!r}")
+        for name in ("plant_substeps", "eso_substeps"):
+            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
+                raise ValueError(f"preset {self.name!r}: {name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if not 0.0 < self.max_tilt < math.pi / 2:
+            raise ValueError(f"preset {self.name!r}: max_tilt must be in (0, pi/2), got {self.max_tilt!r}")
+
+
+def with_gains(preset: Preset, kind: str, channels, **changes) -> Preset:
+    """A copy of ``preset`` with fields of the ``kind`` gains (``eso``, ``feedback``, ``linear_eso``,
+    ``adrc_law``) replaced on the named ``channels`` (e.g. ``("X", "Y", "Z")``)."""
+    gains = list(getattr(preset, kind))
+    for channel in channels:
+        i = CHANNELS.index(channel)
+        gains[i] = dataclasses.replace(gains[i], **changes)
+    return dataclasses.replace(preset, **{kind: tuple(gains)})
+
+
+def _paper() -> Preset:
+    return Preset(
+        name="paper",
+        description="eq. (5) coupling, Table 1 gains, B0 = 0.09 read as the law-to-acceleration gain, implicit eq. (15), 1 ms",
+        closure="law_gain",
+    )
+
+
+def _rigid_body() -> Preset:
+    # Time-scale separation (docs/core.md): attitude loops keep Table 1's fixed-time ESO and a
+    # fast eq. (15); the position loops run about 5x slower (ESO bandwidth 4 rad/s, feedback
+    # scaled down), so the attitude loops look instantaneous to them.
+    return Preset(
+        name="rigid_body",
+        description="thrust-vector coupling, time-scale separated tuning (slow position loops), 1 ms",
+        coupling="rigid_body",
+        closure="law_gain",
+        position_eso_input="realised",
+    )
+
+
+def _paper_variants() -> dict:
+    """The paper preset and the literal readings it is compared with (docs/core.md)."""
+    paper = _paper()
+
+    def variant(name, description, unit_b0=False, **changes):
+        preset = dataclasses.replace(paper, name=name, description=description, **changes)
+        return with_gains(preset, "eso", CHANNELS, B0=1.0) if unit_b0 else preset
+
+    variants = [
+        variant("paper_explicit", "paper with eq. (15) sampled explicitly, as printed", feedback_discretisation="explicit"),
+        variant("paper_input_gain", "standard closure u = (U0 + r'' - Z3)/B0 with B0 = 0.09, implicit eq. (15)",
+                closure="input_gain"),
+        variant("paper_input_gain_explicit", "the literal reading: standard closure, B0 = 0.09, explicit eq. (15)",
+                closure="input_gain", feedback_discretisation="explicit"),
+        variant("paper_unit_b0", "standard closure with B0 = 1 (the plant's input gain), implicit eq. (15)",
+                unit_b0=True, closure="input_gain"),
+        variant("paper_unit_b0_explicit", "standard closure, B0 = 1, explicit eq. (15) (the notes' chattering case)",
+                unit_b0=True, closure="input_gain", feedback_discretisation="explicit"),
+    ]
+    return {"paper": paper, **{v.name: v for v in variants}}
+
+
+def _all_presets() -> dict:
+    presets = _paper_variants()
+    presets["rigid_body"] = _rigid_body()
+    return presets
+
+
+PRESET_NAMES = tuple(_all_presets())
+
+
+def get_preset(name: str) -> Preset:
+    """The named preset (:data:`PRESET_NAMES`)."""
+    presets = _all_presets()
+    if name not in presets:
+        raise ValueError(f"unknown preset {name!r}; choose one of {tuple(presets)}")
+    return presets[name]

@@ -1,0 +1,238 @@
+"""The reference simulator: the sampled-data closed loop, and a solve_ivp replay as ground truth.
+
+:func:`simulate` runs controller and plant on the sample grid ``t_k = k dt``, k = 0 .. N-1
+(N = round(duration/dt) + 1, so the last sample is at ``duration``):
+
+1. the controller reads the state ``x_k`` (perfect measurement) and the reference ``r(t_k)``;
+2. its output ``u_k`` and the scenario's ``rho(t_k)``, ``F(t_k)`` are zero-order held over
+   ``[t_k, t_k+1)``: the effectiveness and the disturbance are sampled too, exactly as an FMU
+   co-simulation with a 1 ms communication step sees them;
+3. the plant advances with ``Preset.plant_substeps`` classical RK4 steps.
+
+Row k of the result holds ``x_k``, ``u_k``, the estimates the controller used at ``t_k`` and the
+true total disturbance at ``t_k`` (:func:`~quav_ftc.core.plant.total_disturbance` with ``u_k``).
+
+The sample time is the scenario's ``sample_time`` when it has one, else the preset's.
+A non-finite or absurd state (:data:`DIVERGENCE_LIMITS`) or a failure inside the controller ends
+the run with ``status = "diverged"``, a reason in ``message`` and arrays that stop at the last good
+sample; :func:`simulate` never raises for a diverging run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .controllers import make_controller
+from .plant import Plant
+from .presets import Preset, get_preset
+from .result import SimulationResult
+
+#: |position| [m], |angle| [rad], |velocity| [m/s], |angular rate| [rad/s] beyond which a run has diverged.
+DIVERGENCE_LIMITS = (1e4, 1e3, 1e5, 1e5)
+
+
+def _resolve_preset(preset) -> Preset:
+    return get_preset(preset) if isinstance(preset, str) else preset
+
+
+def _scenario_series(scenario, t: np.ndarray):
+    """Reference (N,4,3), effectiveness (N,6), disturbance (N,6) on the grid; vectorised if offered."""
+    if all(hasattr(scenario, name) for name in ("reference_trace", "effectiveness_trace", "disturbance_trace")):
+        ref = np.asarray(scenario.reference_trace(t), dtype=float)
+        rho = np.asarray(scenario.effectiveness_trace(t), dtype=float)
+        dist = np.asarray(scenario.disturbance_trace(t), dtype=float)
+    else:
+        ref = np.array([scenario.reference(tk) for tk in t], dtype=float)
+        rho = np.array([scenario.effectiveness(tk) for tk in t], dtype=float)
+        dist = np.array([scenario.disturbance(tk) for tk in t], dtype=float)
+    n = t.size
+    for name, arr, shape in (("reference", ref, (n, 4, 3)), ("effectiveness", rho, (n, 6)), ("disturbance", dist, (n, 6))):
+        if arr.shape != shape:
+            raise ValueError(f"scenario {name} has shape {arr.shape}, expected {shape}")
+        if not np.all(np.isfinite(arr)):
+            k = int(np.flatnonzero(~np.isfinite(arr.reshape(n, -1)).any(axis=1))[0])
+            raise ValueError(f"scenario {name} is not finite at t={t[k]:g} s")
+    bad = (rho < 0.0) | (rho > 1.0)
+    if bad.any():
+        k, i = np.argwhere(bad)[0]
+        raise ValueError(f"scenario effectiveness rho[{i}] = {rho[k, i]!r} at t={t[k]:g} s is outside [0, 1]")
+    return ref, rho, dist
+
+
+def _divergence_reason(x) -> str:
+    lp, la, lv, lw = DIVERGENCE_LIMITS
+    if not all(math.isfinite(v) for v in x):
+        return "non-finite state"
+    if max(abs(x[0]), abs(x[1]), abs(x[2])) > lp:
+        return f"|position| > {lp:g} m"
+    if max(abs(x[3]), abs(x[4]), abs(x[5])) > la:
+        return f"|angle| > {la:g} rad"
+    if max(abs(x[6]), abs(x[7]), abs(x[8])) > lv:
+        return f"|velocity| > {lv:g} m/s"
+    if max(abs(x[9]), abs(x[10]), abs(x[11])) > lw:
+        return f"|angular rate| > {lw:g} rad/s"
+    return ""
+
+
+def simulate(scenario, preset, controller_name: str, *, progress=None) -> SimulationResult:
+    """Run one closed-loop scenario (module docstring).
+
+    Parameters
+    ----------
+    scenario
+        Object with ``duration``, ``sample_time`` (optional), ``initial_state`` (12,),
+        ``reference(t)`` (4, 3), ``effectiveness(t)`` (6,), ``disturbance(t)`` (6,); the
+        vectorised ``*_trace(t_array)`` variants are used when present.
+    preset : Preset or str
+        Plant, coupling, gains and discretisation (:func:`~quav_ftc.core.presets.get_preset`).
+    controller_name : {"adrc", "cc1", "cc2"}
+    progress : callable, optional
+        Called as ``progress(samples_done, samples_total)`` about a hundred times per run.
+
+    Returns
+    -------
+    SimulationResult
+        ``meta`` holds preset, controller, scenario name, sample time, plant sub-steps, coupling,
+        wall time and the number of samples.
+    """
+    preset = _resolve_preset(preset)
+    dt = float(getattr(scenario, "sample_time", None) or preset.sample_time)
+    if dt != preset.sample_time:
+        preset = dataclasses.replace(preset, sample_time=dt)
+    duration = float(scenario.duration)
+    if not (math.isfinite(duration) and duration >= dt):
+        raise ValueError(f"scenario duration {duration!r} must be >= the sample time {dt!r}")
+    n = int(round(duration / dt)) + 1
+    t = np.arange(n) * dt
+    ref, rho, dist = _scenario_series(scenario, t)
+    x0 = np.asarray(scenario.initial_state, dtype=float).reshape(-1)
+    if x0.size != 12 or not np.all(np.isfinite(x0)):
+        raise ValueError(f"scenario initial_state must be 12 finite numbers, got {scenario.initial_state!r}")
+
+    plant = Plant(preset.plant, preset.coupling)
+    controller = make_controller(controller_name, preset)
+    controller.reset(x0)
+    substeps = preset.plant_substeps
+
+    ref_rows, rho_rows, dist_rows = ref.tolist(), rho.tolist(), dist.tolist()
+    states, controls, refs, esos, feds = [], [], [], [], []
+    x = tuple(x0.tolist())
+    status, message = "ok", ""
+    report_every = max(1, n // 100)
+    started = time.perf_counter()
+    for k in range(n):
+        reason = _divergence_reason(x)
+        if reason:
+            status, message = "diverged", f"{reason} at t={t[k]:.6g} s"
+            break
+        try:
+            u, theta_d, phi_d, eso, fed = controller.step(x, ref_rows[k])
+        except (ArithmeticError, ValueError) as exc:
+            status, message = "diverged", f"controller failed at t={t[k]:.6g} s: {exc}"
+            break
+        if not math.isfinite(sum(u) + sum(eso)):
+            status, message = "diverged", f"non-finite controller output at t={t[k]:.6g} s"
+            break
+        r = ref_rows[k]
+        states.append(x)
+        controls.append(u)
+        refs.append((r[0][0], r[1][0], r[2][0], theta_d, phi_d, r[3][0]))
+        esos.append(eso)
+        feds.append(fed)
+        if k + 1 < n:
+            try:
+                x = plant.advance_fast(x, u, rho_rows[k], dist_rows[k], dt, substeps)
+            except ArithmeticError as exc:
+                status, message = "diverged", f"plant integration failed after t={t[k]:.6g} s: {exc}"
+                break
+        if progress is not None and (k % report_every == 0 or k == n - 1):
+            progress(k + 1, n)
+    wall = time.perf_counter() - started
+
+    m = len(states)
+    state = np.array(states, dtype=float).reshape(m, 12)
+    control = np.array(controls, dtype=float).reshape(m, 7)
+    fed = np.array(feds, dtype=float).reshape(m, 6)
+    truth = _total_disturbance_series(plant, state, control, rho[:m], dist[:m], fed, controller.eso_gains)
+    return SimulationResult(
+        t=t[:m].copy(),
+        state=state,
+        reference=np.array(refs, dtype=float).reshape(m, 6),
+        control=control,
+        effectiveness=rho[:m].copy(),
+        disturbance=dist[:m].copy(),
+        eso=np.array(esos, dtype=float).reshape(m, 6, 3),
+        total_disturbance=truth,
+        status=status,
+        message=message,
+        meta={
+            "preset": preset.name,
+            "controller": controller_name,
+            "scenario": getattr(scenario, "name", ""),
+            "sample_time": dt,
+            "plant_substeps": substeps,
+            "coupling": preset.coupling,
+            "feedback_discretisation": preset.feedback_discretisation,
+            "closure": preset.closure,
+            "samples": m,
+            "wall_time_s": wall,
+        },
+    )
+
+
+def _total_disturbance_series(plant, state, control, rho, dist, fed, gains) -> np.ndarray:
+    """The true Z3 per sample: actual acceleration minus ``B0 * fed`` (see plant.total_disturbance)."""
+    out = np.empty((state.shape[0], 6))
+    for k in range(state.shape[0]):
+        drive, thrust = plant._drive(control[k].tolist(), rho[k].tolist(), dist[k].tolist())
+        out[k] = plant._accel(state[k].tolist(), drive, thrust)
+    return out - gains * fed
+
+
+def simulate_continuous_plant(result: SimulationResult, preset, *, rtol: float = 1e-11, atol: float = 1e-12,
+                              method: str = "DOP853") -> np.ndarray:
+    """Replay a run's zero-order-held inputs through the plant with a tight-tolerance ``solve_ivp``.
+
+    Each sample interval is integrated separately (the held inputs jump at the sample instants),
+    starting from the previous interval's end, from ``result.state[0]``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run of :func:`simulate` (its ``control``, ``effectiveness``, ``disturbance`` rows).
+    preset : Preset or str
+        The preset the run used (plant parameters and coupling).
+    rtol, atol : float
+        Tolerances of ``solve_ivp``.
+    method : str
+        ``solve_ivp`` method.
+
+    Returns
+    -------
+    numpy.ndarray (N, 12)
+        The ground-truth state at the run's sample times.
+    """
+    preset = _resolve_preset(preset)
+    plant = Plant(preset.plant, preset.coupling)
+    t = result.t
+    out = np.empty((t.size, 12))
+    x = np.array(result.state[0], dtype=float)
+    out[0] = x
+    for k in range(t.size - 1):
+        drive, thrust = plant._drive(result.control[k].tolist(), result.effectiveness[k].tolist(),
+                                     result.disturbance[k].tolist())
+
+        def rhs(_t, y, drive=drive, thrust=thrust):
+            return np.concatenate([y[6:], plant._accel(y, drive, thrust)])
+
+        sol = solve_ivp(rhs, (t[k], t[k + 1]), x, method=method, rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed on [{t[k]}, {t[k + 1]}]: {sol.message}")
+        x = sol.y[:, -1]
+        out[k + 1] = x
+    return out
