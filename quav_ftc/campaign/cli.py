@@ -115,10 +115,10 @@ def _replay_file(run_file: Path, out: Path) -> int:
     line = f"{run_file}: {outcome['status']}"
     if outcome["reason"]:
         line += f" ({outcome['reason']})"
-    if outcome["metrics"]:
-        recovery = {c: m["recovery_time_s"] for c, m in outcome["metrics"].items()}
+    if outcome["status"] == "ok":
         line += "; recovery_time_s " + ", ".join(
-            f"{c} {'-' if v is None else f'{v:.3g}'}" for c, v in recovery.items())
+            f"{c} {'-' if v is None else v if isinstance(v, str) else f'{v:.3g}'}"
+            for c, v in outcome["recovery_time_s"].items())
     print(line)
     print(f"metrics: {metrics_path}")
     return 0 if outcome["status"] == "ok" else 1

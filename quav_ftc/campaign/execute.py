@@ -1,9 +1,9 @@
 """One campaign run, start to finish: simulate a row's scenario and turn the result into a table
 record. This is what a Dask worker executes; it needs only ``quav_ftc`` importable.
 
-A run never raises: an exception becomes status ``failed`` with the exception as reason, a
-simulation the simulator stopped (non-finite or absurd state) is ``diverged`` with the
-simulator's reason.
+A run never raises: an exception becomes status ``failed`` with the exception as reason; a
+simulation the simulator stopped (non-finite or absurd state), or whose tracking error left the
+campaign's envelope (:class:`~.spec.DivergenceBounds`), is ``diverged`` with the reason.
 """
 
 from __future__ import annotations
@@ -12,8 +12,10 @@ import math
 import time
 from dataclasses import dataclass
 
-from ..core.params import CHANNELS
-from .spec import RunRow, SuccessCriterion
+import numpy as np
+
+from ..core.params import ATTITUDE_CHANNELS, CHANNELS
+from .spec import DivergenceBounds, RunRow, SuccessCriterion
 from .table import METRICS, metric_column
 
 #: Module the FMU co-simulation backend (issue 4) is expected in.
@@ -40,6 +42,8 @@ class RunTask:
         When the run counts as a success.
     metric_settings : quav_ftc.core.metrics.MetricSettings
         Windows and bands of the metrics.
+    divergence : DivergenceBounds
+        Tracking-error envelope of a flight that has not diverged.
     """
 
     row: RunRow
@@ -47,6 +51,7 @@ class RunTask:
     preset: object
     criterion: SuccessCriterion
     metric_settings: object
+    divergence: DivergenceBounds = DivergenceBounds()
 
 
 def simulate_task(task: RunTask):
@@ -89,6 +94,10 @@ def run_task(task: RunTask):
         record["status"] = result.status
         record["reason"] = "" if result.status == "ok" else result.message
         if result.status == "ok":
+            escape = envelope_violation(result, task.divergence)
+            if escape:
+                record["status"], record["reason"] = "diverged", escape
+        if record["status"] == "ok":
             record.update(table_metrics(result, task.scenario, task.metric_settings))
     except Exception as exc:  # a run's failure is data for the table, not the end of the campaign
         record["status"] = "failed"
@@ -101,6 +110,21 @@ def run_task(task: RunTask):
 def execute_run(task: RunTask) -> dict:
     """Simulate one run and return its results-table record (what a worker sends back)."""
     return run_task(task)[0]
+
+
+def envelope_violation(result, bounds: DivergenceBounds) -> str:
+    """Why ``result`` left the tracking-error envelope (the first channel to do so), or ''."""
+    first = None
+    for channel in CHANNELS:
+        error = np.abs(result.channel_error(channel))
+        attitude = channel in ATTITUDE_CHANNELS
+        bound = math.radians(bounds.max_attitude_error_deg) if attitude else bounds.max_position_error_m
+        outside = np.flatnonzero(error > bound)
+        if outside.size and (first is None or outside[0] < first[0]):
+            unit, scale = ("deg", math.degrees(1.0)) if attitude else ("m", 1.0)
+            first = (outside[0], f"|e_{channel}| > {bound * scale:g} {unit} (tracking-error envelope) "
+                                 f"at t={result.t[outside[0]]:.3f} s")
+    return "" if first is None else first[1]
 
 
 def table_metrics(result, scenario, settings) -> dict:
@@ -118,7 +142,7 @@ def table_metrics(result, scenario, settings) -> dict:
     for m in METRICS:
         for c in CHANNELS:
             value = per_channel[c][m]
-            if value is None and m == "recovery_time_s" and fault_in_run:
+            if value is None and m.startswith("recovery_time") and fault_in_run:
                 value = math.inf
             columns[metric_column(m, c)] = None if value is None else float(value)
     return columns

@@ -2,7 +2,8 @@
 
 - ``recovery_vs_effectiveness.png``: recovery time versus effectiveness level, one panel per
   channel whose level the campaign varies, one colour per controller; runs that never recovered
-  are drawn as crosses on the panel's top edge, diverged runs as crosses on its bottom edge.
+  are drawn as crosses on the panel's top edge; runs that did not finish (diverged, failed)
+  are counted in the legend.
 - ``recovery_boxplots.png``: recovery-time box plots per controller, one panel per success
   channel (runs that never recovered are left out of the boxes and counted in the labels).
 - ``success_map.png``: success rate over two parameters (chosen, or the first two numbers the
@@ -57,16 +58,14 @@ def plot_recovery_vs_effectiveness(rows: list[dict], path: Path) -> Path | None:
             color = f"C{i}"
             ok = [r for r in mine if r["status"] == "ok" and math.isfinite(r[column])]
             never = [r for r in mine if r["status"] == "ok" and math.isinf(r[column])]
-            diverged = [r for r in mine if r["status"] == "diverged"]
+            not_finished = sum(r["status"] != "ok" for r in mine)
             ax.scatter([r[f"rho_{channel}"] for r in ok], [r[column] for r in ok], s=12,
-                       color=color, label=controller)
+                       color=color, label=f"{controller} ({not_finished} not finished)")
             ax.scatter([r[f"rho_{channel}"] for r in never], [top] * len(never), marker="x",
                        color=color)
-            ax.scatter([r[f"rho_{channel}"] for r in diverged], [0.0] * len(diverged), marker="x",
-                       color=color, alpha=0.6)
         ax.set_xlabel(f"rho_{channel}")
         ax.set_ylabel(f"recovery time {channel} [s]")
-        ax.set_title(f"{channel} (x on top: never; bottom: diverged)", fontsize=8)
+        ax.set_title(f"{channel} (x on top: never recovered)", fontsize=8)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()

@@ -5,7 +5,9 @@ A run file is what :func:`quav_ftc.campaign.summary.export_run` writes::
 
     {"scenario": "example_run12.scenario.json", "preset": "paper", "controller": "cc2",
      "backend": "core", "b0_scale": 1.0, "campaign": "example", "run_id": 12,
-     "metrics": {"transient_end_s": 1.0, "position_band_m": 0.05, "attitude_band_deg": 1.0}}
+     "metrics": {"transient_end_s": 1.0, "position_band_m": 0.05, "attitude_band_deg": 1.0},
+     "divergence": {"max_position_error_m": 10.0, "max_attitude_error_deg": 90.0},
+     "success": {"max_recovery_time_s": 2.0, "channels": ["X", "Y", "Z", "psi"]}}
 
 The scenario path is relative to the run file. The scenario file alone is an ordinary scenario
 (quav_ftc.core.scenario): with ``b0_scale`` 1 it is the whole run.
@@ -14,16 +16,18 @@ The scenario path is relative to the run file. The scenario file alone is an ord
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
-from ..core.metrics import MetricSettings
+from ..core.params import CHANNELS
 from ..core.scenario import load_scenario
 from .execute import RunTask, run_task
 from .rows import scale_input_gains
-from .spec import PARAMETER_BY_NAME, RunRow, SuccessCriterion
+from .spec import PARAMETER_BY_NAME, RunRow, read_run_settings
+from .table import metric_column
 
 RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "campaign", "run_id",
-                 "metrics"}
+                 "metrics", "divergence", "success"}
 
 
 def load_run_file(path: str | Path) -> tuple[dict, object]:
@@ -64,8 +68,8 @@ def replay_run_file(path: str | Path) -> dict:
     Returns
     -------
     dict
-        ``status``, ``reason``, ``success`` (per the default criterion of
-        :class:`~.spec.SuccessCriterion`), ``wall_time_s`` and ``metrics``:
+        ``status``, ``reason``, ``success`` (per the run file's criterion), ``wall_time_s``,
+        ``recovery_time_s`` per channel as in the results table, and ``metrics``:
         ``{channel: {metric: value}}`` from :func:`quav_ftc.core.metrics.run_metrics` (None when
         the run did not finish).
     """
@@ -73,19 +77,22 @@ def replay_run_file(path: str | Path) -> dict:
     from ..core.presets import get_preset
 
     data, scenario = load_run_file(path)
-    settings_data = data.get("metrics", {})
-    defaults = MetricSettings()
-    settings = MetricSettings(
-        transient_end=settings_data.get("transient_end_s", defaults.transient_end),
-        position_band_m=settings_data.get("position_band_m", defaults.position_band_m),
-        attitude_band_deg=settings_data.get("attitude_band_deg", defaults.attitude_band_deg))
+
+    def fail(where: str, why: str) -> None:
+        raise ValueError(f"{path}: {where}: {why}")
+
+    settings, bounds, criterion = read_run_settings(data, fail)
     preset = scale_input_gains(get_preset(data["preset"]), data["b0_scale"])
     # The executor reads only controller and backend from the row: the scenario holds the rest.
     values = {p.name: p.default for p in PARAMETER_BY_NAME.values()}
     values.update(controller=data["controller"], backend=data["backend"], b0_scale=data["b0_scale"])
     row = RunRow(run_id=int(data.get("run_id", 0)), sample=0, seed=0, values=values)
     record, result = run_task(RunTask(row=row, scenario=scenario, preset=preset,
-                                      criterion=SuccessCriterion(), metric_settings=settings))
+                                      criterion=criterion, metric_settings=settings,
+                                      divergence=bounds))
+    recovery = {c: record.get(metric_column("recovery_time_s", c)) for c in CHANNELS}
     return {"run_file": str(path), "status": record["status"], "reason": record["reason"],
             "success": record["success"], "wall_time_s": record["wall_time_s"],
+            # As in the results table: "never" = not back in band by the end, null = no fault.
+            "recovery_time_s": {c: "never" if v == math.inf else v for c, v in recovery.items()},
             "metrics": run_metrics(result, scenario, settings) if record["status"] == "ok" else None}

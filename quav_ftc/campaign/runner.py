@@ -71,7 +71,7 @@ def build_tasks(spec: CampaignSpec) -> list[RunTask]:
     preset = get_preset(spec.preset)
     return [RunTask(row=row, scenario=row_scenario(base, row, spec.name),
                     preset=scale_input_gains(preset, row["b0_scale"]), criterion=spec.success,
-                    metric_settings=spec.metric_settings)
+                    metric_settings=spec.metric_settings, divergence=spec.divergence)
             for row in spec.rows()]
 
 

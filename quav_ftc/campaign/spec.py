@@ -13,6 +13,7 @@ A campaign file is JSON (data, not code)::
       "seed": 7,
       "success": {"max_recovery_time_s": 2.0, "channels": ["X", "Y", "Z", "psi"]},
       "metrics": {"transient_end_s": 1.0, "position_band_m": 0.05, "attitude_band_deg": 1.0},
+      "divergence": {"max_position_error_m": 10.0, "max_attitude_error_deg": 90.0},
       "parameters": {
         "controller": {"grid": ["adrc", "cc1", "cc2"]},
         "rho_X": {"uniform": [0.3, 1.0]},
@@ -40,11 +41,14 @@ error), so a campaign names only what it sweeps.
 
 ``metrics`` sets the windows and bands of :class:`quav_ftc.core.metrics.MetricSettings`
 (``transient_end_s`` = its ``transient_end``; short campaign runs want it well below the default
-5 s); ``success`` says when a run counts as a success (:class:`SuccessCriterion`).
+5 s); ``success`` says when a run counts as a success (:class:`SuccessCriterion`);
+``divergence`` is the tracking-error envelope beyond which a run counts as diverged
+(:class:`DivergenceBounds`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -175,6 +179,25 @@ class SuccessCriterion:
 
 
 @dataclass(frozen=True)
+class DivergenceBounds:
+    """A run whose tracking error leaves this envelope is recorded as diverged.
+
+    The simulator stops only at absurd states (non-finite, or astronomically large); a vehicle
+    10 m off its path has also lost the flight, and its metrics would mean nothing.
+
+    Attributes
+    ----------
+    max_position_error_m : float
+        Bound on |e| of X, Y, Z [m].
+    max_attitude_error_deg : float
+        Bound on |e| of theta, phi, psi [deg].
+    """
+
+    max_position_error_m: float = 10.0
+    max_attitude_error_deg: float = 90.0
+
+
+@dataclass(frozen=True)
 class RunRow:
     """One concrete run of a campaign: every parameter has a value.
 
@@ -213,6 +236,7 @@ class CampaignSpec:
     sample_time_s: float | None = None
     success: SuccessCriterion = field(default_factory=SuccessCriterion)
     metric_settings: MetricSettings = field(default_factory=MetricSettings)
+    divergence: DivergenceBounds = field(default_factory=DivergenceBounds)
     #: Folder a relative ``base_scenario`` path is resolved against.
     base_dir: str = "."
     #: Where it came from, for error messages.
@@ -286,11 +310,7 @@ class CampaignSpec:
     def to_dict(self) -> dict:
         data = {"version": FILE_VERSION, "name": self.name, "base_scenario": self.base_scenario,
                 "preset": self.preset, "samples": self.samples, "seed": self.seed,
-                "success": {"max_recovery_time_s": self.success.max_recovery_time_s,
-                            "channels": list(self.success.channels)},
-                "metrics": {"transient_end_s": self.metric_settings.transient_end,
-                            "position_band_m": self.metric_settings.position_band_m,
-                            "attitude_band_deg": self.metric_settings.attitude_band_deg},
+                **run_settings_dict(self.metric_settings, self.divergence, self.success),
                 "parameters": self.parameters}
         if self.duration_s is not None:
             data["duration_s"] = self.duration_s
@@ -300,7 +320,8 @@ class CampaignSpec:
 
 
 _TOP_KEYS = {"version", "name", "description", "base_scenario", "preset", "duration_s",
-             "sample_time_s", "samples", "seed", "success", "metrics", "parameters"}
+             "sample_time_s", "samples", "seed", "success", "metrics", "divergence",
+             "parameters"}
 
 
 def load_campaign(path: str | Path) -> CampaignSpec:
@@ -351,27 +372,7 @@ def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = "."
     if not isinstance(preset, str):
         fail("preset", f"{preset!r} is not a preset name")
 
-    success = data.get("success", {})
-    if not isinstance(success, dict) or set(success) - {"max_recovery_time_s", "channels"}:
-        fail("success", "expected an object with max_recovery_time_s and/or channels")
-    criterion = SuccessCriterion()
-    max_rec = success.get("max_recovery_time_s", criterion.max_recovery_time_s)
-    if _number(0.0, low_open=True)(max_rec):
-        fail("success.max_recovery_time_s", _number(0.0, low_open=True)(max_rec))
-    channels = success.get("channels", list(criterion.channels))
-    if not isinstance(channels, list) or not channels or any(c not in CHANNELS for c in channels):
-        fail("success.channels", f"{channels!r}: expected a non-empty list of {', '.join(CHANNELS)}")
-
-    metric_keys = {"transient_end_s": "transient_end", "position_band_m": "position_band_m",
-                   "attitude_band_deg": "attitude_band_deg"}
-    metric_data = data.get("metrics", {})
-    if not isinstance(metric_data, dict) or set(metric_data) - set(metric_keys):
-        fail("metrics", f"expected an object with some of {', '.join(metric_keys)}")
-    for key, value in metric_data.items():
-        reason = _number(0.0, low_open=key != "transient_end_s")(value)
-        if reason:
-            fail(f"metrics.{key}", reason)
-    settings = MetricSettings(**{metric_keys[k]: float(v) for k, v in metric_data.items()})
+    settings, bounds, criterion = read_run_settings(data, fail)
 
     parameters = data.get("parameters", {})
     if not isinstance(parameters, dict):
@@ -383,9 +384,55 @@ def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = "."
                         preset=preset, samples=data["samples"], seed=data["seed"],
                         parameters=dict(parameters), duration_s=data.get("duration_s"),
                         sample_time_s=data.get("sample_time_s"),
-                        success=SuccessCriterion(float(max_rec), tuple(channels)),
-                        metric_settings=settings,
+                        success=criterion,
+                        metric_settings=settings, divergence=bounds,
                         base_dir=base_dir, source=source)
+
+
+#: Campaign-file keys of the metric settings -> MetricSettings fields.
+METRIC_SETTING_KEYS = {"transient_end_s": "transient_end", "position_band_m": "position_band_m",
+                       "attitude_band_deg": "attitude_band_deg"}
+
+
+def read_run_settings(data: dict, fail: Callable[[str, str], None]
+                      ) -> tuple[MetricSettings, DivergenceBounds, SuccessCriterion]:
+    """The ``metrics``, ``divergence`` and ``success`` sections of a campaign or run file (all
+    optional). ``fail(where, why)`` reports a bad element.
+    """
+    success = data.get("success", {})
+    if not isinstance(success, dict) or set(success) - {"max_recovery_time_s", "channels"}:
+        fail("success", "expected an object with max_recovery_time_s and/or channels")
+    default = SuccessCriterion()
+    max_recovery = success.get("max_recovery_time_s", default.max_recovery_time_s)
+    if _number(0.0, low_open=True)(max_recovery):
+        fail("success.max_recovery_time_s", _number(0.0, low_open=True)(max_recovery))
+    channels = success.get("channels", list(default.channels))
+    if not isinstance(channels, list) or not channels or any(c not in CHANNELS for c in channels):
+        fail("success.channels", f"{channels!r}: expected a non-empty list of {', '.join(CHANNELS)}")
+    criterion = SuccessCriterion(float(max_recovery), tuple(channels))
+    metric_data = data.get("metrics", {})
+    if not isinstance(metric_data, dict) or set(metric_data) - set(METRIC_SETTING_KEYS):
+        fail("metrics", f"expected an object with some of {', '.join(METRIC_SETTING_KEYS)}")
+    bound_keys = tuple(DivergenceBounds.__dataclass_fields__)
+    bound_data = data.get("divergence", {})
+    if not isinstance(bound_data, dict) or set(bound_data) - set(bound_keys):
+        fail("divergence", f"expected an object with some of {', '.join(bound_keys)}")
+    for section, values in (("metrics", metric_data), ("divergence", bound_data)):
+        for key, value in values.items():
+            reason = _number(0.0, low_open=key != "transient_end_s")(value)
+            if reason:
+                fail(f"{section}.{key}", reason)
+    settings = MetricSettings(**{METRIC_SETTING_KEYS[k]: float(v) for k, v in metric_data.items()})
+    return settings, DivergenceBounds(**{k: float(v) for k, v in bound_data.items()}), criterion
+
+
+def run_settings_dict(settings: MetricSettings, bounds: DivergenceBounds,
+                      criterion: SuccessCriterion) -> dict:
+    """The sections that :func:`read_run_settings` reads back."""
+    return {"metrics": {key: getattr(settings, name) for key, name in METRIC_SETTING_KEYS.items()},
+            "divergence": dataclasses.asdict(bounds),
+            "success": {"max_recovery_time_s": criterion.max_recovery_time_s,
+                        "channels": list(criterion.channels)}}
 
 
 def _check_parameter(name: str, spec: Any, fail: Callable[[str], None]) -> None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..core.scenario import save_scenario
 from .rows import base_scenario, row_scenario
-from .spec import PARAMETER_BY_NAME, CampaignSpec, RunRow
+from .spec import PARAMETER_BY_NAME, CampaignSpec, RunRow, run_settings_dict
 from .table import STATUSES, metric_column
 
 PERCENTILES = (50, 90, 95, 100)
@@ -109,9 +109,7 @@ def export_run(spec: CampaignSpec, row: RunRow, folder: Path) -> tuple[Path, Pat
         "b0_scale": row["b0_scale"],
         "campaign": spec.name,
         "run_id": row.run_id,
-        "metrics": {"transient_end_s": spec.metric_settings.transient_end,
-                    "position_band_m": spec.metric_settings.position_band_m,
-                    "attitude_band_deg": spec.metric_settings.attitude_band_deg},
+        **run_settings_dict(spec.metric_settings, spec.divergence, spec.success),
     }, indent=2) + "\n")
     return scenario_path, run_path
 

@@ -22,7 +22,8 @@ from ..core.params import CHANNELS
 from .spec import PARAMETER_BY_NAME, PARAMETERS
 
 #: Per-channel metrics recorded for each run (names of quav_ftc.core.metrics).
-METRICS = ("recovery_time_s", "rmse", "max_abs_error", "rmse_post_fault", "chattering_index")
+METRICS = ("recovery_time_s", "recovery_time_relative_s", "rmse", "max_abs_error", "rmse_post_fault",
+           "chattering_index")
 STATUSES = ("ok", "diverged", "failed")
 LEAD_COLUMNS = ("run_id", "sample", "seed")
 RESULT_COLUMNS = ("status", "reason", "success", "wall_time_s")
