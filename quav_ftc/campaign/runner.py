@@ -133,20 +133,20 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
     ValueError
         Unusable output folder, base scenario or preset; mismatching campaign on resume.
     BackendUnavailable
-        A pending run asks for a backend that is not available.
+        A run asks for a backend that is not available (checked before anything is written).
     """
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
     if limit is not None and limit < 0:
         raise ValueError(f"limit must not be negative, got {limit}")
     out_dir = Path(out_dir)
-    done = prepare_output(spec, out_dir, resume)
     tasks = build_tasks(spec)
+    for backend in sorted({task.row["backend"] for task in tasks}):
+        require_backend(backend)
+    done = prepare_output(spec, out_dir, resume)
     pending = [task for task in tasks if task.row.run_id not in done]
     if limit is not None:
         pending = pending[:limit]
-    for backend in sorted({task.row["backend"] for task in pending}):
-        require_backend(backend)
     statuses: Counter = Counter()
     table_path = out_dir / TABLE_NAME
     with ResultsTable(table_path) as table:
