@@ -16,6 +16,7 @@ import sys
 SUBCOMMANDS = {
     "reproduce": "quav_ftc.reproduce",
     "campaign": "quav_ftc.campaign.cli",
+    "analyze": "quav_ftc.analysis.report",
 }
 
 
