@@ -7,6 +7,10 @@ Runs the three controllers (``adrc``, ``cc1``, ``cc2``) on the three paper scena
 - ``metrics.json``: ``{fault_case: {controller: {channel: {metric: value}}}}``
   (:mod:`quav_ftc.core.metrics`; ``null`` where a metric is undefined or the run diverged);
 - ``metrics.md``: the same as tables;
+- ``claims.md`` / ``claims.json``: the paper's section-4 claims, each with a numeric criterion,
+  a verdict and the numbers behind it (:mod:`quav_ftc.claims`);
+- ``discretisation.json``: cc2 on the constant-fault case with eq. (15) sampled implicitly and
+  explicitly (its figure: ``figures/discretisation_cc2_U.png``);
 - ``runs.json``: per run the status (``ok`` / ``diverged`` and why), the preset, the scenario;
 - ``scenarios/``: the scenario files used (load them with ``quav_ftc.core.scenario.load_scenario``);
 - ``figures/``: PNG figures named after the paper's Figures 3-24 (:mod:`quav_ftc.plots`).
@@ -26,6 +30,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from .cli import UserError
+from .claims import claims_markdown, evaluate_claims
+from .core.metrics import format_metric, run_metrics
+from .core.params import CHANNELS
 from .core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
 
 CONTROLLERS = ("adrc", "cc1", "cc2")
@@ -75,7 +82,8 @@ def run(args) -> int:
     if args.write_regression is not None:
         write_regression(summary, args.write_regression)
     failed = [key for key, info in summary["runs"].items() if info["status"] != "ok"]
-    print(f"wrote {args.out}/metrics.json, metrics.md, runs.json" + (", figures/" if not args.no_figures else ""))
+    written = "metrics.json, metrics.md, claims.md, discretisation.json, runs.json, scenarios/"
+    print(f"wrote {args.out}/: {written}" + (", figures/" if not args.no_figures else ""))
     if failed:
         print(f"{len(failed)} run(s) did not finish: {', '.join(failed)} (see runs.json)")
     return 0
@@ -178,14 +186,6 @@ def discretisation_variants(preset) -> dict:
 # Outputs
 
 
-def _format(value) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float) and (value == 0 or 1e-3 <= abs(value) < 1e4):
-        return f"{value:.4g}"
-    return f"{value:.3g}"
-
-
 def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str:
     """The metrics as one markdown table per fault case (rows: channel x controller)."""
     lines = [
@@ -206,7 +206,7 @@ def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str
         ]
         for channel in TABLE_CHANNELS:
             for controller, per_channel in per_controller.items():
-                row = [_format(per_channel[channel][m]) for m in TABLE_METRICS]
+                row = [format_metric(per_channel[channel][m]) for m in TABLE_METRICS]
                 lines.append(f"| {channel} | {controller} | " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
@@ -221,7 +221,7 @@ def discretisation_markdown(discretisation: dict) -> str:
     ]
     for channel in ("X", "Y", "Z", "psi"):
         for label, per_channel in discretisation.items():
-            lines.append(f"| {channel} | {label} | " + " | ".join(_format(per_channel[channel][m]) for m in columns) + " |")
+            lines.append(f"| {channel} | {label} | " + " | ".join(format_metric(per_channel[channel][m]) for m in columns) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -255,8 +255,6 @@ def reproduce(
         ``{"preset", "quick", "metrics", "runs"}``: the metrics as in metrics.json and the run
         records as in runs.json.
     """
-    from .core.metrics import run_metrics
-
     chosen = _check_preset(preset)
     if jobs < 1:
         raise UserError(f"--jobs must be at least 1, got {jobs}")
@@ -286,18 +284,30 @@ def reproduce(
         {label: run_metrics(result, scenarios[COMPARISON_CASE]) for label, result in compared.items()}
     )
     runs = {key: _run_record(tasks[key], result) for key, result in results.items()}
+    claims = evaluate_claims(metrics, runs, initial_tracking_errors(scenarios["constant"]))
 
     for case, scenario in scenarios.items():
         save_scenario(scenario, out / "scenarios" / f"paper_{case}.json")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     (out / "discretisation.json").write_text(json.dumps(discretisation, indent=1) + "\n")
     (out / "runs.json").write_text(json.dumps(runs, indent=1) + "\n")
+    (out / "claims.json").write_text(json.dumps(claims, indent=1) + "\n")
+    (out / "claims.md").write_text(claims_markdown(claims, preset, quick))
     (out / "metrics.md").write_text(
         metrics_markdown(metrics, runs, preset, quick) + discretisation_markdown(discretisation)
     )
     if figures:
         _write_figures(scenarios, results, compared, out / "figures", jobs, progress)
-    return {"preset": preset, "quick": quick, "metrics": metrics, "discretisation": discretisation, "runs": runs}
+    return {"preset": preset, "quick": quick, "metrics": metrics, "discretisation": discretisation, "runs": runs,
+            "claims": claims}
+
+
+def initial_tracking_errors(scenario: Scenario) -> dict:
+    """e(0) = y(0) - y_d(0) of X, Y, Z, psi (theta_d, phi_d come from the controller's AISC)."""
+    reference = scenario.reference(0.0)[:, 0]
+    state = scenario.initial_state
+    return {channel: float(state[CHANNELS.index(channel)] - reference[row])
+            for row, channel in enumerate(("X", "Y", "Z", "psi"))}
 
 
 def _run_record(task, result) -> dict:

@@ -39,8 +39,8 @@ Definitions:
     the same as ``recovery_time_s`` from t = 0 (how fast the initial offset is removed); ``None`` if not settled.
 ``overshoot``
     how far the error crosses zero to the side opposite its initial value during the initial
-    transient, max(0, max(-sgn(e(0)) e)); ``None`` when |e(0)| is inside the band (no initial
-    step to overshoot).
+    transient, max(0, max(-sgn(e(0)) e)); ``None`` when |e(0)| is below ``relative_band_floor``
+    (1e-3) times the band (no initial step to overshoot).
 ``control_effort``
     RMS of the applied virtual control of the channel (U_X ... U_psi).
 ``max_abs_control``
@@ -103,7 +103,8 @@ class MetricSettings:
     relative_band_factor : float
         Relative band = this times that max |e| ...
     relative_band_floor : float
-        ... but at least this fraction of the fixed band.
+        ... but at least this fraction of the fixed band; also the smallest initial error that
+        has an overshoot.
     """
 
     transient_end: float = 5.0
@@ -122,6 +123,15 @@ class MetricSettings:
 
 # --------------------------------------------------------------------------------------------
 # Signal metrics on plain arrays
+
+
+def format_metric(value) -> str:
+    """How a metric value prints in tables: 4 significant digits, ``-`` for ``None``."""
+    if value is None:
+        return "-"
+    if isinstance(value, float) and (value == 0 or 1e-3 <= abs(value) < 1e4):
+        return f"{value:.4g}"
+    return f"{value:.3g}"
 
 
 def window_mask(t: np.ndarray, start: float, end: float = math.inf) -> np.ndarray:
@@ -168,9 +178,9 @@ def time_to_stay_within(t: np.ndarray, error: np.ndarray, band: float, start: fl
     return float(times[last_outside + 1] - start)
 
 
-def overshoot(error: np.ndarray, band: float) -> float | None:
-    """Largest crossing of zero opposite to the initial error's sign; ``None`` if |e(0)| <= band."""
-    if error.size == 0 or abs(error[0]) <= band:
+def overshoot(error: np.ndarray, min_initial_error: float) -> float | None:
+    """Largest crossing of zero opposite to the initial error's sign; ``None`` if |e(0)| < ``min_initial_error``."""
+    if error.size == 0 or abs(error[0]) < min_initial_error:
         return None
     return float(max(0.0, np.max(-np.sign(error[0]) * error)))
 
@@ -226,7 +236,7 @@ def channel_metrics(
         "recovery_time_s": None,
         "recovery_time_relative_s": None,
         "settling_time_s": time_to_stay_within(t, error, band, 0.0),
-        "overshoot": overshoot(error[transient], band),
+        "overshoot": overshoot(error[transient], settings.relative_band_floor * band),
         "control_effort": rms(ue),
         "max_abs_control": max_abs(ue),
         "chattering_index": total_variation_rate(te, ue),

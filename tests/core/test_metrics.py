@@ -91,7 +91,7 @@ def test_overshoot_of_an_underdamped_step_response():
     e = -big * np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t))
     assert overshoot(e, 0.05) == pytest.approx(big * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=1e-4)
     assert overshoot(np.abs(e) * -1, 0.05) == 0.0  # never crosses zero
-    assert overshoot(e, 1.0) is None  # starts inside the band: nothing to overshoot
+    assert overshoot(e, 1.0) is None  # initial error below the minimum: nothing to overshoot
 
 
 def test_channel_metrics_on_a_synthetic_run():
