@@ -61,6 +61,10 @@ def test_missing_recovery_counts_as_not_recovered():
     for case in ("constant", "time_varying"):
         for channel in CHANNELS:
             metrics[case]["cc2"][channel]["recovery_time_s"] = None
+    assert verdicts(metrics)[5] == "partly"  # the relative-band recovery is still there
+    for case in ("constant", "time_varying"):
+        for channel in CHANNELS:
+            metrics[case]["cc2"][channel]["recovery_time_relative_s"] = None
     assert verdicts(metrics)[5] == "not supported"
 
 
