@@ -92,27 +92,27 @@ def _adrc_chatters(metrics):
     return criterion, passed, lines
 
 
-def _most_accurate(metrics):
+def _cc2_lowest(metrics, metric: str, what: str, show):
+    """Is cc2's ``metric`` the lowest (or tied) of the controllers, per fault case and channel?"""
     lines, passed = [], []
     for case, per_controller in metrics.items():
         for channel in TRACKED:
-            rmse = {c: per_controller[c][channel]["rmse"] for c in per_controller}
-            known = {c: v for c, v in rmse.items() if v is not None}
-            passed.append("cc2" in known and known["cc2"] == min(known.values()))
-            lines.append(f"{case} {channel}: RMSE " + ", ".join(f"{c} {_in_units(channel, v)}" for c, v in rmse.items()))
+            values = {c: per_controller[c][channel][metric] for c in per_controller}
+            known = {c: v for c, v in values.items() if v is not None}
+            passed.append("cc2" in known and known["cc2"] <= min(known.values()))
+            lines.append(f"{case} {channel}: {what} " + ", ".join(f"{c} {show(channel, v)}" for c, v in values.items()))
+    return passed, lines
+
+
+def _most_accurate(metrics):
+    passed, lines = _cc2_lowest(metrics, "rmse", "RMSE", _in_units)
     return "cc2 has the lowest RMSE of the three in every fault case and channel", passed, lines
 
 
 def _fastest(metrics):
-    lines, passed = [], []
-    for case, per_controller in metrics.items():
-        for channel in TRACKED:
-            settle = {c: per_controller[c][channel]["settling_time_s"] for c in per_controller}
-            known = {c: v for c, v in settle.items() if v is not None}
-            passed.append("cc2" in known and known["cc2"] <= min(known.values()))
-            lines.append(f"{case} {channel}: settling time " + ", ".join(f"{c} {format_metric(v)} s" for c, v in settle.items()))
-    return ("cc2 settles into the band first (settling_time_s lowest or tied) in every fault case and channel",
-            passed, lines)
+    passed, lines = _cc2_lowest(metrics, "settling_time_s", "settling time", lambda _, v: f"{format_metric(v)} s")
+    return ("cc2 settles into the band first (settling_time_s lowest or tied; a controller that never settles "
+            "counts as slower) in every fault case and channel", passed, lines)
 
 
 def _recovers_in_two_seconds(metrics):

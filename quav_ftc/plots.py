@@ -170,44 +170,43 @@ def plot_error(results: dict, fault_case: str, channel: str, path: Path, zoom_fr
     return _save(figure, path)
 
 
-def plot_controls(results: dict, fault_case: str, path: Path) -> Path:
-    """Applied virtual controls U_X, U_Y, U_Z, U_psi of every controller (chattering shows here)."""
+def _plot_per_channel(results: dict, signal, ylabel: str, title: str, path: Path) -> Path:
+    """One panel per tracked channel, every controller's ``signal(result, channel)`` overlaid."""
     figure = Figure(figsize=(8.0, 7.0))
     for row, channel in enumerate(TRACKED_CHANNELS):
         axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
-        column = CONTROL_NAMES.index(f"U_{channel}")
         for controller, result in results.items():
-            axes.plot(result.t, result.control[:, column], linewidth=0.6, label=_label(controller, result),
+            axes.plot(result.t, signal(result, channel), linewidth=0.6, label=_label(controller, result),
                       **CONTROLLER_STYLES.get(controller, {}))
-        _fit_y_to(axes, [r.control[:, column] for r in results.values() if r.status == "ok"])
-        axes.set_ylabel(f"U_{channel}")
+        _fit_y_to(axes, [signal(r, channel) for r in results.values() if r.status == "ok"])
+        axes.set_ylabel(ylabel.format(channel=channel))
         axes.grid(True, alpha=0.3)
         if row == 0:
-            axes.set_title(f"Applied controls, {CASE_TITLES.get(fault_case, fault_case)}", fontsize=10)
+            axes.set_title(title, fontsize=10)
             axes.legend(fontsize=7)
     axes.set_xlabel("t [s]")
     return _save(figure, path)
+
+
+def _applied_control(result: SimulationResult, channel: str):
+    return result.control[:, CONTROL_NAMES.index(f"U_{channel}")]
+
+
+def _eso_error(result: SimulationResult, channel: str):
+    index = CHANNELS.index(channel)
+    return result.eso[:, index, 2] - result.total_disturbance[:, index]
+
+
+def plot_controls(results: dict, fault_case: str, path: Path) -> Path:
+    """Applied virtual controls U_X, U_Y, U_Z, U_psi of every controller (chattering shows here)."""
+    title = f"Applied controls, {CASE_TITLES.get(fault_case, fault_case)}"
+    return _plot_per_channel(results, _applied_control, "U_{channel}", title, path)
 
 
 def plot_eso_error(results: dict, fault_case: str, path: Path) -> Path:
     """Z3 minus the true total disturbance, per tracked channel and controller."""
-    figure = Figure(figsize=(8.0, 7.0))
-    for row, channel in enumerate(TRACKED_CHANNELS):
-        axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
-        index = CHANNELS.index(channel)
-        for controller, result in results.items():
-            axes.plot(result.t, result.eso[:, index, 2] - result.total_disturbance[:, index], linewidth=0.6,
-                      label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
-        _fit_y_to(axes, [r.eso[:, index, 2] - r.total_disturbance[:, index] for r in results.values()
-                         if r.status == "ok"])
-        axes.set_ylabel(f"Z3 error {channel}")
-        axes.grid(True, alpha=0.3)
-        if row == 0:
-            axes.set_title(f"ESO total-disturbance estimation error, {CASE_TITLES.get(fault_case, fault_case)}",
-                           fontsize=10)
-            axes.legend(fontsize=7)
-    axes.set_xlabel("t [s]")
-    return _save(figure, path)
+    title = f"ESO total-disturbance estimation error, {CASE_TITLES.get(fault_case, fault_case)}"
+    return _plot_per_channel(results, _eso_error, "Z3 error {channel}", title, path)
 
 
 def plot_effectiveness(scenario, path: Path) -> Path:
