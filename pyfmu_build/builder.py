@@ -235,18 +235,42 @@ def fmi2_header_dir() -> Path:
     return directory
 
 
-def compile_wrapper(output: Path, compiler: str | None = None) -> list[str]:
-    """Compile the C wrapper into the shared library ``output``; return the command used."""
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "pyfmu_build"
+
+
+def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool = True) -> list[str]:
+    """Compile the C wrapper into the shared library ``output``; return the command used.
+
+    The binary is cached (``$XDG_CACHE_HOME/pyfmu_build``) under a hash of the source, the
+    headers, the command and the compiler's version, since every FMU carries the same binary.
+    """
     compiler = compiler or os.environ.get("CC") or "cc"
     if shutil.which(shlex.split(compiler)[0]) is None:
         raise BuildError(f"C compiler {compiler!r} not found (set CC or install gcc)")
-    command = [*shlex.split(compiler), *COMPILE_FLAGS, f"-I{fmi2_header_dir()}",
+    headers = fmi2_header_dir()
+    command = [*shlex.split(compiler), *COMPILE_FLAGS, f"-I{headers}",
                f"-I{sysconfig.get_paths()['include']}", str(WRAPPER_SOURCE), "-o", str(output), "-ldl", "-lpthread"]
+    version = subprocess.run([*shlex.split(compiler), "--version"], capture_output=True, text=True).stdout
+    key = hashlib.sha256("\0".join([*command[:-4], version]).encode() + WRAPPER_SOURCE.read_bytes()
+                         + b"".join((headers / name).read_bytes() for name in FMI2_HEADERS)).hexdigest()
+    cached = _cache_dir() / f"{key}.so"
+    if use_cache and cached.is_file():
+        shutil.copyfile(cached, output)
+        return command
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         raise BuildError(f"compiling {WRAPPER_SOURCE} failed:\n{' '.join(command)}\n{result.stderr}")
     if result.stderr.strip():
         raise BuildError(f"compiling {WRAPPER_SOURCE} gave warnings (treated as errors):\n{result.stderr}")
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        partial = cached.with_suffix(f".{os.getpid()}.partial")
+        shutil.copyfile(output, partial)
+        os.replace(partial, cached)
+    except OSError:
+        pass  # a read-only cache only costs a recompilation next time
     return command
 
 

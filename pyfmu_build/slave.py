@@ -120,6 +120,8 @@ class Slave:
                     declared[attribute] = value
         by_type = {kind: [] for kind in TYPE_ORDER}
         for variable in declared.values():
+            if vars(cls).get(variable.attribute) is variable:
+                variable.validate(cls.__name__)
             by_type[type(variable)].append(variable)
         table, names, counts = [], {}, []
         for kind in TYPE_ORDER:

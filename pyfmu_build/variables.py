@@ -96,15 +96,16 @@ class Variable:
         self.value_reference = -1
 
     def __set_name__(self, owner, attribute):
+        # validated by Slave.__init_subclass__, where a ValueError reaches the user unwrapped
         self.attribute = attribute
         if self.name is None:
             self.name = attribute
-        self._validate(owner.__name__)
 
     def _fail(self, owner_name, message):
         raise ValueError(f"{owner_name}.{self.attribute} ({self.type_name} '{self.name}'): {message}")
 
-    def _validate(self, owner_name: str) -> None:
+    def validate(self, owner_name: str) -> None:
+        """Check and complete the FMI attributes (defaults per FMI 2.0); ValueError names the variable."""
         if not _FMI_NAME.match(self.name):
             self._fail(owner_name, "the FMI name may hold letters, digits, '_', '.', '[' and ']' only")
         if self.causality not in CAUSALITIES:

@@ -1,0 +1,3 @@
+"""Helper module whose name (helper) is shared by the two twin slaves, with different contents."""
+
+OFFSET = 1.0

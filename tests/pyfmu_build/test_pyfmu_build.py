@@ -1,0 +1,118 @@
+"""The builder: archive layout, modelDescription, fmpy validate, GUID stability, bad input."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from pyfmu_build import build_fmu
+from pyfmu_build.builder import WRAPPER_SOURCE, BuildError, compile_wrapper
+from pyfmu_build.cli import main as cli_main
+
+from pyfmu_test_support import SLAVE_FILES
+
+
+def test_every_built_fmu_passes_fmpy_validate(fmus):
+    for name, fmu in fmus.items():
+        assert validate_fmu(str(fmu)) == [], name
+        result = subprocess.run(["fmpy", "validate", str(fmu)], capture_output=True, text=True)
+        assert "No problems found" in result.stdout, (name, result.stdout, result.stderr)
+
+
+def test_archive_holds_binary_resources_and_sources(fmus):
+    with zipfile.ZipFile(fmus["TwinA"]) as archive:
+        names = set(archive.namelist())
+        record = archive.read("resources/pyfmu_record.txt").decode()
+    assert {"modelDescription.xml", "binaries/linux64/TwinA.so", "resources/python/model.py",
+            "resources/python/helper.py", "resources/python/pyfmu_build/runtime.py",
+            "sources/pyfmu_wrapper.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names
+    assert "slave_module=model" in record and "slave_class=Model" in record
+    assert f"python_version={sys.version_info.major}.{sys.version_info.minor}" in record
+    assert "libpython=" in record and "home=" in record
+
+
+def test_model_description_declares_capabilities_and_structure(fmus):
+    lag = read_model_description(str(fmus["Lag"]))
+    cs = lag.coSimulation
+    assert cs.canHandleVariableCommunicationStepSize and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert not cs.canInterpolateInputs and not cs.providesDirectionalDerivative
+    by_name = {v.name: v for v in lag.modelVariables}
+    assert [by_name[n].type for n in ("k", "steps", "frozen", "label")] == ["Real", "Integer", "Boolean", "String"]
+    assert [u.variable.name for u in lag.outputs] == ["y", "steps", "echo"]
+    assert [u.variable.name for u in lag.initialUnknowns] == ["y"]  # the only calculated output
+    assert by_name["tau"].unit == "s" and by_name["k"].start == "1.0"
+    faulty = read_model_description(str(fmus["Faulty"]))
+    assert not faulty.coSimulation.canGetAndSetFMUstate and not faulty.coSimulation.canSerializeFMUstate
+
+
+def test_guid_is_stable_and_follows_the_source(tmp_path):
+    first = build_fmu(SLAVE_FILES["Lag"], tmp_path / "one")
+    second = build_fmu(SLAVE_FILES["Lag"], tmp_path / "two")
+    assert first.read_bytes() == second.read_bytes()
+    changed = tmp_path / "lag.py"
+    changed.write_text(SLAVE_FILES["Lag"].read_text().replace("self.steps += 1", "self.steps += 2"))
+    third = build_fmu(changed, tmp_path / "three")
+    guids = [read_model_description(str(path)).guid for path in (first, second, third)]
+    assert guids[0] == guids[1] != guids[2]
+
+
+def test_wrapper_compiles_without_warnings_and_links_no_python(tmp_path):
+    binary = tmp_path / "wrapper.so"
+    command = compile_wrapper(binary, use_cache=False)
+    assert "-Wall" in command and "-Wextra" in command and str(WRAPPER_SOURCE) in command
+    if shutil.which("nm"):
+        undefined = subprocess.run(["nm", "-D", "--undefined-only", str(binary)], capture_output=True, text=True).stdout
+        assert "Py" not in undefined, undefined
+        exported = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True).stdout
+        assert sum(" fmi2" in line for line in exported.splitlines()) == 34
+
+
+def _write_slave(tmp_path, body: str):
+    path = tmp_path / "bad_slave.py"
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+@pytest.mark.parametrize("body, message", [
+    ("x = 1\n", "expected exactly one Slave subclass"),
+    ("""
+     from pyfmu_build import Slave, Real
+     class A(Slave):
+         y = Real(1.0, causality="output", initial="calculated")
+     """, "a start value is not allowed"),
+    ("""
+     from pyfmu_build import Slave, Integer
+     class A(Slave):
+         n = Integer(causality="input", variability="continuous")
+     """, "only Real variables can be continuous"),
+    ("""
+     from pyfmu_build import Slave, Real
+     class A(Slave):
+         a = Real(causality="output", name="y")
+         b = Real(causality="output", name="y")
+     """, "FMI name 'y' is declared twice"),
+    ("""
+     from pyfmu_build import Slave, Real
+     class A(Slave):
+         bundle = ("no_such_module_anywhere",)
+         y = Real(causality="output")
+     """, "bundle entry 'no_such_module_anywhere'"),
+    ("import no_such_module_anywhere\n", "importing the slave failed"),
+])
+def test_bad_slaves_are_rejected_with_the_reason(tmp_path, body, message):
+    with pytest.raises(BuildError, match=message):
+        build_fmu(_write_slave(tmp_path, body), tmp_path / "out")
+
+
+def test_cli_builds_and_reports_errors(tmp_path, capsys):
+    assert cli_main([str(SLAVE_FILES["Lag"]), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "Lag.fmu").is_file()
+    assert cli_main([str(tmp_path / "missing.py"), "--out", str(tmp_path)]) == 2
+    assert "missing.py: not a Python file" in capsys.readouterr().err
