@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import logging
 from collections import Counter
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -151,16 +152,24 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
     table_path = out_dir / TABLE_NAME
     with ResultsTable(table_path) as table:
         if pending:
-            _execute_on_dask(pending, table, statuses, scheduler=scheduler, workers=workers,
-                             progress=progress, label=spec.name)
+            with dask_client(scheduler, workers) as client:
+                execute_tasks(client, pending, table.append, statuses, progress=progress,
+                              label=spec.name)
     return CampaignProgress(table=table_path, total=len(tasks), skipped=len(done),
                             done=sum(statuses.values()), statuses=dict(statuses))
 
 
-def _execute_on_dask(tasks: list[RunTask], table: ResultsTable, statuses: Counter, *,
-                     scheduler: str | None, workers: int, progress: bool, label: str) -> None:
-    from distributed import Client, LocalCluster, as_completed
-    from tqdm import tqdm
+@contextmanager
+def dask_client(scheduler: str | None = None, workers: int = 2):
+    """A Dask client: on a new LocalCluster of ``workers`` single-threaded worker processes
+    (closed on exit), or on the existing cluster at ``scheduler``.
+
+    Raises
+    ------
+    ValueError
+        The scheduler cannot be reached.
+    """
+    from distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
@@ -173,24 +182,35 @@ def _execute_on_dask(tasks: list[RunTask], table: ResultsTable, statuses: Counte
             cluster.close()
         raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from exc
     try:
-        futures = client.map(execute_run, tasks, pure=False)
-        by_key = {future.key: task for future, task in zip(futures, tasks)}
-        with tqdm(total=len(tasks), desc=f"campaign {label}", unit="run",
-                  disable=not progress) as bar:
-            for future in as_completed(futures):
-                try:
-                    record = future.result()
-                except Exception as exc:  # the worker died or the task could not be shipped
-                    record = failed_record(by_key[future.key], exc)
-                table.append(record)
-                statuses[record["status"]] += 1
-                bar.set_postfix(statuses, refresh=False)
-                bar.update(1)
-                future.release()
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def execute_tasks(client, tasks: list[RunTask], record_sink, statuses: Counter | None = None, *,
+                  progress: bool = False, label: str = "") -> Counter:
+    """Run ``tasks`` on ``client``'s cluster, handing each record to ``record_sink`` (e.g.
+    :meth:`ResultsTable.append`) as soon as its run finishes; returns the status counts."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    statuses = Counter() if statuses is None else statuses
+    futures = client.map(execute_run, tasks, pure=False)
+    by_key = {future.key: task for future, task in zip(futures, tasks)}
+    with tqdm(total=len(tasks), desc=f"campaign {label}", unit="run", disable=not progress) as bar:
+        for future in as_completed(futures):
+            try:
+                record = future.result()
+            except Exception as exc:  # the worker died or the task could not be shipped
+                record = failed_record(by_key[future.key], exc)
+            record_sink(record)
+            statuses[record["status"]] += 1
+            bar.set_postfix(statuses, refresh=False)
+            bar.update(1)
+            future.release()
+    return statuses
 
 
 def failed_record(task: RunTask, exc: BaseException) -> dict:
