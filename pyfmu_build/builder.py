@@ -66,6 +66,15 @@ def load_slave_class(slave_path: Path, class_name: str | None = None) -> type:
     module_name = f"_pyfmu_build_slave_{slave_path.stem}_{digest}"
     spec = importlib.util.spec_from_file_location(module_name, slave_path)
     module = importlib.util.module_from_spec(spec)
+    # Modules beside the slave (its helpers) are imported fresh and forgotten afterwards, so
+    # building two slaves whose helpers share a name in one process gives each its own helper.
+    beside = {path.stem if path.suffix == ".py" else path.name for path in slave_path.parent.iterdir()
+              if path.suffix == ".py" or (path / "__init__.py").is_file()}
+
+    def is_beside(name):
+        return name.partition(".")[0] in beside
+
+    shadowed = {name: sys.modules.pop(name) for name in list(sys.modules) if is_beside(name)}
     sys.path.insert(0, str(slave_path.parent))
     sys.modules[module_name] = module
     try:
@@ -76,6 +85,9 @@ def load_slave_class(slave_path: Path, class_name: str | None = None) -> type:
         raise BuildError(f"{slave_path}: importing the slave failed: {type(exc).__name__}: {exc}") from exc
     finally:
         sys.path.remove(str(slave_path.parent))
+        for name in [name for name in sys.modules if is_beside(name)]:
+            del sys.modules[name]
+        sys.modules.update(shadowed)
     classes = [value for value in vars(module).values()
                if inspect.isclass(value) and issubclass(value, Slave) and value.__module__ == module_name]
     if class_name is not None:

@@ -10,6 +10,7 @@ class Oscillators(Slave):
 
     omega = Real(2.0, causality="parameter", variability="tunable")
     zeta = Real(0.1, causality="parameter")
+    initial_position = Real(1.0, causality="parameter", description="x(0) of channel 0; halved per channel")
     u0 = Real(0.0, causality="input")
     u1 = Real(0.0, causality="input")
     u2 = Real(0.0, causality="input")
@@ -20,6 +21,7 @@ class Oscillators(Slave):
 
     def setup(self, start_time):
         self.state = np.zeros((2, 3))
+        self.state[0] = self.initial_position * np.array([1.0, 0.5, 0.25])
         self._publish()
 
     def step(self, time, step_size):

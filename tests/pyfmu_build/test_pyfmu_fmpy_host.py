@@ -1,0 +1,160 @@
+"""FMUs inside FMPy (Python already running): simulate_fmu, FMU2Slave with all types, threads, isolation."""
+
+from __future__ import annotations
+
+import sys
+import threading
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from pyfmu_test_support import SLAVE_FILES, open_slave
+
+from pyfmu_build.builder import load_slave_class
+
+
+def _standalone_lag(k, u, steps, h):
+    lag = load_slave_class(SLAVE_FILES["Lag"])()
+    lag.k, lag.u = k, u
+    lag.setup(0.0)
+    for n in range(steps):
+        lag.step(n * h, h)
+    return lag.y
+
+
+def test_simulate_fmu_with_start_values_of_all_types(fmus):
+    result = simulate_fmu(str(fmus["Lag"]), stop_time=0.5, output_interval=0.01,
+                          start_values={"k": 2.0, "u": 1.0, "frozen": False, "label": "renamed"},
+                          output=["y", "steps", "frozen"])
+    assert result["steps"][-1] == 50
+    # simulate_fmu derives each step size from accumulated times, so allow rounding
+    assert result["y"][-1] == pytest.approx(_standalone_lag(2.0, 1.0, 50, 0.01), rel=1e-12)
+    assert not result["frozen"].any()
+
+
+def test_fmu2slave_gets_and_sets_all_four_types(unzipped):
+    slave = open_slave(unzipped["Lag"])
+    vr = slave.vr
+    slave.setupExperiment(startTime=0.0)
+    slave.setString([vr["label"]], ["before init"])
+    slave.enterInitializationMode()
+    slave.setString([vr["label"]], ["während"])  # non-ASCII, UTF-8 both ways
+    # setup() runs on demand in initialisation mode, so the echo of the label is current
+    assert slave.getString([vr["echo"]]) == ["während".encode()]
+    slave.setReal([vr["u"]], [1.0])
+    slave.exitInitializationMode()
+    time, h = 0.0, 0.001
+    for _ in range(10):
+        slave.doStep(time, h)
+        time += h
+    y_running = slave.getReal([vr["y"]])[0]
+    slave.setBoolean([vr["frozen"]], [True])
+    slave.setReal([vr["k"]], [5.0])  # tunable parameter: allowed while stepping
+    for _ in range(5):
+        slave.doStep(time, h)
+        time += h
+    assert slave.getReal([vr["y"]])[0] == y_running  # frozen
+    assert slave.getInteger([vr["steps"]]) == [15]
+    assert slave.getBoolean([vr["frozen"]]) == [True]
+    assert slave.getReal([vr["k"], vr["tau"]]) == [5.0, 0.1]
+    slave.setBoolean([vr["frozen"]], [False])
+    slave.doStep(time, 0.002)  # a different communication step size
+    expected = y_running + 0.002 * (5.0 * 1.0 - y_running) / 0.1
+    assert slave.getReal([vr["y"]])[0] == expected
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_calls_from_other_threads(unzipped):
+    slave = open_slave(unzipped["Oscillators"])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    errors = []
+
+    def advance(start, count):
+        try:
+            for n in range(start, start + count):
+                slave.doStep(n * 1e-3, 1e-3)
+        except Exception as exc:  # reported in the main thread
+            errors.append(exc)
+
+    for start in (0, 100, 200):
+        worker = threading.Thread(target=advance, args=(start, 100))
+        worker.start()
+        worker.join()
+    advance(300, 100)
+    assert not errors
+    threaded = slave.getReal([slave.vr["x0"]])[0]
+    slave.terminate()
+    slave.freeInstance()
+    reference = open_slave(unzipped["Oscillators"])
+    reference.setupExperiment(startTime=0.0)
+    reference.enterInitializationMode()
+    reference.exitInitializationMode()
+    for n in range(400):
+        reference.doStep(n * 1e-3, 1e-3)
+    assert reference.getReal([reference.vr["x0"]])[0] == threaded
+    reference.terminate()
+    reference.freeInstance()
+
+
+def test_instances_of_one_fmu_are_independent(unzipped):
+    slaves = [open_slave(unzipped["Lag"], instance_name=f"lag{i}") for i in range(3)]
+    for i, slave in enumerate(slaves):
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.setReal([slave.vr["u"]], [float(i)])
+        slave.exitInitializationMode()
+    for n in range(20):
+        for slave in slaves:
+            slave.doStep(n * 0.01, 0.01)
+    finals = [slave.getReal([slave.vr["y"]])[0] for slave in slaves]
+    assert finals == [_standalone_lag(1.0, float(i), 20, 0.01) for i in range(3)]
+    for slave in slaves:
+        slave.terminate()
+        slave.freeInstance()
+
+
+def test_fmus_whose_modules_share_names_do_not_collide(unzipped):
+    values = {}
+    opened = []
+    for name in ("TwinA", "TwinB", "TwinA"):
+        slave = open_slave(unzipped[name], instance_name=name)
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.doStep(0.0, 0.5)
+        values.setdefault(name, []).append(slave.getReal([slave.vr["y"]])[0])
+        opened.append(slave)
+    assert values == {"TwinA": [1.5, 1.5], "TwinB": [100.5]}
+    assert "helper" not in sys.modules and "model" not in sys.modules
+    for slave in opened:
+        slave.terminate()
+        slave.freeInstance()
+
+
+def test_numpy_slave_matches_its_standalone_run(unzipped):
+    slave = open_slave(unzipped["Oscillators"])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    standalone = load_slave_class(SLAVE_FILES["Oscillators"])()
+    standalone.setup(0.0)
+    for n in range(200):
+        u = [(n % 5) * 0.5, 1.0, -1.0]
+        slave.setReal([slave.vr["u0"], slave.vr["u1"], slave.vr["u2"]], u)
+        standalone.u0, standalone.u1, standalone.u2 = u
+        slave.doStep(n * 1e-3, 1e-3)
+        standalone.step(n * 1e-3, 1e-3)
+    got = slave.getReal([slave.vr[name] for name in ("x0", "x1", "x2", "energy")])
+    assert got == [standalone.x0, standalone.x1, standalone.x2, standalone.energy]
+    assert np.isfinite(got).all() and got[3] > 0
+    slave.terminate()
+    slave.freeInstance()
+
+
+@pytest.mark.parametrize("name", ["Lag", "Oscillators"])
+def test_simulate_fmu_runs_to_the_end(fmus, name):
+    result = simulate_fmu(str(fmus[name]), stop_time=0.2, output_interval=0.001)
+    assert len(result) == 201
