@@ -221,25 +221,36 @@ def plot_effectiveness(scenario, path: Path) -> Path:
     return _save(figure, path)
 
 
-def plot_discretisation(results: dict, controller: str, path: Path, window: tuple[float, float] = (0.0, 2.0)) -> Path:
+def plot_discretisation(
+    results: dict, controller: str, path: Path, window: tuple[float, float] = (24.99, 25.03), fit_from: float = 1.0,
+) -> Path:
     """Applied controls of one controller under two (or more) discretisations, side by side.
 
-    ``results`` maps a discretisation label to its run; the left column shows the whole run, the
-    right one ``window`` [s] at full sample resolution, where a period-2 oscillation shows.
+    ``results`` maps a discretisation label to its run. The left column shows the whole run with
+    the y axis fitted to ``t >= fit_from`` (the initial kick would flatten the rest); the right one
+    shows ``window`` [s] (by default around the 25 s fault onset) sample by sample, with markers,
+    where a period-2 oscillation of the explicit sampling shows.
     """
     figure = Figure(figsize=(10.0, 7.5))
     for row, channel in enumerate(TRACKED_CHANNELS):
         column = CONTROL_NAMES.index(f"U_{channel}")
         for side in range(2):
             axes = figure.add_subplot(len(TRACKED_CHANNELS), 2, 2 * row + side + 1)
+            shown = []
             for label, result in results.items():
-                keep = slice(None) if side == 0 else (result.t >= window[0]) & (result.t <= window[1])
-                axes.plot(result.t[keep], result.control[keep, column], linewidth=0.6, label=label)
+                if side == 0:
+                    keep, style = slice(None), {}
+                    shown.append(result.control[result.t >= fit_from, column])
+                else:
+                    keep, style = (result.t >= window[0]) & (result.t <= window[1]), {"marker": ".", "markersize": 2}
+                    shown.append(result.control[keep, column])
+                axes.plot(result.t[keep], result.control[keep, column], linewidth=0.6, label=label, **style)
+            _fit_y_to(axes, shown)
             axes.grid(True, alpha=0.3)
             if side == 0:
                 axes.set_ylabel(f"U_{channel}")
             if row == 0:
-                span = "whole run" if side == 0 else f"{window[0]:g}-{window[1]:g} s"
+                span = f"whole run (y fitted to t >= {fit_from:g} s)" if side == 0 else f"{window[0]:g}-{window[1]:g} s"
                 axes.set_title(f"{CONTROLLER_LABELS.get(controller, controller)}: applied U, {span}", fontsize=9)
                 axes.legend(fontsize=7)
             if row == len(TRACKED_CHANNELS) - 1:

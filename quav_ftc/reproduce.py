@@ -15,6 +15,8 @@ Runs the three controllers (``adrc``, ``cc1``, ``cc2``) on the three paper scena
 - ``scenarios/``: the scenario files used (load them with ``quav_ftc.core.scenario.load_scenario``);
 - ``figures/``: PNG figures named after the paper's Figures 3-24 (:mod:`quav_ftc.plots`).
 
+``--discretisation-preset NAME`` picks the preset whose cc2 is compared under both eq. (15)
+discretisations (default: ``--preset``).
 ``--quick`` cuts every scenario to :data:`QUICK_DURATION` s (the fault at 25 s stays in) for tests;
 ``--write-regression PATH`` stores the metrics as a pinned regression file (the tests' is
 ``tests/data/reproduce_quick_<preset>.json``).
@@ -61,6 +63,11 @@ def add_parser(subparsers) -> None:
         help="read paper_none.json, paper_constant.json, paper_time_varying.json from this folder "
         "instead of the shipped ones",
     )
+    parser.add_argument(
+        "--discretisation-preset", default=None, metavar="NAME",
+        help="preset whose cc2 is run with both eq. (15) discretisations for the side-by-side "
+        "(default: --preset; e.g. paper_unit_b0 shows the explicit sampling's period-2 chattering)",
+    )
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel processes")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures (metrics only)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -75,6 +82,7 @@ def run(args) -> int:
         preset=args.preset,
         quick=args.quick,
         scenario_dir=args.scenario_dir,
+        discretisation_preset=args.discretisation_preset,
         jobs=args.jobs,
         figures=not args.no_figures,
         progress=not args.no_progress,
@@ -211,11 +219,11 @@ def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str
     return "\n".join(lines) + "\n"
 
 
-def discretisation_markdown(discretisation: dict) -> str:
+def discretisation_markdown(discretisation: dict, preset: str) -> str:
     """cc2 under both eq. (15) discretisations, tracked channels only."""
     columns = ("rmse", "max_abs_error", "control_effort", "max_abs_control", "chattering_index")
     lines = [
-        "", f"## Discretisation of eq. (15): cc2, fault case `{COMPARISON_CASE}`", "",
+        "", f"## Discretisation of eq. (15): cc2 of preset `{preset}`, fault case `{COMPARISON_CASE}`", "",
         "| channel | discretisation | " + " | ".join(columns) + " |",
         "|---|---|" + "---|" * len(columns),
     ]
@@ -243,6 +251,7 @@ def reproduce(
     preset: str = "paper",
     quick: bool = False,
     scenario_dir=None,
+    discretisation_preset: str | None = None,
     jobs: int = 2,
     figures: bool = True,
     progress: bool = True,
@@ -256,6 +265,7 @@ def reproduce(
         records as in runs.json.
     """
     chosen = _check_preset(preset)
+    compared_preset = chosen if discretisation_preset is None else _check_preset(discretisation_preset)
     if jobs < 1:
         raise UserError(f"--jobs must be at least 1, got {jobs}")
     scenarios = load_scenarios(scenario_dir, quick)
@@ -263,10 +273,10 @@ def reproduce(
 
     tasks = {f"{case}/{controller}": (chosen, controller, scenarios[case])
              for case in FAULT_CASES for controller in CONTROLLERS}
-    # The side-by-side of eq. (15)'s discretisations: cc2 on the constant-fault case; the variant
+    # The side-by-side of eq. (15)'s discretisations: cc2 on the constant-fault case; a variant
     # equal to the preset itself reuses that run.
     same_as_preset = {}
-    for label, variant in discretisation_variants(chosen).items():
+    for label, variant in discretisation_variants(compared_preset).items():
         if dataclasses.replace(variant, name=chosen.name) == chosen:
             same_as_preset[label] = f"{COMPARISON_CASE}/cc2"
         else:
@@ -294,7 +304,7 @@ def reproduce(
     (out / "claims.json").write_text(json.dumps(claims, indent=1) + "\n")
     (out / "claims.md").write_text(claims_markdown(claims, preset, quick))
     (out / "metrics.md").write_text(
-        metrics_markdown(metrics, runs, preset, quick) + discretisation_markdown(discretisation)
+        metrics_markdown(metrics, runs, preset, quick) + discretisation_markdown(discretisation, compared_preset.name)
     )
     if figures:
         _write_figures(scenarios, results, compared, out / "figures", jobs, progress)
