@@ -136,9 +136,12 @@ class Instance:
             reals, integers, booleans, strings, set_up, snapshot = state
             slave.restore(snapshot)
             # in place: the C side holds pointers into these buffers
-            memoryview(slave._pyfmu_reals).cast("B")[:] = reals
-            memoryview(slave._pyfmu_integers).cast("B")[:] = integers
-            memoryview(slave._pyfmu_booleans).cast("B")[:] = booleans
+            for buffer, saved in ((slave._pyfmu_reals, reals), (slave._pyfmu_integers, integers),
+                                  (slave._pyfmu_booleans, booleans)):
+                if len(saved) != len(buffer) * buffer.itemsize:
+                    raise ValueError("the FMU state does not match this slave's variables")
+                if saved:
+                    memoryview(buffer).cast("B")[:] = saved
             slave._pyfmu_strings[:] = strings
         except BaseException:
             return self._failure("restore")

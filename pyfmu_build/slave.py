@@ -198,10 +198,11 @@ class Slave:
         booleans = [int(v.initial_value) for v, _ in table if isinstance(v, Boolean)]
         strings = [v.initial_value for v, _ in table if isinstance(v, String)]
         if "_pyfmu_reals" in self.__dict__:
-            self._pyfmu_reals[:] = array.array("d", reals)
-            self._pyfmu_integers[:] = array.array("i", integers)
-            self._pyfmu_booleans[:] = array.array("i", booleans)
-            self._pyfmu_strings[:] = strings
+            # element by element: an exported array refuses even a same-size slice assignment
+            for buffer, values in ((self._pyfmu_reals, reals), (self._pyfmu_integers, integers),
+                                   (self._pyfmu_booleans, booleans), (self._pyfmu_strings, strings)):
+                for index, value in enumerate(values):
+                    buffer[index] = value
         else:
             self._pyfmu_reals = array.array("d", reals)
             self._pyfmu_integers = array.array("i", integers)
