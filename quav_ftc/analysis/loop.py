@@ -17,8 +17,8 @@ import numpy as np
 from ..core.params import CHANNELS, PlantParameters
 from .ladrc import LinearADRC
 
-#: Frequency grid for margins, disk margins and plots [rad/s].
-OMEGA = np.logspace(-3, 5, 4000)
+#: Frequency grid for disk margins, peak sensitivity and plots [rad/s].
+OMEGA = np.logspace(-3, 5, 2000)
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def _finite_or_none(value: float) -> float | None:
 
 
 def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADRC,
-                 omega: np.ndarray = OMEGA) -> LoopAnalysis:
+                 omega: np.ndarray = OMEGA, *, with_step: bool = True) -> LoopAnalysis:
     """Poles, margins, bandwidth and step response of ``plant`` closed by ``controller``.
 
     Parameters
@@ -132,6 +132,8 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
         A state-space controller must have inputs ``(r, y)`` and output ``u``.
     omega : ndarray
         Frequencies [rad/s] for the disk margin and the peak sensitivity.
+    with_step : bool
+        Simulate the step response (the slow part; amplitude sweeps switch it off).
 
     Notes
     -----
@@ -163,10 +165,11 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
         s_mag = np.abs(sensitivity(1j * omega))
         ms = float(np.max(s_mag))
         bw = float(control.bandwidth(control.ss2tf(ref_to_y)))
-        info = control.step_info(ref_to_y, timepts=_step_time(poles))
-        step = {"rise_time_s": info["RiseTime"], "settling_time_s": info["SettlingTime"],
-                "overshoot_pct": info["Overshoot"], "peak": info["Peak"],
-                "disturbance_dc_gain": float(np.real(dist_to_y(1e-9j)))}
+        step = {"disturbance_dc_gain": float(np.real(dist_to_y(1e-9j)))}
+        if with_step:
+            info = control.step_info(ref_to_y, timepts=step_time(poles))
+            step.update({"rise_time_s": info["RiseTime"], "settling_time_s": info["SettlingTime"],
+                         "overshoot_pct": info["Overshoot"], "peak": info["Peak"]})
     else:
         gm = pm = wgc = dm = dgm = dpm = ms = bw = nan
         step = {"rise_time_s": nan, "settling_time_s": nan, "overshoot_pct": nan, "peak": nan,
@@ -180,7 +183,7 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
                         step=step)
 
 
-def _step_time(poles: np.ndarray, n: int = 20000) -> np.ndarray:
+def step_time(poles: np.ndarray, n: int = 4000) -> np.ndarray:
     """A time grid long enough for the slowest pole to settle and fine enough for the fastest."""
     slowest = float(np.min(np.abs(poles.real)))
     t_end = 12.0 / slowest

@@ -66,7 +66,20 @@ def test_matched_ladrc_has_the_equivalent_bandwidths():
     matched = matched_ladrc(ESO, LAW, 0.01)
     assert matched.equivalent_bandwidths() == pytest.approx(
         equivalent_design(ESO, LAW, 0.01).equivalent_bandwidths())
-    assert matched.b0 == ESO.B0 and matched_ladrc(ESO, LAW, 0.01, b0=1.0).b0 == 1.0
+    assert matched.b0 == ESO.B0
+    # law_gain closure: the ESO model gain is 1 and kp, kd scale by B0, so wc is unchanged.
+    law_gain = matched_ladrc(ESO, LAW, 0.01, "law_gain")
+    assert law_gain.b0 == 1.0
+    assert law_gain.equivalent_bandwidths() == pytest.approx(matched.equivalent_bandwidths())
+
+
+def test_law_gain_closure_scales_the_feedback_gains_by_b0():
+    input_gain, law_gain = linear_limit(ESO, LAW, "input_gain"), linear_limit(ESO, LAW, "law_gain")
+    assert (law_gain.kp, law_gain.kd) == pytest.approx((ESO.B0 * input_gain.kp, ESO.B0 * input_gain.kd))
+    assert (law_gain.l1, law_gain.l2, law_gain.l3, law_gain.b0) == (input_gain.l1, input_gain.l2,
+                                                                    input_gain.l3, 1.0)
+    with pytest.raises(ValueError, match="closure"):
+        linear_limit(ESO, LAW, "neither")
 
 
 @pytest.mark.parametrize("amplitude", [0.0, -1.0, np.array([0.1, 0.2])])
