@@ -194,16 +194,51 @@ def discretisation_variants(preset) -> dict:
 # Outputs
 
 
+#: Columns of the summary table: (metric, channel, scale, header).
+SUMMARY_COLUMNS = (
+    ("rmse", "X", 1e3, "RMSE X [mm]"), ("rmse", "Y", 1e3, "RMSE Y [mm]"), ("rmse", "Z", 1e3, "RMSE Z [mm]"),
+    ("rmse", "psi", math.degrees(1.0), "RMSE psi [deg]"),
+    ("max_abs_error_disturbed", "Z", 1e3, "max err Z 10-20 s [mm]"),
+    ("max_abs_error_post_fault", "Z", 1e3, "max err Z after fault [mm]"),
+    ("recovery_time_relative_s", "Z", 1.0, "recovery Z (relative band) [s]"),
+    ("chattering_index_post_fault", "Z", 1.0, "chattering U_Z after fault [1/s]"),
+    ("max_abs_control", "Z", 1.0, "max abs U_Z (t >= 5 s)"),
+)
+
+
+def summary_markdown(metrics: dict) -> str:
+    """A compact table, one row per fault case and controller, in mm and deg."""
+    lines = [
+        "| fault case | controller | " + " | ".join(header for *_, header in SUMMARY_COLUMNS) + " |",
+        "|---|---|" + "---|" * len(SUMMARY_COLUMNS),
+    ]
+    for case, per_controller in metrics.items():
+        for controller, per_channel in per_controller.items():
+            cells = []
+            for metric, channel, scale, _ in SUMMARY_COLUMNS:
+                value = per_channel[channel][metric]
+                cells.append(format_metric(None if value is None else value * scale))
+            lines.append(f"| {case} | {controller} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str:
-    """The metrics as one markdown table per fault case (rows: channel x controller)."""
+    """A summary table, then the metrics as one markdown table per fault case (rows: channel x controller)."""
     lines = [
         f"# Metrics, preset `{preset}`{' (--quick)' if quick else ''}",
         "",
-        "Units: m for X, Y, Z; rad for theta, phi, psi; s for times; control in the channel's input units.",
         "Definitions and windows: docs/reproduce.md (`quav_ftc/core/metrics.py`). `-`: undefined or run diverged.",
+        "",
+        "## Summary",
+        "",
+        summary_markdown(metrics).rstrip("\n"),
+        "",
+        "## All metrics",
+        "",
+        "Units: m for X, Y, Z; rad for theta, phi, psi; s for times; control in the channel's input units.",
     ]
     for case, per_controller in metrics.items():
-        lines += ["", f"## Fault case `{case}`", ""]
+        lines += ["", f"### Fault case `{case}`", ""]
         for controller in per_controller:
             info = runs[f"{case}/{controller}"]
             if info["status"] != "ok":
@@ -223,7 +258,7 @@ def discretisation_markdown(discretisation: dict, preset: str) -> str:
     """cc2 under both eq. (15) discretisations, tracked channels only."""
     columns = ("rmse", "max_abs_error", "control_effort", "max_abs_control", "chattering_index")
     lines = [
-        "", f"## Discretisation of eq. (15): cc2 of preset `{preset}`, fault case `{COMPARISON_CASE}`", "",
+        "", f"### Discretisation of eq. (15): cc2 of preset `{preset}`, fault case `{COMPARISON_CASE}`", "",
         "| channel | discretisation | " + " | ".join(columns) + " |",
         "|---|---|" + "---|" * len(columns),
     ]

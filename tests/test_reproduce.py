@@ -86,7 +86,8 @@ def test_quick_run_writes_every_output(quick_paper):
     assert list(discretisation) == list(DISCRETISATION_LABELS.values())
     table = (out / "metrics.md").read_text()
     for case in FAULT_CASES:
-        assert f"## Fault case `{case}`" in table
+        assert f"### Fault case `{case}`" in table
+        assert f"| {case} | cc2 |" in table  # the summary
     assert table.count("| psi | cc2 |") == 3
     figures = {p.name for p in (out / "figures").glob("*.png")}
     assert set(PAPER_FIGURE_FILES) <= figures
