@@ -1,0 +1,155 @@
+"""One FMU component of a co-simulation: instantiated with FMPy, with the raw FMI calls the step loop uses.
+
+:class:`Component` wraps :class:`fmpy.fmi2.FMU2Slave`: it resolves the SSD connectors to value
+references, applies parameter values with type checks, captures the FMU's log messages, and
+exposes the C functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` (whose ``argtypes`` FMPy
+has already set) so that the master calls them directly on preallocated ctypes arrays.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections import deque
+
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import defaultCallbacks
+
+#: FMI 2.0 status codes by value.
+STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+#: Log messages kept per component (the last ones explain a failure).
+LOG_LINES = 50
+
+
+def value_references(vrs) -> ctypes.Array:
+    """A ctypes array of value references."""
+    return (fmi2ValueReference * len(vrs))(*vrs)
+
+
+class Component:
+    """An instantiated FMU (co-simulation, FMI 2.0).
+
+    Parameters
+    ----------
+    name : str
+        Instance name (the SSD component name).
+    fmu_path : Path
+        The .fmu file.
+    unzip_dir : Path
+        Where the FMU was extracted.
+    """
+
+    def __init__(self, name: str, fmu_path, unzip_dir):
+        self.name = name
+        self.model = read_model_description(str(fmu_path), validate=False)
+        if self.model.fmiVersion != "2.0" or self.model.coSimulation is None:
+            raise ValueError(f"{fmu_path}: component {name}: an FMI 2.0 co-simulation FMU is required "
+                             f"(fmiVersion {self.model.fmiVersion})")
+        self.variables = {v.name: v for v in self.model.modelVariables}
+        self.log = deque(maxlen=LOG_LINES)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        try:  # the proxy formats the variadic message in C, as FMPy's default callbacks do
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except Exception:  # pragma: no cover - the proxy ships with FMPy's binary wheels
+            pass
+        self.fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(unzip_dir),
+                             modelIdentifier=self.model.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        dll = self.fmu.dll
+        self.component = self.fmu.component
+        self.set_real = dll.fmi2SetReal
+        self.get_real = dll.fmi2GetReal
+        self.do_step = dll.fmi2DoStep
+        self._terminated = False
+
+    def _log_message(self, _env, _instance, status, category, message):
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+
+    def last_log(self) -> str:
+        """The most recent error or warning log line (or the last line), for error messages."""
+        for line in reversed(self.log):
+            if not line.startswith("[fmi2OK]"):
+                return line
+        return self.log[-1] if self.log else "(the FMU logged nothing)"
+
+    # ----------------------------------------------------------------------------------------
+    # Variables
+
+    @property
+    def real_outputs(self) -> list:
+        """Names of every Real output of the FMU, in modelDescription order."""
+        return [v.name for v in self.model.modelVariables if v.causality == "output" and v.type == "Real"]
+
+    def variable(self, name: str, causality: str, where: str):
+        """The FMU variable ``name``, checked to have ``causality`` and type Real."""
+        variable = self.variables.get(name)
+        if variable is None:
+            raise ValueError(f"{where}: {self.name} has no variable {name!r}")
+        if variable.causality != causality:
+            raise ValueError(f"{where}: {self.name}.{name} is a {variable.causality}, not an {causality}")
+        if variable.type != "Real":
+            raise ValueError(f"{where}: {self.name}.{name} is {variable.type}; only Real connectors are supported")
+        return variable
+
+    def apply(self, binding) -> None:
+        """Set every parameter of a :class:`~quav_ftc.cosim.system.ParameterBinding` (before initialisation)."""
+        for p in binding.parameters:
+            where = f"{binding.source}: parameter {p.name!r}"
+            variable = self.variables.get(p.name)
+            if variable is None:
+                raise ValueError(f"{where}: {self.name} has no variable of that name")
+            if variable.causality not in ("parameter", "input") or variable.variability == "constant":
+                raise ValueError(f"{where}: {self.name}.{p.name} is a {variable.variability} {variable.causality}, "
+                                 "not a settable parameter")
+            expected = "Integer" if variable.type == "Enumeration" else variable.type
+            if p.type != expected:
+                raise ValueError(f"{where}: given as {p.type}, but {self.name}.{p.name} is {variable.type}")
+            vr = [variable.valueReference]
+            try:
+                if p.type == "Real":
+                    status = self.fmu.fmi2SetReal(self.component, value_references(vr), 1, (fmi2Real * 1)(float(p.value)))
+                elif p.type == "Integer":
+                    self.fmu.setInteger(vr, [int(p.value)])
+                    status = 0
+                elif p.type == "Boolean":
+                    if p.value not in ("true", "false", "1", "0"):
+                        raise ValueError(f"{where}: {p.value!r} is not a Boolean")
+                    self.fmu.setBoolean(vr, [p.value in ("true", "1")])
+                    status = 0
+                else:
+                    self.fmu.setString(vr, [p.value])
+                    status = 0
+            except ValueError:
+                raise
+            except Exception as exc:  # FMPy raises FMICallException on fmi2Error
+                raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log() or exc}") from None
+            if status > 1:
+                raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log()}")
+
+    # ----------------------------------------------------------------------------------------
+    # Life cycle
+
+    def check(self, status: int, call: str) -> None:
+        """Raise RuntimeError with the FMU's last log line if ``status`` is worse than fmi2Warning."""
+        if status > 1:
+            raise RuntimeError(f"{self.name}: {call} returned {STATUS_NAMES[status]}: {self.last_log()}")
+
+    def free(self) -> None:
+        """Terminate and free the instance (ignoring a failure to terminate an errored FMU)."""
+        try:
+            if not self._terminated:
+                self._terminated = True
+                self.fmu.fmi2Terminate(self.component)
+        except Exception:
+            pass
+        finally:
+            try:
+                self.fmu.freeInstance()
+            except Exception:
+                pass

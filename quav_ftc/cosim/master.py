@@ -1,0 +1,372 @@
+"""The fixed-step co-simulation master: an .ssp run with FMPy, Gauss-Seidel or Jacobi.
+
+Run
+---
+1. Read and check the .ssp (:func:`~quav_ftc.cosim.system.read_system`), extract it and every FMU,
+   instantiate each component with :class:`fmpy.fmi2.FMU2Slave`, ``setupExperiment(start)``
+   without a stop time (the sampled components take one more sample at the stop time, below).
+2. Apply parameters: every binding of the SSD in order, then each selected parameter set
+   (``resources/<set>.<Component>.ssv``), then explicit overrides; a later value wins.
+3. Initialise with output propagation: enter initialisation mode, then repeatedly, in the
+   topological order of all connections, set each component's inputs from the connected outputs
+   and read its outputs, until no output changes (a fixed point; at most
+   :data:`MAX_INITIALISATION_SWEEPS` sweeps), then exit initialisation mode.
+4. Step ``k = 0 .. N-1`` at ``t_k = start + k h`` (integer step counting, never ``t += h``), with
+   ``N = round((stop - start) / h)``; the stop time must be a multiple of ``h``.
+
+Evaluation order
+----------------
+A component the SSD annotates ``org.quav-ftc.sampled-component`` is *sampled*: ``doStep(t, h)``
+reads its inputs at ``t`` and its outputs afterwards are the values it holds over ``[t, t + h)``
+(the FaultTolerantController). Any other component is *continuous*: its outputs after
+``doStep(t, h)`` are the values at ``t + h`` (Scenario, QuadrotorPlant). FMI 2.0 has no attribute
+for this distinction, hence the annotation.
+
+- ``gauss-seidel`` (default): the components step in an order in which every sampled component
+  comes before the components it feeds (a topological order of the connections out of sampled
+  components; ties in SSD order). A sampled component's outputs are passed on as soon as it has
+  stepped, a continuous component's only at the end of the macro step. Every component therefore
+  integrates ``[t_k, t_k+1)`` with its continuous inputs sampled at ``t_k`` and the sampled
+  components' responses to them: the true sampled-data loop, no extra delay. For this system the
+  order is Scenario, Controller, Plant.
+- ``jacobi``: every component steps on the values of ``t_k`` and all outputs are passed on at the
+  end of the macro step, so every link out of a sampled component gets one step of delay.
+
+Row ``k`` of the recorded outputs holds what was in effect over ``[t_k, t_k+1)``: continuous outputs
+at ``t_k`` and the sampled outputs the consumers used. The last row (``t_N``) holds the continuous
+outputs at ``t_N``; under Gauss-Seidel the sampled components step once more from ``t_N`` so that it
+also holds their response to them (the rows of :func:`quav_ftc.core.simulator.simulate`).
+
+A component that returns fmi2Discard/fmi2Error/fmi2Fatal ends the run: the rows stop before the
+failing step, ``status`` is ``"failed"`` and ``message`` holds the component's last log line.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+import time as _time
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .components import Component, value_references
+from .system import ParameterBinding, SystemDescription, read_system
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+MAX_INITIALISATION_SWEEPS = 20
+#: Progress callbacks per run.
+PROGRESS_UPDATES = 100
+
+
+@dataclass
+class CoSimulationRun:
+    """The recorded outputs of one run.
+
+    Attributes
+    ----------
+    t : ndarray (R,)
+        ``start + k h``.
+    names : list of str
+        ``Component.variable`` of each column of ``values``: every Real output of every component.
+    values : ndarray (R, len(names))
+    status : {"ok", "failed"}
+    message : str
+    meta : dict
+        Algorithm, order, step size, parameter sets, wall time of the step loop.
+    """
+
+    t: np.ndarray
+    names: list
+    values: np.ndarray
+    status: str = "ok"
+    message: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.values[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"no output {name!r} in the run (outputs: {', '.join(self.names)})") from None
+
+
+def _topological(names: list, edges: set, what: str) -> list:
+    """Kahn's algorithm over ``edges`` (pairs ``(a, b)``: a before b), ties in ``names`` order."""
+    order, remaining = [], list(names)
+    while remaining:
+        ready = [n for n in remaining if not any(a in remaining and b == n for a, b in edges)]
+        if not ready:
+            raise ValueError(f"{what}: the components {', '.join(remaining)} form a loop of sampled "
+                             "components (an algebraic loop within one communication step)")
+        order.append(ready[0])
+        remaining.remove(ready[0])
+    return order
+
+
+def evaluation_order(system: SystemDescription, sampled: dict) -> list:
+    """Gauss-Seidel order: each sampled component before the components it feeds (module docstring)."""
+    names = [c.name for c in system.components]
+    edges = {(c.start_element, c.end_element) for c in system.connections
+             if sampled[c.start_element] and c.start_element != c.end_element}
+    return _topological(names, edges, str(system.path))
+
+
+def initialisation_order(system: SystemDescription) -> list:
+    """Order of the initialisation sweeps: topological over all connections, loops broken in SSD order."""
+    names = [c.name for c in system.components]
+    edges = {(c.start_element, c.end_element) for c in system.connections}
+    order, remaining = [], list(names)
+    while remaining:
+        ready = [n for n in remaining if not any(a in remaining and a != n and b == n for a, b in edges)]
+        chosen = ready[0] if ready else remaining[0]
+        order.append(chosen)
+        remaining.remove(chosen)
+    return order
+
+
+class CoSimulation:
+    """An .ssp set up for running (module docstring). Use as a context manager, or call :meth:`close`.
+
+    Parameters
+    ----------
+    ssp : str or Path
+        The .ssp archive.
+    parameter_sets : sequence of str
+        Extra parameter sets applied after the SSD's bindings, in order.
+    overrides : dict, optional
+        ``{"Component.variable": value}`` applied last (Real, Integer, Boolean or String by the
+        variable's type).
+    algorithm : {"gauss-seidel", "jacobi"}
+    """
+
+    def __init__(self, ssp, parameter_sets=(), overrides=None, algorithm: str = "gauss-seidel"):
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
+        self.system = read_system(ssp)
+        self.algorithm = algorithm
+        self.parameter_sets = list(parameter_sets)
+        selected = [self.system.parameter_set(name) for name in self.parameter_sets]
+        by_component = _overrides_by_component(self.system, overrides or {})
+        self._tmp = Path(tempfile.mkdtemp(prefix="quav-cosim-"))
+        self.components: dict = {}
+        try:
+            with zipfile.ZipFile(self.system.path) as zf:
+                zf.extractall(self._tmp / "ssp")
+            for description in self.system.components:
+                fmu_path = self._tmp / "ssp" / description.source
+                unzip = self._tmp / "fmus" / description.name
+                with zipfile.ZipFile(fmu_path) as fz:
+                    fz.extractall(unzip)
+                component = Component(description.name, fmu_path, unzip)
+                self.components[description.name] = component
+                component.fmu.setupExperiment(startTime=self.system.start_time)
+                for binding in description.bindings:
+                    component.apply(binding)
+                for chosen in selected:
+                    if description.name in chosen:
+                        component.apply(chosen[description.name])
+                if description.name in by_component:
+                    component.apply(by_component[description.name])
+            self._wire()
+        except BaseException:
+            self.close()
+            raise
+
+    # ----------------------------------------------------------------------------------------
+    # Set-up
+
+    def _wire(self) -> None:
+        system = self.system
+        self.sampled = {c.name: c.sampled for c in system.components}
+        self.order = evaluation_order(system, self.sampled)
+        self.names, offsets = [], {}
+        for description in system.components:
+            component = self.components[description.name]
+            offsets[description.name] = len(self.names)
+            self.names += [f"{description.name}.{name}" for name in component.real_outputs]
+        self.buffer = (ctypes.c_double * max(1, len(self.names)))()
+        self.buffer_np = np.ctypeslib.as_array(self.buffer)
+        column = {name: i for i, name in enumerate(self.names)}
+        driver = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}" for c in system.connections}
+        self._plan = {}
+        for description in system.components:
+            component = self.components[description.name]
+            where = f"{system.path}: connector of component {description.name}"
+            for name in description.outputs:
+                component.variable(name, "output", where)
+            outputs = component.real_outputs
+            out_vrs = value_references([component.variables[n].valueReference for n in outputs])
+            out_ptr = ctypes.cast(ctypes.addressof(self.buffer) + 8 * offsets[description.name],
+                                  ctypes.POINTER(ctypes.c_double))
+            in_names = description.inputs
+            in_vrs = value_references([component.variable(n, "input", where).valueReference for n in in_names])
+            in_values = (ctypes.c_double * max(1, len(in_names)))()
+            gather = np.array([column[driver[(description.name, n)]] for n in in_names], dtype=np.intp)
+            self._plan[description.name] = (
+                component, gather, np.ctypeslib.as_array(in_values)[:len(in_names)], in_vrs, len(in_names),
+                in_values, out_vrs, len(outputs), out_ptr,
+            )
+
+    def _exchange_inputs(self, name: str) -> int:
+        component, gather, in_np, in_vrs, n_in, in_values, *_ = self._plan[name]
+        if not n_in:
+            return 0
+        np.take(self.buffer_np, gather, out=in_np)
+        return component.set_real(component.component, in_vrs, n_in, in_values)
+
+    def _read_outputs(self, name: str) -> int:
+        component, *_, out_vrs, n_out, out_ptr = self._plan[name]
+        return component.get_real(component.component, out_vrs, n_out, out_ptr) if n_out else 0
+
+    def initialise(self) -> int:
+        """Initialisation with output propagation (module docstring); returns the sweeps it took."""
+        for component in self.components.values():
+            component.check(component.fmu.fmi2EnterInitializationMode(component.component), "fmi2EnterInitializationMode")
+        order = initialisation_order(self.system)
+        for name in order:
+            self.components[name].check(self._read_outputs(name), "fmi2GetReal (initialisation)")
+        for sweep in range(1, MAX_INITIALISATION_SWEEPS + 1):
+            before = self.buffer_np.copy()
+            for name in order:
+                component = self.components[name]
+                component.check(self._exchange_inputs(name), "fmi2SetReal (initialisation)")
+                component.check(self._read_outputs(name), "fmi2GetReal (initialisation)")
+            if np.array_equal(before, self.buffer_np, equal_nan=True):
+                break
+        else:
+            worst = int(np.nanargmax(np.abs(self.buffer_np - before)))
+            raise RuntimeError(f"{self.system.path}: initialisation did not reach consistent outputs in "
+                               f"{MAX_INITIALISATION_SWEEPS} sweeps ({self.names[worst]} still changes)")
+        for component in self.components.values():
+            component.check(component.fmu.fmi2ExitInitializationMode(component.component), "fmi2ExitInitializationMode")
+        for name in order:
+            self.components[name].check(self._read_outputs(name), "fmi2GetReal (after initialisation)")
+        return sweep
+
+    # ----------------------------------------------------------------------------------------
+    # Running
+
+    def run(self, stop_time: float | None = None, step_size: float | None = None, progress=None) -> CoSimulationRun:
+        """Initialise and run to ``stop_time`` with communication step ``step_size``.
+
+        Parameters
+        ----------
+        stop_time, step_size : float, optional
+            Default: the SSD's DefaultExperiment stop time and step-size annotation.
+        progress : callable, optional
+            ``progress(steps_done, steps_total)``, about :data:`PROGRESS_UPDATES` times.
+
+        Returns
+        -------
+        CoSimulationRun
+        """
+        start = self.system.start_time
+        stop = self.system.stop_time if stop_time is None else float(stop_time)
+        h = self.system.step_size if step_size is None else float(step_size)
+        if stop is None or h is None:
+            raise ValueError(f"{self.system.path}: no stop time / step size given and none in the SSD's DefaultExperiment")
+        steps = int(round((stop - start) / h))
+        if not (h > 0 and steps >= 1 and abs(start + steps * h - stop) <= 1e-9 * max(1.0, abs(stop))):
+            raise ValueError(f"stop time {stop!r} must be start time {start!r} plus a positive whole number of "
+                             f"steps of {h!r} s")
+        sweeps = self.initialise()
+        record = np.empty((steps + 1, len(self.names)))
+        gauss_seidel = self.algorithm == "gauss-seidel"
+        # One flat tuple per component, unpacked in the loop: no per-step object creation.
+        stepping = []
+        for name in self.order:
+            component, gather, in_np, in_vrs, n_in, in_values, out_vrs, n_out, out_ptr = self._plan[name]
+            now = gauss_seidel and self.sampled[name] and n_out > 0
+            stepping.append((component, gather, in_np, in_vrs, n_in, in_values, component.component,
+                             component.set_real, component.do_step, component.get_real, now, out_vrs, n_out, out_ptr))
+        late = [(e[0], e[6], e[9], e[11], e[12], e[13]) for e in stepping if not e[10] and e[12] > 0]
+        buffer_np, take = self.buffer_np, np.take
+        every = max(1, steps // PROGRESS_UPDATES)
+        status, message, rows = "ok", "", steps + 1
+        started = _time.perf_counter()
+        k = 0
+        try:
+            for k in range(steps):
+                t = start + k * h
+                for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
+                     out_vrs, n_out, out_ptr) in stepping:
+                    if n_in:
+                        take(buffer_np, gather, out=in_np)
+                        if set_real(c, in_vrs, n_in, in_values) > 1:
+                            raise _StepFailed(component, "fmi2SetReal", t)
+                    if do_step(c, t, h, 1) > 1:
+                        raise _StepFailed(component, "fmi2DoStep", t)
+                    if now and get_real(c, out_vrs, n_out, out_ptr) > 1:
+                        raise _StepFailed(component, "fmi2GetReal", t)
+                record[k] = buffer_np
+                for component, c, get_real, out_vrs, n_out, out_ptr in late:
+                    if get_real(c, out_vrs, n_out, out_ptr) > 1:
+                        raise _StepFailed(component, "fmi2GetReal", t)
+                if progress is not None and k % every == 0:
+                    progress(k + 1, steps)
+            k = steps
+            t = start + steps * h
+            for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
+                 out_vrs, n_out, out_ptr) in stepping:
+                if not now:
+                    continue
+                if n_in:
+                    take(buffer_np, gather, out=in_np)
+                    if set_real(c, in_vrs, n_in, in_values) > 1:
+                        raise _StepFailed(component, "fmi2SetReal", t)
+                if do_step(c, t, h, 1) > 1 or get_real(c, out_vrs, n_out, out_ptr) > 1:
+                    raise _StepFailed(component, "fmi2DoStep", t)
+            record[steps] = buffer_np
+            if progress is not None:
+                progress(steps, steps)
+        except _StepFailed as failure:
+            status, message, rows = "failed", str(failure), k
+        wall = _time.perf_counter() - started
+        return CoSimulationRun(
+            t=start + np.arange(rows) * h, names=list(self.names), values=record[:rows], status=status, message=message,
+            meta={"ssp": str(self.system.path), "algorithm": self.algorithm, "order": list(self.order),
+                  "sampled": [n for n in self.order if self.sampled[n]], "step_size": h, "stop_time": stop,
+                  "steps": steps, "parameter_sets": list(self.parameter_sets), "initialisation_sweeps": sweeps,
+                  "wall_time_s": wall},
+        )
+
+    def close(self) -> None:
+        """Free every instance and remove the extracted files."""
+        for component in getattr(self, "components", {}).values():
+            component.free()
+        self.components = {}
+        shutil.rmtree(getattr(self, "_tmp", ""), ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class _StepFailed(Exception):
+    def __init__(self, component, call: str, t: float):
+        super().__init__(f"{component.name}: {call} at t={t:.6g} s failed: {component.last_log()}")
+
+
+def _overrides_by_component(system: SystemDescription, overrides: dict) -> dict:
+    """``{"Comp.var": value}`` -> ``{Comp: ParameterBinding}`` (the type is resolved when applied)."""
+    from .system import Parameter
+
+    grouped: dict = {}
+    for key, value in overrides.items():
+        component, _, variable = key.partition(".")
+        system.component(component)
+        if isinstance(value, bool):
+            kind, text = "Boolean", "true" if value else "false"
+        elif isinstance(value, int):
+            kind, text = "Integer", str(value)
+        elif isinstance(value, float):
+            kind, text = "Real", repr(value)
+        else:
+            kind, text = "String", str(value)
+        grouped.setdefault(component, []).append(Parameter(variable, kind, text))
+    return {c: ParameterBinding("override", tuple(ps)) for c, ps in grouped.items()}
