@@ -1,0 +1,106 @@
+"""QuadrotorPlant.fmu: the 12-state QUAV plant of eq. (1), (5), (7) as an FMI 2.0 co-simulation slave.
+
+A thin adapter over :class:`quav_ftc.core.plant.Plant`: ``fmi2DoStep(t, h)`` holds the inputs
+set before the step (zero-order hold over ``[t, t + h)``) and integrates the core plant's
+classical RK4 over ``h`` with ``n = max(substeps, ceil(h / max_substep))`` equal sub-steps
+(``max_substep = 0``: exactly ``substeps``), so any communication step size is integrated at
+a bounded sub-step length. The outputs are the states at the communication point.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pyfmu_build import Integer, Real, Slave, String
+from quav_ftc.core.params import PlantParameters
+from quav_ftc.core.plant import COUPLINGS, Plant
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.fmu_interface import (
+    CONTROL_NAMES,
+    DISTURBANCE_NAMES,
+    EFFECTIVENESS_NAMES,
+    STATE_NAMES,
+    RealBlock,
+    state_description,
+    state_unit,
+)
+
+_PLANT_DEFAULTS = PlantParameters()
+_PLANT_PARAMETERS = {
+    "J1": ("kg.m2", "moment of inertia about the body x axis (Table 1)"),
+    "J2": ("kg.m2", "moment of inertia about the body y axis (Table 1)"),
+    "J3": ("kg.m2", "moment of inertia about the body z axis (Table 1)"),
+    "KF": ("N.s/m", "air-resistance (drag) coefficient (Table 1)"),
+    "M": ("kg", "mass (Table 1)"),
+    "G": ("m/s2", "gravitational acceleration (Table 1)"),
+}
+#: The paper's initial state (every paper scenario starts there).
+_INITIAL_STATE = paper_scenario("none").initial_state.tolist()
+
+
+_INPUTS = RealBlock(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, "input",
+                    starts=[0.0] * 7 + [1.0] * 6 + [0.0] * 6)
+_STATES = RealBlock(STATE_NAMES, "output")
+_INITIAL = RealBlock([f"initial_{name}" for name in STATE_NAMES], "parameter",
+                     lambda name: state_unit(name[8:]), lambda name: f"initial {state_description(name[8:])}",
+                     starts=_INITIAL_STATE)
+_RHO = slice(7, 13)
+
+
+class QuadrotorPlant(Slave):
+    """The QUAV plant of eq. (1), (5), (7) with actuator effectiveness faults and disturbances."""
+
+    default_experiment = {"start_time": 0.0, "stop_time": 50.0, "step_size": 1e-3}
+    bundle = ("quav_ftc",)
+
+    locals().update(_INPUTS.declare())
+    locals().update(_STATES.declare())
+    locals().update(_INITIAL.declare())
+    locals().update({name: Real(getattr(_PLANT_DEFAULTS, name), causality="parameter", unit=unit,
+                                description=description)
+                     for name, (unit, description) in _PLANT_PARAMETERS.items()})
+    coupling = String("paper", causality="parameter",
+                      description="translation coupling: 'paper' (eq. 5 as printed: X, Y, Z driven by U_X, U_Y, "
+                                  "U_Z) or 'rigid_body' (driven by the thrust U1 through the attitude)")
+    substeps = Integer(1, causality="parameter",
+                       description="least number of RK4 sub-steps per communication step (>= 1)")
+    max_substep = Real(1e-3, causality="parameter", unit="s",
+                       description="longest RK4 sub-step; a longer communication step is split further "
+                                   "(0: always exactly 'substeps' sub-steps)")
+
+    def setup(self, start_time):
+        params = PlantParameters(**{name: getattr(self, name) for name in _PLANT_PARAMETERS})
+        if self.coupling not in COUPLINGS:
+            raise ValueError(f"parameter coupling = {self.coupling!r}: choose one of {COUPLINGS}")
+        self._plant = Plant(params, self.coupling)
+        if self.substeps < 1:
+            raise ValueError(f"parameter substeps = {self.substeps}: must be >= 1")
+        if not (math.isfinite(self.max_substep) and self.max_substep >= 0.0):
+            raise ValueError(f"parameter max_substep = {self.max_substep!r}: must be a finite number >= 0")
+        initial = _INITIAL.read(self)
+        bad = _INITIAL.first_non_finite(initial)
+        if bad is not None:
+            raise ValueError(f"parameter {bad} is not finite")
+        self._state = tuple(initial)
+        _STATES.write(self, self._state)
+
+    def substep_count(self, step_size: float) -> int:
+        """RK4 sub-steps used for a communication step of ``step_size`` seconds."""
+        if self.max_substep == 0.0:
+            return self.substeps
+        # the relative slack keeps h = k * max_substep (up to rounding) at k sub-steps
+        return max(self.substeps, math.ceil(step_size / self.max_substep * (1.0 - 1e-12)))
+
+    def step(self, time, step_size):
+        inputs = _INPUTS.read(self)
+        bad = _INPUTS.first_non_finite(inputs)
+        if bad is not None:
+            raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
+                             "the step is refused")
+        rho = inputs[_RHO]
+        for name, value in zip(EFFECTIVENESS_NAMES, rho):
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; the step is refused")
+        self._state = self._plant.advance_fast(self._state, inputs[:7], rho, inputs[13:], step_size,
+                                               self.substep_count(step_size))
+        _STATES.write(self, self._state)

@@ -1,0 +1,197 @@
+"""The variable names, units and value-buffer blocks shared by the three quadrotor FMUs.
+
+The names are the FMUs' public interface (docs/fmus.md lists them; the SSP system wires them):
+every connection of the loop joins two variables of the same name,
+
+- Scenario ``X_ref``, ``X_ref_dot``, ``X_ref_ddot``, ... ``psi_ref_ddot`` -> FaultTolerantController,
+- Scenario ``rho_X`` .. ``rho_psi`` and ``F_X`` .. ``F_psi`` -> QuadrotorPlant,
+- FaultTolerantController ``U1``, ``U_X`` .. ``U_psi`` -> QuadrotorPlant,
+- QuadrotorPlant ``X`` .. ``psi_dot`` (the 12 states) -> FaultTolerantController.
+
+A slave reads and writes each contiguous run of Real variables (a :class:`RealBlock`) with one
+slice of the slave's value buffer instead of one descriptor call per variable: the per-step
+cost of an FMU is then about one entry into Python per ``fmi2DoStep``.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+
+from pyfmu_build import Real
+
+from .core.params import CHANNELS
+from .core.result import CONTROL_NAMES, STATE_NAMES
+
+#: Channels with a reference trajectory (eq. 38): the positions and the yaw.
+REFERENCE_CHANNELS = ("X", "Y", "Z", "psi")
+_REFERENCE_ORDERS = (("", "value"), ("_dot", "first derivative"), ("_ddot", "second derivative"))
+#: Reference inputs/outputs in the order of the core's (4, 3) reference rows, flattened row by row.
+REFERENCE_NAMES = tuple(f"{c}_ref{suffix}" for c in REFERENCE_CHANNELS for suffix, _ in _REFERENCE_ORDERS)
+EFFECTIVENESS_NAMES = tuple(f"rho_{c}" for c in CHANNELS)
+DISTURBANCE_NAMES = tuple(f"F_{c}" for c in CHANNELS)
+#: ESO estimates in the core's order: Z1, Z2, Z3 of X, then of Y, ... (``ControllerOutput.eso`` flattened).
+ESO_NAMES = tuple(f"Z{k}_{c}" for c in CHANNELS for k in (1, 2, 3))
+ATTITUDE_REFERENCE_NAMES = ("theta_d", "phi_d")
+
+_POSITION = {"X", "Y", "Z"}
+
+
+def channel_unit(channel: str, order: int) -> str:
+    """SI unit of the ``order``-th time derivative (0, 1, 2) of a channel's coordinate."""
+    base = "m" if channel in _POSITION else "rad"
+    return (base, f"{base}/s", f"{base}/s2")[order]
+
+
+def state_unit(name: str) -> str:
+    """Unit of a state name of ``result.STATE_NAMES``."""
+    channel = name[:-4] if name.endswith("_dot") else name
+    return channel_unit(channel, 1 if name.endswith("_dot") else 0)
+
+
+def state_description(name: str) -> str:
+    channel = name[:-4] if name.endswith("_dot") else name
+    what = {"X": "position X", "Y": "position Y", "Z": "altitude Z", "theta": "pitch angle theta",
+            "phi": "roll angle phi", "psi": "yaw angle psi"}[channel]
+    return f"rate of the {what}" if name.endswith("_dot") else what
+
+
+def control_unit(name: str) -> str:
+    """U1 is a thrust [N]; the other inputs act as accelerations of their channel."""
+    return "N" if name == "U1" else channel_unit(name[2:], 2)
+
+
+CONTROL_DESCRIPTIONS = {
+    "U1": "total thrust (drives X, Y, Z through the attitude in the rigid_body coupling)",
+    "U_X": "position virtual control of X (drives X directly in the paper coupling)",
+    "U_Y": "position virtual control of Y (drives Y directly in the paper coupling)",
+    "U_Z": "position virtual control of Z (drives Z directly in the paper coupling)",
+    "U_theta": "pitch control input",
+    "U_phi": "roll control input",
+    "U_psi": "yaw control input",
+}
+
+
+def reference_unit(name: str) -> str:
+    channel, _, suffix = name.partition("_ref")
+    return channel_unit(channel, {"": 0, "_dot": 1, "_ddot": 2}[suffix])
+
+
+def reference_description(name: str) -> str:
+    channel, _, suffix = name.partition("_ref")
+    order = dict(_REFERENCE_ORDERS)[suffix]
+    return f"reference of {channel} (eq. 38), {order}"
+
+
+def eso_unit(name: str) -> str:
+    order, channel = int(name[1]) - 1, name[3:]
+    return channel_unit(channel, order)
+
+
+def eso_description(name: str) -> str:
+    order, channel = int(name[1]), name[3:]
+    what = {1: "output", 2: "rate", 3: "total disturbance"}[order]
+    return f"ESO estimate Z{order} of channel {channel} ({what}) used by the law at this sample"
+
+
+def unit_of(name: str) -> str:
+    """SI unit of any interface variable (state, control, reference, rho, F, ESO estimate, theta_d/phi_d)."""
+    if name in STATE_NAMES:
+        return state_unit(name)
+    if name in CONTROL_NAMES:
+        return control_unit(name)
+    if name in REFERENCE_NAMES:
+        return reference_unit(name)
+    if name in EFFECTIVENESS_NAMES:
+        return "1"
+    if name in DISTURBANCE_NAMES:
+        return channel_unit(name[2:], 2)
+    if name in ESO_NAMES:
+        return eso_unit(name)
+    if name in ATTITUDE_REFERENCE_NAMES:
+        return "rad"
+    raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
+
+
+def description_of(name: str) -> str:
+    """Description of any interface variable (see :func:`unit_of`)."""
+    if name in STATE_NAMES:
+        return state_description(name)
+    if name in CONTROL_NAMES:
+        return CONTROL_DESCRIPTIONS[name]
+    if name in REFERENCE_NAMES:
+        return reference_description(name)
+    if name in EFFECTIVENESS_NAMES:
+        return f"actuator effectiveness of channel {name[4:]} (eq. 39-42), in [0, 1]"
+    if name in DISTURBANCE_NAMES:
+        return f"additive disturbance of channel {name[2:]} (eq. 37)"
+    if name in ESO_NAMES:
+        return eso_description(name)
+    if name in ATTITUDE_REFERENCE_NAMES:
+        return f"{'pitch' if name == 'theta_d' else 'roll'} reference from the attitude inverse solution (eq. 2-4)"
+    raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
+
+
+class RealBlock:
+    """A contiguous run of Real variables of one slave, read and written as one buffer slice.
+
+    Parameters
+    ----------
+    names : sequence of str
+        FMI names, in buffer order (they become class attributes of the same name).
+    causality : str
+        Causality of every variable of the block.
+    units, descriptions : callable, optional
+        ``name -> str``; default :func:`unit_of` and :func:`description_of`.
+    starts : sequence of float, optional
+        Start values (inputs and parameters).
+    """
+
+    def __init__(self, names, causality: str, units=None, descriptions=None, starts=None):
+        units = units or unit_of
+        descriptions = descriptions or description_of
+        self.names = tuple(names)
+        self.variables = {}
+        for i, name in enumerate(self.names):
+            extra = {} if starts is None else {"start": starts[i]}
+            self.variables[name] = Real(causality=causality, unit=units(name),
+                                        description=descriptions(name), **extra)
+        self._first = None
+
+    def declare(self) -> dict:
+        """The variables to place in a Slave class body (``locals().update(block.declare())``)."""
+        return dict(self.variables)
+
+    @property
+    def first(self) -> int:
+        """Index of the block's first variable in the Real buffer (checks that the run is contiguous)."""
+        if self._first is None:
+            indices = [variable.index for variable in self.variables.values()]
+            if indices != list(range(indices[0], indices[0] + len(indices))) or indices[0] < 0:
+                raise RuntimeError(f"Real block {self.names[0]}..{self.names[-1]} is not contiguous: {indices}")
+            self._first = indices[0]
+        return self._first
+
+    def read(self, slave) -> list:
+        """The block's current values as a list of floats."""
+        first = self.first
+        return slave._pyfmu_reals[first:first + len(self.names)].tolist()
+
+    def write(self, slave, values) -> None:
+        """Set the block's values from a sequence of floats of the block's length."""
+        first = self.first
+        # same-length slice assignment: in place, the C side keeps its pointer into the buffer
+        slave._pyfmu_reals[first:first + len(self.names)] = array.array("d", values)
+
+    def first_non_finite(self, values) -> str | None:
+        """Name of the first variable whose value in ``values`` is not finite, else None."""
+        for name, value in zip(self.names, values):
+            if not math.isfinite(value):
+                return name
+        return None
+
+
+__all__ = [
+    "CHANNELS", "CONTROL_NAMES", "STATE_NAMES", "REFERENCE_CHANNELS", "REFERENCE_NAMES", "EFFECTIVENESS_NAMES",
+    "DISTURBANCE_NAMES", "ESO_NAMES", "ATTITUDE_REFERENCE_NAMES", "RealBlock", "unit_of", "description_of",
+]
