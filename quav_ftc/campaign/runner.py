@@ -25,6 +25,8 @@ from .rows import base_scenario, row_scenario, scale_input_gains
 from .spec import CampaignSpec, parse_campaign
 from .table import ResultsTable, read_table, recorded_ids
 
+#: The campaign file shipped with the package (docs/campaign.md walks through it).
+EXAMPLE_CAMPAIGN = Path(__file__).resolve().parent.parent / "data" / "campaigns" / "example.json"
 TABLE_NAME = "results.csv"
 SPEC_COPY_NAME = "campaign.json"
 

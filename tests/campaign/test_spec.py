@@ -124,3 +124,13 @@ def test_unreadable_files(tmp_path):
     bad.write_text("{")
     with pytest.raises(ValueError, match=r"bad\.json: not valid JSON"):
         load_campaign(bad)
+
+
+def test_the_shipped_example_campaign_builds_all_its_runs():
+    from quav_ftc.campaign.runner import EXAMPLE_CAMPAIGN, build_tasks
+
+    tasks = build_tasks(load_campaign(EXAMPLE_CAMPAIGN))
+    assert len(tasks) == 60
+    assert {t.row["controller"] for t in tasks} == {"adrc", "cc1", "cc2"}
+    assert all(t.scenario.duration == 14.0 and t.scenario.disturbances.start == 2.0 for t in tasks)
+    assert {t.row["fault_profile"] for t in tasks} == {"step", "ramp", "sine", "intermittent"}
