@@ -73,10 +73,18 @@ class _Channel:
             self.observer = FixedTimeESO(preset.eso[index], preset.eso_substeps)
             self.b = preset.eso[index].B0
             self.law_gain_closure = preset.closure == "law_gain"
+        # The ESO is fed the bounded input, so the bound cannot wind the estimate up.
+        self.limit = preset.input_limits[index]
         if self.b == 0.0:
             raise ValueError(f"channel {CHANNELS[index]}: the ESO input gain must be non-zero")
         if self.fixed_time_law:
-            self.feedback = FixedTimeFeedback(preset.feedback[index], preset.feedback_discretisation)
+            gains = preset.feedback[index]
+            if self.law_gain_closure:
+                # Eq. (15)'s output U acts on the channel as B0 U (the law-gain reading of B0):
+                # the law in acceleration units has gains B0 * lambda, and the implicit scheme
+                # must see that loop gain to solve the right closed loop.
+                gains = gains.time_scaled(1.0, input_gain=self.b)
+            self.feedback = FixedTimeFeedback(gains, preset.feedback_discretisation)
             self.td = None
         else:
             g = preset.adrc_law[index]
@@ -91,9 +99,6 @@ class _Channel:
         b = self.b
         if self.fixed_time_law:
             u0 = self.feedback.control(z1 - r, z2 - r1, dt)
-            if self.law_gain_closure:
-                # Eq. (15)'s output U acts on the channel as B0 U (the law-gain reading of B0).
-                u0 *= b
             feedforward = r2
         else:
             v1, v2, _ = self.td.update(r, dt)
@@ -101,10 +106,13 @@ class _Channel:
                 v2 = 0.0
             u0 = self.K1 * (v1 - z1) + self.K2 * (v2 - z2)
             feedforward = 0.0
+        lim = self.limit
         if self.law_gain_closure:
             u = u0 + feedforward - z3
+            u = -lim if u < -lim else (lim if u > lim else u)
             return u, u / b
         u = (u0 + feedforward - z3) / b
+        u = -lim if u < -lim else (lim if u > lim else u)
         return u, u
 
 
@@ -142,12 +150,22 @@ class Controller:
         return np.array([c.b for c in self.channels])
 
     def reset(self, initial_measurement) -> None:
-        """Start every estimate at the measured output and rate, Z3 at 0; TDs at the measurement."""
+        """Start every estimate at the measured output and rate, TDs at the measurement.
+
+        Z3 starts at 0, except on Z when ``Preset.hover_initial_estimate``: there it starts at
+        its hover value (gravity is the one disturbance known in advance), ``-B0 * fed`` with
+        ``fed`` the input the ESO is fed at hover (``G / B0`` for the law-gain closure, so
+        Z3 = -G; ``G`` for the input-gain closure, so Z3 = -B0 G).
+        """
         x = np.asarray(initial_measurement, dtype=float).reshape(-1)
         if x.size != 12 or not np.all(np.isfinite(x)):
             raise ValueError(f"initial measurement must be 12 finite numbers, got {initial_measurement!r}")
         for i, channel in enumerate(self.channels):
-            channel.observer.reset(x[i], x[i + 6], 0.0)
+            z3 = 0.0
+            if i == _Z and self.preset.hover_initial_estimate:
+                g = self.preset.plant.G
+                z3 = -channel.b * (g / channel.b if channel.law_gain_closure else g)
+            channel.observer.reset(x[i], x[i + 6], z3)
             if channel.td is not None:
                 channel.td.reset(x[i], x[i + 6])
         if self.attitude_td is not None:

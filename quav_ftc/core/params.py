@@ -6,7 +6,7 @@ gives identically for all six channels.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 #: The six channels in the order used for every 6-vector in this project.
 CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
@@ -62,6 +62,18 @@ class FixedTimeESOGains:
     #: usual robustifying form).
     robust_sign: float = 1.0
 
+    def time_scaled(self, c: float) -> "FixedTimeESOGains":
+        """Gains of the same observer running ``c`` times slower (``c > 1``) or faster.
+
+        With ``Mi, Ni -> Mi / c^i, Ni / c^i`` and ``K -> K / c^3`` the error dynamics of
+        eq. (12) map exactly onto the original ones under ``t -> c t`` (E1 unchanged,
+        E2 / c, E3 / c^2); B0 and the exponents are unchanged.
+        """
+        return replace(
+            self, M1=self.M1 / c, M2=self.M2 / c**2, M3=self.M3 / c**3,
+            N1=self.N1 / c, N2=self.N2 / c**2, N3=self.N3 / c**3, K=self.K / c**3,
+        )
+
     @property
     def exponents_A(self) -> tuple[float, float, float]:
         return (self.A, 2.0 * self.A - 1.0, 3.0 * self.A - 2.0)
@@ -85,6 +97,19 @@ class FixedTimeFeedbackGains:
     l2: float = 2500.0
     l2p: float = 125.0
     l2pp: float = 100.0
+
+    def time_scaled(self, c: float, input_gain: float = 1.0) -> "FixedTimeFeedbackGains":
+        """Gains of the same closed loop ``xi'' = g U`` running ``c`` times slower (``c > 1``).
+
+        ``xi~(t) = xi(t / c)`` solves ``xi~'' = g~ U~`` when ``l1, l1', l1'' -> / c^2``,
+        ``l2 -> l2 c^(h2 - 2)``, ``l2' -> l2' / c``, ``l2'' -> l2'' c^(h2' - 2)``; ``input_gain``
+        is the ratio g / g~ of the loop gains the law sees before and after (1: unchanged).
+        """
+        k = input_gain
+        return replace(
+            self, l1=k * self.l1 / c**2, l1p=k * self.l1p / c**2, l1pp=k * self.l1pp / c**2,
+            l2=k * self.l2 * c ** (self.h2 - 2.0), l2p=k * self.l2p / c, l2pp=k * self.l2pp * c ** (self.h2p - 2.0),
+        )
 
     @property
     def h1(self) -> float:

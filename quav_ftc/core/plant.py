@@ -78,8 +78,8 @@ class Plant:
         self._g = p.G
 
     # -- the per-step path: plain floats ------------------------------------------------------
-    def _accel(self, x, drive, thrust):
-        """Six accelerations at state ``x`` (sequence of 12 floats).
+    def accelerations_fast(self, x, drive, thrust):
+        """Six accelerations at state ``x`` (sequence of 12 floats), unchecked per-step path.
 
         ``drive`` = (6,) constant part (rho U + F, gravity included for the paper coupling);
         ``thrust`` = (rho_X U1/M, rho_Y U1/M, rho_Z U1/M) for the rigid-body coupling, else None.
@@ -103,7 +103,11 @@ class Plant:
         as_ = drive[5] - kv[5] * ws + gy[2] * wt * wp
         return ax, ay, az, at, ap, as_
 
-    def _drive(self, u, rho, F):
+    def held_drive(self, u, rho, F):
+        """The parts of the accelerations that are constant over a zero-order-held sample.
+
+        Returns ``(drive, thrust)`` for :meth:`accelerations_fast` (sequences of floats, unchecked).
+        """
         if self.coupling == "paper":
             drive = [rho[i] * u[i + 1] + F[i] for i in range(6)]
             drive[2] -= self._g
@@ -116,7 +120,7 @@ class Plant:
         h = dt / substeps
         h2 = 0.5 * h
         h6 = h / 6.0
-        acc = self._accel
+        acc = self.accelerations_fast
         for _ in range(substeps):
             p0, p1, p2, p3, p4, p5, v0, v1, v2, v3, v4, v5 = x
             a1 = acc(x, drive, thrust)
@@ -150,7 +154,7 @@ class Plant:
 
         The caller guarantees finite inputs and rho in [0, 1]; returns a 12-tuple of floats.
         """
-        drive, thrust = self._drive(u, rho, F)
+        drive, thrust = self.held_drive(u, rho, F)
         return self._rk4(tuple(x), drive, thrust, dt, substeps)
 
     # -- the checked public API ---------------------------------------------------------------
@@ -165,8 +169,8 @@ class Plant:
     def accelerations(self, x, u, rho, F) -> np.ndarray:
         """The six second derivatives (X'', ..., psi'') at state ``x`` under the inputs."""
         x, u, rho, F = self._checked(x, u, rho, F)
-        drive, thrust = self._drive(u, rho, F)
-        return np.array(self._accel(x, drive, thrust))
+        drive, thrust = self.held_drive(u, rho, F)
+        return np.array(self.accelerations_fast(x, drive, thrust))
 
     def derivatives(self, x, u, rho, F) -> np.ndarray:
         """``dx/dt`` (12,) of eq. (1), (5), (7) for the chosen coupling."""

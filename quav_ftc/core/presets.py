@@ -87,6 +87,12 @@ class Preset:
         Lower bound [m/s^2] on U_Z fed to the AISC (the thrust can only push upwards).
     max_tilt : float
         Bound [rad] on |theta_d| and |phi_d|.
+    input_limits : tuple of 6 float
+        Bound on |u| of each channel's applied input (U_X, U_Y, U_Z, U_theta, U_phi, U_psi);
+        inf = unbounded. The ESOs are fed the bounded value.
+    hover_initial_estimate : bool
+        Start the Z channel's Z3 at its hover value (gravity) instead of 0
+        (:meth:`~quav_ftc.core.controllers.Controller.reset`).
     """
 
     name: str = "custom"
@@ -109,6 +115,8 @@ class Preset:
     position_eso_input: str = "commanded"
     min_vertical_accel: float = 0.98
     max_tilt: float = math.radians(60.0)
+    hover_initial_estimate: bool = True
+    input_limits: tuple = _six(math.inf)
 
     def __post_init__(self) -> None:
         choices = {
@@ -130,6 +138,8 @@ class Preset:
         for name in ("plant_substeps", "eso_substeps"):
             if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
                 raise ValueError(f"preset {self.name!r}: {name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if len(self.input_limits) != len(CHANNELS) or not all(v > 0 for v in self.input_limits):
+            raise ValueError(f"preset {self.name!r}: input_limits needs 6 positive bounds, got {self.input_limits!r}")
         if not 0.0 < self.max_tilt < math.pi / 2:
             raise ValueError(f"preset {self.name!r}: max_tilt must be in (0, pi/2), got {self.max_tilt!r}")
 
@@ -152,16 +162,33 @@ def _paper() -> Preset:
     )
 
 
+#: The rigid_body time scales relative to the paper tuning: the X and Y loops run
+#: ``RIGID_BODY_POSITION_SLOWDOWN`` times slower, the theta and phi loops
+#: ``1 / RIGID_BODY_ATTITUDE_SPEEDUP`` times (i.e. faster); Z and psi keep the paper tuning.
+RIGID_BODY_POSITION_SLOWDOWN = 4.0
+RIGID_BODY_ATTITUDE_SPEEDUP = 4.0
+
+
 def _rigid_body() -> Preset:
-    # Time-scale separation (docs/core.md): attitude loops keep Table 1's fixed-time ESO and a
-    # fast eq. (15); the position loops run about 5x slower (ESO bandwidth 4 rad/s, feedback
-    # scaled down), so the attitude loops look instantaneous to them.
-    return Preset(
+    # Time-scale separation (docs/core.md): X and Y act through the attitude, so their loops
+    # (fixed-time ESO, eq. 15, linear ESO, ADRC law and TD) are the paper's time-scaled 4x
+    # slower, and the theta/phi loops 4x faster, a 16x separation; the attitude loops then look
+    # nearly instantaneous to the X/Y loops whose virtual controls they realise. Z (thrust acts
+    # directly) and psi keep the paper tuning.
+    paper = _paper()
+    scale = (RIGID_BODY_POSITION_SLOWDOWN,) * 2 + (1.0,) + (1.0 / RIGID_BODY_ATTITUDE_SPEEDUP,) * 2 + (1.0,)
+    return dataclasses.replace(
+        paper,
         name="rigid_body",
-        description="thrust-vector coupling, time-scale separated tuning (slow position loops), 1 ms",
+        description="thrust-vector coupling, X/Y loops 4x slower and theta/phi loops 4x faster than the paper tuning, 1 ms",
         coupling="rigid_body",
-        closure="law_gain",
         position_eso_input="realised",
+        attitude_reference="zero",
+        max_tilt=1.0,
+        eso=tuple(g.time_scaled(k) for g, k in zip(paper.eso, scale)),
+        feedback=tuple(g.time_scaled(k) for g, k in zip(paper.feedback, scale)),
+        linear_eso=tuple(dataclasses.replace(g, wo=g.wo / k) for g, k in zip(paper.linear_eso, scale)),
+        adrc_law=tuple(dataclasses.replace(g, wc=g.wc / k, R=g.R / k**2) for g, k in zip(paper.adrc_law, scale)),
     )
 
 

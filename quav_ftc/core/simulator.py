@@ -189,8 +189,8 @@ def _total_disturbance_series(plant, state, control, rho, dist, fed, gains) -> n
     """The true Z3 per sample: actual acceleration minus ``B0 * fed`` (see plant.total_disturbance)."""
     out = np.empty((state.shape[0], 6))
     for k in range(state.shape[0]):
-        drive, thrust = plant._drive(control[k].tolist(), rho[k].tolist(), dist[k].tolist())
-        out[k] = plant._accel(state[k].tolist(), drive, thrust)
+        drive, thrust = plant.held_drive(control[k].tolist(), rho[k].tolist(), dist[k].tolist())
+        out[k] = plant.accelerations_fast(state[k].tolist(), drive, thrust)
     return out - gains * fed
 
 
@@ -224,11 +224,11 @@ def simulate_continuous_plant(result: SimulationResult, preset, *, rtol: float =
     x = np.array(result.state[0], dtype=float)
     out[0] = x
     for k in range(t.size - 1):
-        drive, thrust = plant._drive(result.control[k].tolist(), result.effectiveness[k].tolist(),
+        drive, thrust = plant.held_drive(result.control[k].tolist(), result.effectiveness[k].tolist(),
                                      result.disturbance[k].tolist())
 
         def rhs(_t, y, drive=drive, thrust=thrust):
-            return np.concatenate([y[6:], plant._accel(y, drive, thrust)])
+            return np.concatenate([y[6:], plant.accelerations_fast(y, drive, thrust)])
 
         sol = solve_ivp(rhs, (t[k], t[k + 1]), x, method=method, rtol=rtol, atol=atol)
         if not sol.success:
