@@ -17,6 +17,7 @@ SUBCOMMANDS = {
     "reproduce": "quav_ftc.reproduce",
     "campaign": "quav_ftc.campaign.cli",
     "analyze": "quav_ftc.analysis.report",
+    "fmu-test": "quav_ftc.fmu_test",
 }
 
 
