@@ -7,6 +7,7 @@ change of the numerics with the command stored in its "regenerate" field, e.g.
         --write-regression tests/data/reproduce_quick_paper.json
 """
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -14,9 +15,11 @@ from pathlib import Path
 import pytest
 
 from quav_ftc.cli import main
-from quav_ftc.core.metrics import METRIC_NAMES
+from quav_ftc.core.metrics import METRIC_NAMES, run_metrics
 from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import FAULT_CASES, load_scenario, paper_scenario
+from quav_ftc.core.simulator import simulate
 from quav_ftc.reproduce import CONTROLLERS, DISCRETISATION_LABELS, QUICK_DURATION, reproduce
 
 DATA = Path(__file__).parent / "data"
@@ -106,6 +109,15 @@ def test_quick_runs_finish_and_post_fault_metrics_exist(quick_paper):
     for controller in CONTROLLERS:
         assert summary["metrics"]["none"][controller]["X"]["recovery_time_s"] is None
         assert summary["metrics"]["constant"][controller]["X"]["rmse_post_fault"] is not None
+
+
+def test_each_key_holds_its_own_run(quick_paper):
+    # The time-varying cc1 run simulated directly gives exactly the metrics filed under that key.
+    _, summary = quick_paper
+    scenario = dataclasses.replace(paper_scenario("time_varying"), duration=QUICK_DURATION)
+    direct = run_metrics(simulate(scenario, get_preset("paper"), "cc1"), scenario)
+    assert json.loads(json.dumps(direct)) == summary["metrics"]["time_varying"]["cc1"]
+    assert summary["metrics"]["time_varying"]["cc1"] != summary["metrics"]["constant"]["cc1"]
 
 
 def assert_metrics_match(actual, pinned, where=""):
