@@ -170,19 +170,22 @@ def plot_error(results: dict, fault_case: str, channel: str, path: Path, zoom_fr
     return _save(figure, path)
 
 
-def _plot_per_channel(results: dict, signal, ylabel: str, title: str, path: Path) -> Path:
-    """One panel per tracked channel, every controller's ``signal(result, channel)`` overlaid."""
+def _plot_per_channel(results: dict, signal, ylabel: str, title: str, path: Path, fit_from: float = 1.0) -> Path:
+    """One panel per tracked channel, every controller's ``signal(result, channel)`` overlaid.
+
+    The y axes are fitted to ``t >= fit_from``: the first samples' kick would flatten the rest.
+    """
     figure = Figure(figsize=(8.0, 7.0))
     for row, channel in enumerate(TRACKED_CHANNELS):
         axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
         for controller, result in results.items():
             axes.plot(result.t, signal(result, channel), linewidth=0.6, label=_label(controller, result),
                       **CONTROLLER_STYLES.get(controller, {}))
-        _fit_y_to(axes, [signal(r, channel) for r in results.values() if r.status == "ok"])
+        _fit_y_to(axes, [signal(r, channel)[r.t >= fit_from] for r in results.values() if r.status == "ok"])
         axes.set_ylabel(ylabel.format(channel=channel))
         axes.grid(True, alpha=0.3)
         if row == 0:
-            axes.set_title(title, fontsize=10)
+            axes.set_title(f"{title} (y axes fitted to t >= {fit_from:g} s)", fontsize=10)
             axes.legend(fontsize=7)
     axes.set_xlabel("t [s]")
     return _save(figure, path)
