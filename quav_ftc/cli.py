@@ -18,6 +18,8 @@ SUBCOMMANDS = {
     "campaign": "quav_ftc.campaign.cli",
     "analyze": "quav_ftc.analysis.report",
     "fmu-test": "quav_ftc.fmu_test",
+    "build": "quav_ftc.build",
+    "simulate": "quav_ftc.simulate",
 }
 
 

@@ -66,6 +66,8 @@ class Component:
         self.get_real = dll.fmi2GetReal
         self.do_step = dll.fmi2DoStep
         self._terminated = False
+        #: ``{variable: value text}`` of every parameter applied so far (a later set wins).
+        self.applied = {}
 
     def _log_message(self, _env, _instance, status, category, message):
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
@@ -131,6 +133,7 @@ class Component:
                 raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log() or exc}") from None
             if status > 1:
                 raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log()}")
+            self.applied[p.name] = p.value
 
     # ----------------------------------------------------------------------------------------
     # Life cycle
