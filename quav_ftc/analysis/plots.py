@@ -126,8 +126,34 @@ def plot_eps_study(result: dict, path: Path) -> Path:
     return path
 
 
-def write_plots(result: dict, loops: dict, out: Path) -> list[Path]:
-    """Every PNG of the report into ``out``; ``loops`` as filled by :func:`report.analyse`."""
+def plot_time_domain(traces: dict, channel: str, path: Path) -> Path:
+    """Simulated responses against their linear predictions, one panel per (controller, preset, step)."""
+    keys = sorted(traces, key=lambda k: (k[2], k[0], k[1]))
+    columns = sorted({k[2] for k in keys})
+    rows = [k for k in keys if k[2] == columns[0]]
+    fig, axes = plt.subplots(len(rows), len(columns), figsize=(5 * len(columns), 2.6 * len(rows)),
+                             squeeze=False, sharex=True)
+    for j, step in enumerate(columns):
+        for i, key in enumerate(k for k in keys if k[2] == step):
+            t, simulated, predicted = traces[key]
+            ax = axes[i, j]
+            ax.plot(t, simulated / step, "k", lw=1.5, label=f"simulated {key[0]} ({key[1]})")
+            for label, y in predicted.items():
+                ax.plot(t, y / step, "--", lw=1, label=label)
+            ax.set_title(f"{key[0]} / {key[1]}, step {step:g}", fontsize=9)
+            ax.set_ylabel(f"{channel} / step")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def write_plots(result: dict, loops: dict, out: Path, traces: dict | None = None) -> list[Path]:
+    """Every PNG of the report into ``out``; ``loops`` and ``traces`` as filled by :func:`report.analyse`."""
     paths = []
     for channel in CHANNELS:
         plotted = _plotted(loops[channel], result)
@@ -136,4 +162,7 @@ def write_plots(result: dict, loops: dict, out: Path) -> list[Path]:
     paths.append(plot_equivalent_bandwidths(result, out / "equivalent_bandwidth_vs_amplitude.png"))
     paths.append(plot_margins(result, out / "margins_vs_amplitude.png"))
     paths.append(plot_eps_study(result, out / "linearize_eps.png"))
+    if traces:
+        channel = result["time_domain"]["channel"]
+        paths.append(plot_time_domain(traces, channel, out / f"time_domain_{channel}.png"))
     return paths

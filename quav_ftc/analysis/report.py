@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.params import CHANNELS
+from .crosscheck import crosscheck
 from .designs import DesignSettings, Reading, build_designs
 from .fixed_time import equivalent_design, equivalent_feedback_gains, equivalent_observer_gains
 from .loop import analyse_loop, channel_plant
@@ -34,13 +35,17 @@ TABLE_COLUMNS = ("channel", "design", "b0", "slowest_pole", "fastest_pole", "gai
 
 
 def analyse(settings: DesignSettings = DesignSettings(), *, with_drag: bool = True,
-            amplitudes=AMPLITUDES, eps_values=EPS_VALUES, loops: dict | None = None) -> dict:
+            amplitudes=AMPLITUDES, eps_values=EPS_VALUES, loops: dict | None = None,
+            traces: dict | None = None, time_domain: bool = True) -> dict:
     """Every number of the report, JSON-ready (see docs/analysis.md for the fields).
 
     Parameters
     ----------
-    loops : dict, optional
-        If given, filled with ``{channel: {design name: loop gain L}}`` for the plots.
+    loops, traces : dict, optional
+        If given, filled with ``{channel: {design name: loop gain L}}`` and with the time-domain
+        traces of :func:`~quav_ftc.analysis.crosscheck.crosscheck`, for the plots.
+    time_domain : bool
+        Run the simulator cross-check (part 4).
     """
     channels = {}
     for channel in CHANNELS:
@@ -84,6 +89,7 @@ def analyse(settings: DesignSettings = DesignSettings(), *, with_drag: bool = Tr
                                                  first.closure),
                       "zero_error": eps_study(plant_x, zero_error, eps_values, first.eso, first.law,
                                               first.closure)},
+        "time_domain": crosscheck(settings, traces=traces) if time_domain else None,
     }
 
 
@@ -185,7 +191,30 @@ def markdown_report(result: dict) -> str:
             lines.append("| exact | " + " | ".join(_fmt(g[k]) for k in ("l1", "l2", "l3", "kp", "kd"))
                          + " | 0 | " + _fmt(max(st["exact"]["closed_loop_poles"], key=lambda p: p[0])) + " |")
         lines.append("")
+    if result.get("time_domain"):
+        lines += time_domain_markdown(result["time_domain"])
     return "\n".join(lines)
+
+
+def time_domain_markdown(check: dict) -> list[str]:
+    """The simulator cross-check as a markdown section."""
+    sc = check["scenario"]
+    lines = [f"## Linear predictions against the core simulator (channel {check['channel']})", "",
+             f"Reference step at t = 0, disturbance step of {check['disturbance_per_step']:g} x the step "
+             f"at t = {sc['disturbance_time']:g} s, {sc['duration']:g} s at {sc['sample_time']:g} s. "
+             "step error: max |y_sim - y_lin| before the disturbance / step; disturbance error: "
+             "max |y_sim - y_lin| after it / predicted peak deviation.", "",
+             "| controller | preset | step | prediction | step error | disturbance error | "
+             "predicted peak | simulated peak |", "|---|---|---|---|---|---|---|---|"]
+    for run in check["runs"]:
+        if not run["predictions"]:
+            lines.append(f"| {run['controller']} | {run['preset']} | {run['step']:g} | - | "
+                         f"{run['status']} | | | |")
+        for label, a in run["predictions"].items():
+            lines.append(f"| {run['controller']} | {run['preset']} | {run['step']:g} | {label} | "
+                         f"{_fmt(a['step_error'], 3)} | {_fmt(a['disturbance_error'], 3)} | "
+                         f"{_fmt(a['predicted_disturbance_peak'], 3)} | {_fmt(a['simulated_disturbance_peak'], 3)} |")
+    return lines + [""]
 
 
 def _json_default(value):
@@ -196,9 +225,10 @@ def _json_default(value):
     raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
 
 
-def write_report(result: dict, out: Path, loops: dict | None = None) -> list[Path]:
-    """Write analysis.json, analysis_table.json, analysis.md and, given the loops of
-    :func:`analyse`, the PNG plots."""
+def write_report(result: dict, out: Path, loops: dict | None = None,
+                 traces: dict | None = None) -> list[Path]:
+    """Write analysis.json, analysis_table.json, analysis.md and, given the loops (and traces)
+    of :func:`analyse`, the PNG plots."""
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, payload in (("analysis.json", result), ("analysis_table.json", table_rows(result))):
@@ -210,7 +240,7 @@ def write_report(result: dict, out: Path, loops: dict | None = None) -> list[Pat
     written.append(path)
     if loops is not None:
         from .plots import write_plots
-        written += write_plots(result, loops, out)
+        written += write_plots(result, loops, out, traces)
     return written
 
 
@@ -226,6 +256,8 @@ def add_parser(subparsers) -> None:
                         help="finite-difference step of control.linearize for ft_tangent")
     parser.add_argument("--no-drag", action="store_true", help="drop the drag term (plant b/s^2)")
     parser.add_argument("--no-plots", action="store_true", help="write only the JSON and markdown")
+    parser.add_argument("--no-time-domain", action="store_true",
+                        help="skip the cross-check against the core simulator (part 4)")
     parser.set_defaults(run=run)
 
 
@@ -242,10 +274,11 @@ def run(args) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"cannot create the output folder {args.out}: {exc}") from exc
-    loops = None if args.no_plots else {}
-    result = analyse(settings, with_drag=not args.no_drag, loops=loops)
+    loops, traces = (None, None) if args.no_plots else ({}, {})
+    result = analyse(settings, with_drag=not args.no_drag, loops=loops, traces=traces,
+                     time_domain=not args.no_time_domain)
     try:
-        written = write_report(result, args.out, loops)
+        written = write_report(result, args.out, loops, traces)
     except OSError as exc:
         raise UserError(f"cannot write to {args.out}: {exc}") from exc
     for path in written:
