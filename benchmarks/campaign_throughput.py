@@ -2,8 +2,9 @@
 
 Each measurement starts a cluster, warms every worker up (imports, one short run each), then times
 from submitting a fixed batch of runs until the last result is back (cluster start-up is not
-counted: it is paid once per campaign, not per run). Repeated ``--repeats`` times per worker
-count; the medians are compared. Runs are a campaign file's first ``--runs`` rows (default: the
+counted: it is paid once per campaign, not per run). A serial loop in this process (no Dask) is
+the reference for Dask's overhead. Each repeat measures every configuration in turn; the medians
+over ``--repeats`` are compared. Runs are a campaign file's first ``--runs`` rows (default: the
 shipped example, shortened with ``--duration``).
 
     python3 benchmarks/campaign_throughput.py                      # 1 vs 2 local workers
@@ -25,6 +26,7 @@ import statistics
 import time
 from pathlib import Path
 
+from quav_ftc.campaign.execute import execute_run
 from quav_ftc.campaign.runner import EXAMPLE_CAMPAIGN, build_tasks, dask_client, execute_tasks
 from quav_ftc.campaign.spec import load_campaign
 
@@ -43,20 +45,27 @@ def time_batch(client, tasks) -> float:
 
 def warm_up(client, tasks, workers: int) -> None:
     """One short run per worker so that imports and first-call costs are not timed."""
-    short = [dataclasses.replace(t, scenario=dataclasses.replace(t.scenario, duration=0.2))
-             for t in tasks[:1] * max(workers, 1)]
-    execute_tasks(client, short, lambda record: None)
+    execute_tasks(client, [_shortened(tasks[0])] * max(workers, 1), lambda record: None)
 
 
-def measure(tasks, *, workers: int | None, scheduler: str | None, repeats: int) -> list[float]:
-    """Runs per minute of each repeat."""
-    rates = []
-    for _ in range(repeats):
-        with dask_client(scheduler, workers or 1) as client:
-            count = len(client.scheduler_info()["workers"])
-            warm_up(client, tasks, count)
-            rates.append(60.0 * len(tasks) / time_batch(client, tasks))
-    return rates
+def _shortened(task):
+    return dataclasses.replace(task, scenario=dataclasses.replace(task.scenario, duration=0.2))
+
+
+def measure_once(tasks, *, workers: int | None, scheduler: str | None) -> float:
+    """Runs per minute of one batch on a fresh cluster (or on the cluster at ``scheduler``)."""
+    with dask_client(scheduler, workers or 1) as client:
+        warm_up(client, tasks, len(client.scheduler_info()["workers"]))
+        return 60.0 * len(tasks) / time_batch(client, tasks)
+
+
+def measure_serial(tasks) -> float:
+    """Runs per minute in this process, one after the other, no Dask: the reference for overhead."""
+    execute_run(_shortened(tasks[0]))
+    started = time.perf_counter()
+    for task in tasks:
+        execute_run(task)
+    return 60.0 * len(tasks) / (time.perf_counter() - started)
 
 
 def main(argv=None) -> int:
@@ -78,18 +87,26 @@ def main(argv=None) -> int:
     print(f"campaign {spec.name}: {len(tasks)} runs per batch, {simulated:.0f} simulated s in all, "
           f"sample time {tasks[0].scenario.sample_time} s; {args.repeats} repeats; "
           f"{os.cpu_count()} CPUs; load average before: {os.getloadavg()[0]:.2f}")
-    results = {}
-    configurations = [None] if args.scheduler else args.workers
-    for workers in configurations:
-        rates = measure(tasks, workers=workers, scheduler=args.scheduler, repeats=args.repeats)
-        label = "cluster" if args.scheduler else f"{workers} worker{'s' if workers > 1 else ''}"
-        results[workers] = statistics.median(rates)
-        print(f"{label:>10}: median {results[workers]:7.1f} runs/min "
-              f"(repeats: {', '.join(f'{r:.1f}' for r in rates)})")
-    if not args.scheduler and 1 in results:
-        for workers, rate in results.items():
-            if workers != 1:
-                print(f"speed-up {workers} vs 1 worker: {rate / results[1]:.2f}x")
+    configurations = ["cluster"] if args.scheduler else ["serial"] + list(args.workers)
+    rates = {c: [] for c in configurations}
+    # Configurations alternate within each repeat, so a change of load on a shared machine hits
+    # all of them alike instead of biasing the ratio.
+    for _ in range(args.repeats):
+        for config in configurations:
+            if config == "serial":
+                rates[config].append(measure_serial(tasks))
+            else:
+                rates[config].append(measure_once(tasks, workers=None if args.scheduler else config,
+                                                  scheduler=args.scheduler))
+    medians = {c: statistics.median(r) for c, r in rates.items()}
+    for config, values in rates.items():
+        label = config if isinstance(config, str) else f"{config} worker{'s' if config > 1 else ''}"
+        print(f"{label:>10}: median {medians[config]:7.1f} runs/min "
+              f"(repeats: {', '.join(f'{r:.1f}' for r in values)})")
+    if 1 in medians:
+        for config, rate in medians.items():
+            if not isinstance(config, str) and config != 1:
+                print(f"speed-up {config} vs 1 worker: {rate / medians[1]:.2f}x")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 

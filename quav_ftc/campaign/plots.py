@@ -132,7 +132,8 @@ def plot_success_map(rows: list[dict], parameters: tuple[str, str] | None, path:
     cx, ex, lx = _axis([r[px] for r in rows])
     cy, ey, ly = _axis([r[py] for r in rows])
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(controllers), figsize=(4.2 * len(controllers), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(controllers), figsize=(4.4 * len(controllers), 3.8), squeeze=False,
+                             layout="constrained")
     for ax, controller in zip(axes[0], controllers):
         success = np.zeros((len(ey) - 1, len(ex) - 1))
         count = np.zeros_like(success)
