@@ -2,9 +2,12 @@
 
 Protocol with the C side
 ------------------------
-- The C side reads ``reals``, ``integers``, ``booleans`` (``array.array`` buffers it keeps exported
-  for the instance's lifetime, so their memory never moves), ``string_count`` and
-  ``settable`` (one byte per value reference: SET_* bits of :mod:`pyfmu_build.variables`).
+- The C side reads, once, ``keys`` (attribute name per value reference), ``types`` (bytes: 0 Real,
+  1 Integer, 2 Boolean, 3 String per value reference), ``settable`` (bytes: SET_* bits of
+  :mod:`pyfmu_build.variables`), ``names`` (FMI names, for messages) and
+  ``can_get_and_set_state``; and ``namespace``, the slave's ``__dict__`` (again after ``reset``).
+  It keeps the Real/Integer/Boolean values in C arrays, writes the ones the host set into
+  ``namespace`` before calling in, and reads all of them back afterwards.
 - Every method returns ``None`` when the call succeeded with nothing to log, otherwise a list of
   ``(fmi2Status, category, message)``; methods producing a value return ``(messages, value)``.
   No exception leaves these methods: a slave's exception becomes an fmi2Error (fmi2Fatal when the
@@ -13,10 +16,13 @@ Protocol with the C side
 
 from __future__ import annotations
 
+import copy
 import pickle
 import sys
 import traceback
 from pathlib import Path
+
+from .variables import TYPE_ORDER
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 _CATEGORY = {OK: "logInfo", WARNING: "logStatusWarning", DISCARD: "logStatusDiscard",
@@ -32,19 +38,24 @@ class Instance:
         self.resources = Path(resources_dir)
         self.instance_name = instance_name
         self.guid = guid
-        self.slave = slave_class(instance_name=instance_name, resources=self.resources)
-        self.reals = self.slave._pyfmu_reals
-        self.integers = self.slave._pyfmu_integers
-        self.booleans = self.slave._pyfmu_booleans
-        self.string_count = len(self.slave._pyfmu_strings)
-        self.settable = bytes(variable.settable_in for variable, _ in slave_class.variables())
-        self.names = "\0".join(variable.name for variable, _ in slave_class.variables()).encode()
+        variables = slave_class.variables()
+        self.keys = tuple(variable.attribute for variable, _ in variables)
+        self.types = bytes(TYPE_ORDER.index(type(variable)) for variable, _ in variables)
+        self.settable = bytes(variable.settable_in for variable, _ in variables)
+        self.names = "\0".join(variable.name for variable, _ in variables).encode()
         self.can_get_and_set_state = bool(slave_class.can_get_and_set_state)
         self.set_up = False
+        self._adopt(slave_class(instance_name=instance_name, resources=self.resources))
+
+    def _adopt(self, slave):
+        self.slave = slave
+        self.namespace = vars(slave)
+        self._log = slave._pyfmu_log
+        self._slave_step = slave.step
 
     # ------------------------------------------------------------------ outcome helpers
     def _drain(self, messages=None):
-        log = self.slave._pyfmu_log
+        log = self._log
         if log:
             messages = (messages or []) + [(status, _CATEGORY[status], text) for status, text in log]
             log.clear()
@@ -71,14 +82,14 @@ class Instance:
 
     def step(self, time: float, step_size: float):
         try:
-            accepted = self.slave.step(time, step_size)
+            accepted = self._slave_step(time, step_size)
         except BaseException:
             return self._failure("step")
         if accepted is False:
             return self._drain([(DISCARD, _CATEGORY[DISCARD],
                                  f"{type(self.slave).__name__}.step refused the step from t={time!r} "
                                  f"(h={step_size!r}); the simulation should stop")])
-        if self.slave._pyfmu_log:
+        if self._log:
             return self._drain()
         return None
 
@@ -93,56 +104,30 @@ class Instance:
         return self._drain()
 
     def reset(self):
-        """Back to the state right after instantiation, keeping the exported buffers."""
+        """Back to the state right after instantiation: a fresh slave object."""
         messages = self.terminate()
         try:
-            fresh = self.slave_class(instance_name=self.instance_name, resources=self.resources)
-            for name in ("_pyfmu_reals", "_pyfmu_integers", "_pyfmu_booleans", "_pyfmu_strings"):
-                setattr(fresh, name, getattr(self.slave, name))
-            fresh._pyfmu_reset_values()
-            self.slave = fresh
+            self._adopt(self.slave_class(instance_name=self.instance_name, resources=self.resources))
         except BaseException:
             return (messages or []) + self._failure("__init__ (at fmi2Reset)", fatal=True)
         return messages
 
-    # ------------------------------------------------------------------ strings
-    def get_strings(self, indices):
-        try:
-            strings = self.slave._pyfmu_strings
-            return None, tuple(strings[i] for i in indices)
-        except BaseException:
-            return self._failure("string get"), None
-
-    def set_strings(self, indices, values):
-        strings = self.slave._pyfmu_strings
-        for index, value in zip(indices, values):
-            strings[index] = value
-        return None
-
     # ------------------------------------------------------------------ FMU state
     def get_state(self):
         try:
-            slave = self.slave
-            state = (bytes(slave._pyfmu_reals), bytes(slave._pyfmu_integers),
-                     bytes(slave._pyfmu_booleans), tuple(slave._pyfmu_strings),
-                     self.set_up, slave.snapshot())
+            values = copy.deepcopy({key: self.namespace[key] for key in self.keys})
+            state = (values, self.set_up, self.slave.snapshot())
         except BaseException:
             return self._failure("snapshot"), None
         return None, state
 
     def set_state(self, state):
-        slave = self.slave
         try:
-            reals, integers, booleans, strings, set_up, snapshot = state
-            slave.restore(snapshot)
-            # in place: the C side holds pointers into these buffers
-            for buffer, saved in ((slave._pyfmu_reals, reals), (slave._pyfmu_integers, integers),
-                                  (slave._pyfmu_booleans, booleans)):
-                if len(saved) != len(buffer) * buffer.itemsize:
-                    raise ValueError("the FMU state does not match this slave's variables")
-                if saved:
-                    memoryview(buffer).cast("B")[:] = saved
-            slave._pyfmu_strings[:] = strings
+            values, set_up, snapshot = state
+            if set(values) != set(self.keys):
+                raise ValueError("the FMU state does not match this slave's variables")
+            self.slave.restore(snapshot)
+            self.namespace.update(copy.deepcopy(values))
         except BaseException:
             return self._failure("restore")
         self.set_up = set_up

@@ -57,14 +57,18 @@ Life cycle (what the C wrapper calls)
   ``setup``).
 - ``fmi2Reset`` builds a fresh instance of the class (start values again).
 
+Variables are plain instance attributes: read and assign them like any attribute (a Real takes
+anything ``float()`` accepts, an Integer anything with ``__index__``, a Boolean any truth value,
+a String a ``str``; a wrong type is an fmi2Error naming the variable after the call). Do not
+``del`` them. Keep the other state in ordinary attributes, created in ``setup``.
+
 State (``fmi2GetFMUstate``/``fmi2SerializeFMUstate``) is every variable value plus a deep copy of
-the instance's own attributes (``snapshot``/``restore``; override them when an attribute cannot be
-deep-copied or pickled).
+the instance's other attributes (``snapshot``/``restore``; override them when an attribute cannot
+be deep-copied or pickled).
 """
 
 from __future__ import annotations
 
-import array
 import copy
 from pathlib import Path
 
@@ -109,6 +113,7 @@ class Slave:
     #: Filled per subclass: [(variable, value_reference)] in value-reference order.
     _pyfmu_variables: list = []
     _pyfmu_counts: tuple = (0, 0, 0, 0)
+    _pyfmu_attributes: frozenset = frozenset()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -138,6 +143,7 @@ class Slave:
             counts.append(len(by_type[kind]))
         cls._pyfmu_variables = table
         cls._pyfmu_counts = tuple(counts)
+        cls._pyfmu_attributes = frozenset(variable.attribute for variable, _ in table)
         if cls.model_identifier and not is_identifier(cls.model_identifier):
             raise ValueError(f"{cls.__name__}.model_identifier {cls.model_identifier!r} is not a C identifier")
         unknown = set(cls.default_experiment) - {"start_time", "stop_time", "step_size", "tolerance"}
@@ -162,14 +168,16 @@ class Slave:
     def teardown(self) -> None:
         """Release what setup() acquired."""
 
+    def _pyfmu_is_own_state(self, key: str) -> bool:
+        return not key.startswith("_pyfmu_") and key not in type(self)._pyfmu_attributes
+
     def snapshot(self):
         """Everything besides the variables that defines the slave's state (default: deep copy)."""
-        return copy.deepcopy({key: value for key, value in vars(self).items()
-                              if not key.startswith("_pyfmu_")})
+        return copy.deepcopy({key: value for key, value in vars(self).items() if self._pyfmu_is_own_state(key)})
 
     def restore(self, snapshot) -> None:
         """Undo to a ``snapshot()`` result (it may be restored more than once: copy it)."""
-        for key in [key for key in vars(self) if not key.startswith("_pyfmu_")]:
+        for key in [key for key in vars(self) if self._pyfmu_is_own_state(key)]:
             del self.__dict__[key]
         self.__dict__.update(copy.deepcopy(snapshot))
 
@@ -191,23 +199,9 @@ class Slave:
 
     # ------------------------------------------------------------------ internals
     def _pyfmu_reset_values(self) -> None:
-        """Fill the value buffers with start values, in place (the C side may hold pointers)."""
-        table = type(self)._pyfmu_variables
-        reals = [v.initial_value for v, _ in table if isinstance(v, Real)]
-        integers = [v.initial_value for v, _ in table if isinstance(v, Integer)]
-        booleans = [int(v.initial_value) for v, _ in table if isinstance(v, Boolean)]
-        strings = [v.initial_value for v, _ in table if isinstance(v, String)]
-        if "_pyfmu_reals" in self.__dict__:
-            # element by element: an exported array refuses even a same-size slice assignment
-            for buffer, values in ((self._pyfmu_reals, reals), (self._pyfmu_integers, integers),
-                                   (self._pyfmu_booleans, booleans), (self._pyfmu_strings, strings)):
-                for index, value in enumerate(values):
-                    buffer[index] = value
-        else:
-            self._pyfmu_reals = array.array("d", reals)
-            self._pyfmu_integers = array.array("i", integers)
-            self._pyfmu_booleans = array.array("i", booleans)
-            self._pyfmu_strings = strings
+        """Give every variable its start value (zero/False/"" when calculated)."""
+        for variable, _ in type(self)._pyfmu_variables:
+            self.__dict__[variable.attribute] = variable.initial_value
 
 
 __all__ = ["Slave", "Real", "Integer", "Boolean", "String"]

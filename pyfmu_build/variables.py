@@ -1,10 +1,11 @@
 """Variable declarations of a slave: ``Real``, ``Integer``, ``Boolean`` and ``String``.
 
-Each declaration is a descriptor placed in the class body of a :class:`~pyfmu_build.slave.Slave`
-subclass. It records the FMI 2.0 attributes of one scalar variable and, on an instance, reads and
-writes that variable's slot in a typed value buffer. The C wrapper reads and writes the same
-buffers directly, so ``fmi2GetReal``/``fmi2SetReal`` (and the Integer and Boolean variants) never
-enter Python.
+Each declaration is placed in the class body of a :class:`~pyfmu_build.slave.Slave` subclass and
+records the FMI 2.0 attributes of one scalar variable. On an instance the variable is a plain
+instance attribute (``self.u``), as fast to read and write as any attribute. The C wrapper keeps
+the values the host sees in its own arrays, so ``fmi2GetReal``/``fmi2SetReal`` (and the Integer
+and Boolean variants) never enter Python; it copies the inputs the host changed into the
+instance's ``__dict__`` before calling the slave and reads the values back after it.
 
 The combinations of causality, variability and initial follow the FMI 2.0 standard
 (section 2.2.7, tables of allowed combinations); anything else raises ``ValueError`` when the
@@ -142,6 +143,13 @@ class Variable:
     def _check_value(self, value, owner_name):
         return value
 
+    def __get__(self, slave, owner=None):
+        # Only reached when the instance has no such attribute (class access, or a subclass
+        # __init__ reading it before Slave.__init__ ran): answer the declaration or the start value.
+        if slave is None:
+            return self
+        return self.initial_value
+
     @property
     def settable_in(self) -> int:
         """Bit mask of the FMI states in which fmi2Set* may change this variable."""
@@ -181,13 +189,6 @@ class Real(Variable):
             self._fail(owner_name, f"start must be finite, not {value!r}")
         return value
 
-    def __get__(self, slave, owner=None):
-        if slave is None:
-            return self
-        return slave._pyfmu_reals[self.index]
-
-    def __set__(self, slave, value):
-        slave._pyfmu_reals[self.index] = value
 
 
 class Integer(Variable):
@@ -201,13 +202,6 @@ class Integer(Variable):
             self._fail(owner_name, f"start must be a 32-bit integer, not {value!r}")
         return value
 
-    def __get__(self, slave, owner=None):
-        if slave is None:
-            return self
-        return slave._pyfmu_integers[self.index]
-
-    def __set__(self, slave, value):
-        slave._pyfmu_integers[self.index] = value
 
 
 class Boolean(Variable):
@@ -221,13 +215,6 @@ class Boolean(Variable):
             self._fail(owner_name, f"start must be True or False, not {value!r}")
         return value
 
-    def __get__(self, slave, owner=None):
-        if slave is None:
-            return self
-        return slave._pyfmu_booleans[self.index] != 0
-
-    def __set__(self, slave, value):
-        slave._pyfmu_booleans[self.index] = 1 if value else 0
 
 
 class String(Variable):
@@ -241,16 +228,6 @@ class String(Variable):
             self._fail(owner_name, f"start must be a str without NUL characters, not {value!r}")
         return value
 
-    def __get__(self, slave, owner=None):
-        if slave is None:
-            return self
-        return slave._pyfmu_strings[self.index]
-
-    def __set__(self, slave, value):
-        if not isinstance(value, str) or "\0" in value:
-            raise TypeError(f"String variable '{self.name}' takes a str without NUL characters, "
-                            f"not {value!r}")
-        slave._pyfmu_strings[self.index] = value
 
 
 #: Order of the types in the value-reference space: Reals first, then Integers, Booleans, Strings.

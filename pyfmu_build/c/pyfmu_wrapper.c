@@ -14,9 +14,10 @@
  *   loaded is what crashes other wrappers at exit. The interpreter simply ends with the process.
  * - Every entry into Python is bracketed by PyGILState_Ensure/Release, so any host thread may call,
  *   holding the GIL or not.
- * - Real, Integer and Boolean values live in buffers owned by the Python instance (array.array)
- *   and exported to C with the buffer protocol: fmi2Get/Set of these types never enter Python;
- *   fmi2DoStep is one Python call.
+ * - Real, Integer and Boolean values live in C arrays here: fmi2Get/Set of these types never enter
+ *   Python. The slave sees its variables as plain attributes: before each call into Python the
+ *   values the host changed are written into the slave's __dict__, afterwards all are read back.
+ *   fmi2DoStep is thus one Python call plus a few dictionary operations.
  *
  * Build: cc -std=c11 -O2 -fPIC -shared -fvisibility=hidden -Wall -Wextra
  *           -I<fmi2 headers> -I<Python include dir> pyfmu_wrapper.c -o <modelIdentifier>.so -ldl
@@ -45,8 +46,9 @@
     X(PyErr_Fetch) X(PyErr_NormalizeException) X(PyErr_Clear) X(PyObject_Str)                     \
     X(PyUnicode_AsUTF8) X(PyUnicode_FromString) X(PyLong_AsLong) X(PyLong_FromLong)               \
     X(PyTuple_New) X(PyTuple_SetItem) X(PyTuple_GetItem) X(PyTuple_Size) X(PyList_Size)           \
-    X(PyList_GetItem) X(PyObject_GetBuffer) X(PyBuffer_Release) X(PyBytes_FromStringAndSize)      \
-    X(PyBytes_AsStringAndSize) X(PyDict_GetItemString) X(PyUnicode_Join) X(PyObject_IsTrue)
+    X(PyList_GetItem) X(PyBytes_FromStringAndSize) X(PyBytes_AsStringAndSize) X(PyDict_GetItemString)  \
+    X(PyUnicode_Join) X(PyObject_IsTrue) X(PyFloat_FromDouble) X(PyFloat_AsDouble) X(PyBool_FromLong) \
+    X(PyDict_GetItem) X(PyDict_SetItem) X(PyObject_Repr)
 
 typedef struct {
 #define PYFMU_DECLARE(name) __typeof__(&name) name;
@@ -109,10 +111,14 @@ typedef struct {
     int terminate_requested;
     int dirty; /* inputs/parameters changed in initialisation mode since setup() last ran */
     PyObject *runtime, *step, *setup;
-    Py_buffer real_view, integer_view, boolean_view;
+    PyObject *namespace; /* the slave's __dict__ */
+    PyObject **keys;     /* attribute name per value reference */
     double *reals;
     int *integers, *booleans;
     size_t n_reals, n_integers, n_booleans, n_strings;
+    fmi2ValueReference *changed; /* value references the host set since the last push */
+    size_t n_changed;
+    unsigned char *is_changed;
     unsigned char *settable; /* per value reference */
     char **string_cache;     /* last fmi2GetString results, owned here */
     char **names;            /* per value reference, for messages; one block */
@@ -382,17 +388,30 @@ static fmi2Status consume_messages(Instance *inst, PyObject *result, const char 
     return worst;
 }
 
-/* Calls runtime.<method>(*arguments); steals the arguments tuple (NULL means "building it failed"). */
+static fmi2Status push_values(Instance *inst);
+static fmi2Status pull_values(Instance *inst);
+
+/* Calls runtime.<method>(*arguments) between pushing the host's values and pulling the slave's;
+ * steals the arguments tuple (NULL means "building it failed"). With the GIL. */
 static fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments) {
+    fmi2Status status = push_values(inst);
+    if (status > fmi2Warning) {
+        decref(arguments);
+        return status;
+    }
     PyObject *callable = arguments ? py.PyObject_GetAttrString(inst->runtime, method) : NULL;
     PyObject *result = callable ? py.PyObject_CallObject(callable, arguments) : NULL;
     decref(arguments), decref(callable);
-    return consume_messages(inst, result, method);
+    status = consume_messages(inst, result, method);
+    fmi2Status pulled = pull_values(inst);
+    return pulled > status ? pulled : status;
 }
 
 /* For runtime methods returning (messages, value): *value gets a new reference or NULL. */
 static fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *argument, PyObject **value) {
     *value = NULL;
+    fmi2Status pushed = push_values(inst);
+    if (pushed > fmi2Warning) return pushed;
     PyObject *callable = py.PyObject_GetAttrString(inst->runtime, method);
     PyObject *arguments = callable ? (argument ? py.Py_BuildValue("(O)", argument) : py.PyTuple_New(0)) : NULL;
     PyObject *result = arguments ? py.PyObject_CallObject(callable, arguments) : NULL;
@@ -500,22 +519,6 @@ static int resources_beside_binary(char *out, size_t out_size) {
     return written > 0 && (size_t)written < out_size ? 0 : -1;
 }
 
-static int get_buffer(Instance *inst, const char *attribute, Py_buffer *view, size_t item_size, size_t *count) {
-    PyObject *object = py.PyObject_GetAttrString(inst->runtime, attribute);
-    if (!object) return -1;
-    int status = py.PyObject_GetBuffer(object, view, PyBUF_WRITABLE | PyBUF_FORMAT | PyBUF_ND);
-    decref(object);
-    if (status) return -1;
-    if ((size_t)view->itemsize != item_size) {
-        LOG_ERROR(inst, "value buffer %s has item size %zd, expected %zu", attribute, view->itemsize, item_size);
-        py.PyBuffer_Release(view);
-        view->obj = NULL;
-        return -2;
-    }
-    *count = (size_t)view->len / item_size;
-    return 0;
-}
-
 /* ------------------------------------------------------------------ inquiry */
 
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -546,13 +549,18 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
 
 /* ------------------------------------------------------------------ creation and destruction */
 
+static size_t variable_count(const Instance *inst) {
+    return inst->n_reals + inst->n_integers + inst->n_booleans + inst->n_strings;
+}
+
 static void release_python_side(Instance *inst) {
-    if (!inst->runtime) return;
-    if (inst->real_view.obj) py.PyBuffer_Release(&inst->real_view);
-    if (inst->integer_view.obj) py.PyBuffer_Release(&inst->integer_view);
-    if (inst->boolean_view.obj) py.PyBuffer_Release(&inst->boolean_view);
-    decref(inst->step), decref(inst->setup), decref(inst->runtime);
-    inst->runtime = inst->step = inst->setup = NULL;
+    if (inst->keys) {
+        for (size_t i = 0; i < variable_count(inst); ++i) decref(inst->keys[i]);
+        free(inst->keys);
+        inst->keys = NULL;
+    }
+    decref(inst->step), decref(inst->setup), decref(inst->namespace), decref(inst->runtime);
+    inst->runtime = inst->step = inst->setup = inst->namespace = NULL;
 }
 
 static void free_instance_memory(Instance *inst) {
@@ -561,6 +569,7 @@ static void free_instance_memory(Instance *inst) {
         free(inst->string_cache);
     }
     free(inst->settable);
+    free(inst->reals), free(inst->integers), free(inst->booleans), free(inst->changed), free(inst->is_changed);
     if (inst->names) free(inst->names[0]);
     free(inst->names);
     free(inst->name);
@@ -574,7 +583,7 @@ static int load_names(Instance *inst) {
     char *data = NULL;
     Py_ssize_t length = 0;
     int failed = !names || py.PyBytes_AsStringAndSize(names, &data, &length) != 0;
-    size_t total = inst->n_reals + inst->n_integers + inst->n_booleans + inst->n_strings;
+    size_t total = variable_count(inst);
     char *block = failed ? NULL : malloc((size_t)length + 1);
     inst->names = failed ? NULL : calloc(total + 1, sizeof(char *));
     if (block && inst->names) {
@@ -591,6 +600,70 @@ static int load_names(Instance *inst) {
     }
     decref(names);
     return failed;
+}
+
+/* Write the values the host set since the last call into the slave's __dict__. With the GIL. */
+static fmi2Status push_values(Instance *inst) {
+    fmi2Status status = fmi2OK;
+    for (size_t i = 0; i < inst->n_changed; ++i) {
+        fmi2ValueReference vr = inst->changed[i];
+        inst->is_changed[vr] = 0;
+        if (status != fmi2OK) continue;
+        PyObject *value;
+        if (vr < inst->n_reals) value = py.PyFloat_FromDouble(inst->reals[vr]);
+        else if (vr < inst->n_reals + inst->n_integers) value = py.PyLong_FromLong(inst->integers[vr - inst->n_reals]);
+        else value = py.PyBool_FromLong(inst->booleans[vr - inst->n_reals - inst->n_integers]);
+        if (!value || py.PyDict_SetItem(inst->namespace, inst->keys[vr], value)) {
+            log_python_exception(inst, fmi2Error, "passing a value to the slave");
+            status = fmi2Error;
+        }
+        decref(value);
+    }
+    inst->n_changed = 0;
+    return status;
+}
+
+static void mark_changed(Instance *inst, fmi2ValueReference vr) {
+    if (!inst->is_changed[vr]) {
+        inst->is_changed[vr] = 1;
+        inst->changed[inst->n_changed++] = vr;
+    }
+}
+
+static fmi2Status bad_value(Instance *inst, fmi2ValueReference vr, PyObject *value, const char *expected) {
+    py.PyErr_Clear();
+    PyObject *repr = value ? py.PyObject_Repr(value) : NULL;
+    const char *text = repr ? py.PyUnicode_AsUTF8(repr) : NULL;
+    if (!text) py.PyErr_Clear();
+    LOG_ERROR(inst, "the slave's variable '%s' %s%s, not %s", inst->names[vr], value ? "holds " : "was deleted",
+              value ? (text ? text : "(unprintable)") : "", expected);
+    decref(repr);
+    return fmi2Error;
+}
+
+/* Read every Real, Integer and Boolean variable back from the slave's __dict__. With the GIL. */
+static fmi2Status pull_values(Instance *inst) {
+    size_t vr = 0;
+    for (size_t i = 0; i < inst->n_reals; ++i, ++vr) {
+        PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+        double number = value ? py.PyFloat_AsDouble(value) : -1.0;
+        if (!value || (number == -1.0 && py.PyErr_Occurred())) return bad_value(inst, (fmi2ValueReference)vr, value, "a number");
+        inst->reals[i] = number;
+    }
+    for (size_t i = 0; i < inst->n_integers; ++i, ++vr) {
+        PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+        long number = value ? py.PyLong_AsLong(value) : -1;
+        if (!value || (number == -1 && py.PyErr_Occurred()) || number < INT32_MIN || number > INT32_MAX)
+            return bad_value(inst, (fmi2ValueReference)vr, value, "a 32-bit integer");
+        inst->integers[i] = (int)number;
+    }
+    for (size_t i = 0; i < inst->n_booleans; ++i, ++vr) {
+        PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+        int truth = value ? py.PyObject_IsTrue(value) : -1;
+        if (truth < 0) return bad_value(inst, (fmi2ValueReference)vr, value, "a truth value");
+        inst->booleans[i] = truth;
+    }
+    return fmi2OK;
 }
 
 /* Build the Python instance: bootstrap (runpy.run_path) then runtime buffers. Called with the GIL. */
@@ -613,31 +686,51 @@ static int create_python_side(Instance *inst, const char *resources) {
     }
     inst->step = py.PyObject_GetAttrString(inst->runtime, "step");
     inst->setup = py.PyObject_GetAttrString(inst->runtime, "setup");
+    inst->namespace = py.PyObject_GetAttrString(inst->runtime, "namespace");
+    PyObject *keys = py.PyObject_GetAttrString(inst->runtime, "keys");
+    PyObject *types = py.PyObject_GetAttrString(inst->runtime, "types");
     PyObject *settable = py.PyObject_GetAttrString(inst->runtime, "settable");
-    PyObject *string_count = py.PyObject_GetAttrString(inst->runtime, "string_count");
-    int failed = !inst->step || !inst->setup || !settable || !string_count;
-    char *settable_bytes = NULL;
-    Py_ssize_t settable_length = 0;
-    if (!failed) failed = py.PyBytes_AsStringAndSize(settable, &settable_bytes, &settable_length) != 0;
-    if (!failed) {
-        inst->n_strings = (size_t)py.PyLong_AsLong(string_count);
-        failed = get_buffer(inst, "reals", &inst->real_view, sizeof(double), &inst->n_reals) ||
-                 get_buffer(inst, "integers", &inst->integer_view, sizeof(int), &inst->n_integers) ||
-                 get_buffer(inst, "booleans", &inst->boolean_view, sizeof(int), &inst->n_booleans);
+    int failed = !inst->step || !inst->setup || !inst->namespace || !keys || !types || !settable;
+    char *type_bytes = NULL, *settable_bytes = NULL;
+    Py_ssize_t total = 0, settable_length = 0;
+    if (!failed) failed = py.PyBytes_AsStringAndSize(types, &type_bytes, &total) ||
+                          py.PyBytes_AsStringAndSize(settable, &settable_bytes, &settable_length);
+    if (!failed && (settable_length != total || py.PyTuple_Size(keys) != total)) {
+        LOG_ERROR(inst, "the runtime's keys, types and settable tables differ in length");
+        failed = 1;
     }
-    if (!failed) {
-        size_t total = inst->n_reals + inst->n_integers + inst->n_booleans + inst->n_strings;
-        if ((size_t)settable_length != total) {
-            LOG_ERROR(inst, "the runtime declares %zd variables but its buffers hold %zu", settable_length, total);
+    size_t *counts[] = {&inst->n_reals, &inst->n_integers, &inst->n_booleans, &inst->n_strings};
+    for (Py_ssize_t i = 0; !failed && i < total; ++i) {
+        int type = type_bytes[i];
+        /* value references are numbered Reals first, then Integers, Booleans, Strings */
+        if (type < 0 || type > 3 || (i > 0 && type < type_bytes[i - 1])) {
+            LOG_ERROR(inst, "the runtime's type table is not ordered Real, Integer, Boolean, String");
             failed = 1;
         } else {
-            inst->settable = malloc(total ? total : 1);
-            inst->string_cache = calloc(inst->n_strings ? inst->n_strings : 1, sizeof(char *));
-            failed = !inst->settable || !inst->string_cache;
-            if (!failed) memcpy(inst->settable, settable_bytes, total);
+            ++*counts[type];
         }
     }
-    decref(settable), decref(string_count);
+    if (!failed) {
+        size_t n = (size_t)total ? (size_t)total : 1;
+        inst->keys = calloc(n, sizeof(PyObject *));
+        inst->settable = malloc(n);
+        inst->is_changed = calloc(n, 1);
+        inst->changed = calloc(n, sizeof(fmi2ValueReference));
+        inst->reals = calloc(inst->n_reals + 1, sizeof(double));
+        inst->integers = calloc(inst->n_integers + 1, sizeof(int));
+        inst->booleans = calloc(inst->n_booleans + 1, sizeof(int));
+        inst->string_cache = calloc(inst->n_strings + 1, sizeof(char *));
+        failed = !inst->keys || !inst->settable || !inst->is_changed || !inst->changed || !inst->reals ||
+                 !inst->integers || !inst->booleans || !inst->string_cache;
+        if (failed) LOG_ERROR(inst, "fmi2Instantiate: out of memory");
+    }
+    for (Py_ssize_t i = 0; !failed && i < total; ++i) {
+        inst->keys[i] = py.PyTuple_GetItem(keys, i);
+        if (inst->keys[i]) py.Py_IncRef(inst->keys[i]);
+        else failed = 1;
+    }
+    if (!failed) memcpy(inst->settable, settable_bytes, (size_t)total);
+    decref(keys), decref(types), decref(settable);
     if (!failed) failed = load_names(inst);
     if (!failed) {
         PyObject *capable = py.PyObject_GetAttrString(inst->runtime, "can_get_and_set_state");
@@ -646,13 +739,10 @@ static int create_python_side(Instance *inst, const char *resources) {
         decref(capable);
     }
     if (failed) {
-        if (py.PyErr_Occurred()) log_python_exception(inst, fmi2Error, "attaching the slave's value buffers");
+        if (py.PyErr_Occurred()) log_python_exception(inst, fmi2Error, "attaching the slave");
         return -1;
     }
-    inst->reals = (double *)inst->real_view.buf;
-    inst->integers = (int *)inst->integer_view.buf;
-    inst->booleans = (int *)inst->boolean_view.buf;
-    return 0;
+    return pull_values(inst) <= fmi2Warning ? 0 : -1;
 }
 
 FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -790,7 +880,18 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
     Instance *inst = checked(c, "fmi2Reset", S_ANY_BUT_FATAL);
     if (!inst) return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_runtime(inst, "reset", py.PyTuple_New(0));
+    inst->n_changed = 0; /* the host's changes die with the old slave object */
+    memset(inst->is_changed, 0, variable_count(inst));
+    PyObject *callable = py.PyObject_GetAttrString(inst->runtime, "reset");
+    fmi2Status status = consume_messages(inst, callable ? py.PyObject_CallObject(callable, NULL) : NULL, "reset");
+    decref(callable);
+    if (status <= fmi2Warning) {
+        /* a fresh slave object: a fresh __dict__ */
+        decref(inst->namespace);
+        inst->namespace = py.PyObject_GetAttrString(inst->runtime, "namespace");
+        fmi2Status pulled = inst->namespace ? pull_values(inst) : consume_messages(inst, NULL, "reset");
+        if (pulled > fmi2Warning) status = fmi2Fatal;
+    }
     py.PyGILState_Release(gil);
     if (status <= fmi2Warning) {
         inst->state = S_INSTANTIATED;
@@ -885,18 +986,6 @@ FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference 
     return status;
 }
 
-static PyObject *index_tuple(const fmi2ValueReference vr[], size_t nvr, size_t offset) {
-    PyObject *tuple = py.PyTuple_New((Py_ssize_t)nvr);
-    for (size_t i = 0; tuple && i < nvr; ++i) {
-        PyObject *index = py.PyLong_FromLong((long)(vr[i] - offset));
-        if (!index || py.PyTuple_SetItem(tuple, (Py_ssize_t)i, index)) {
-            decref(tuple);
-            return NULL;
-        }
-    }
-    return tuple;
-}
-
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     Instance *inst = c;
     size_t offset;
@@ -904,16 +993,12 @@ FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v
     fmi2Status status = before_get(inst);
     if (status > fmi2Warning || nvr == 0) return status;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *strings = NULL;
-    fmi2Status got = call_runtime_value(inst, "get_strings", index_tuple(vr, nvr, offset), &strings);
-    if (got > status) status = got;
-    for (size_t i = 0; strings && i < nvr && status <= fmi2Warning; ++i) {
-        const char *text = py.PyUnicode_AsUTF8(py.PyTuple_GetItem(strings, (Py_ssize_t)i));
-        char *copy = text ? strdup(text) : NULL;
+    for (size_t i = 0; i < nvr; ++i) {
+        PyObject *text = py.PyDict_GetItem(inst->namespace, inst->keys[vr[i]]);
+        const char *utf8 = text ? py.PyUnicode_AsUTF8(text) : NULL;
+        char *copy = utf8 ? strdup(utf8) : NULL;
         if (!copy) {
-            py.PyErr_Clear();
-            LOG_ERROR(inst, "fmi2GetString: cannot convert '%s' to UTF-8", variable_name(inst, vr[i]));
-            status = fmi2Error;
+            status = bad_value(inst, vr[i], text, "a str");
             break;
         }
         size_t index = vr[i] - offset;
@@ -921,7 +1006,6 @@ FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v
         inst->string_cache[index] = copy;
         value[i] = copy;
     }
-    decref(strings);
     py.PyGILState_Release(gil);
     return settle(inst, status);
 }
@@ -930,7 +1014,10 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
     Instance *inst = c;
     size_t offset;
     if (check_access(inst, "fmi2SetReal", T_REAL, 1, vr, nvr, value, &offset)) return fmi2Error;
-    for (size_t i = 0; i < nvr; ++i) inst->reals[vr[i] - offset] = value[i];
+    for (size_t i = 0; i < nvr; ++i) {
+        inst->reals[vr[i] - offset] = value[i];
+        mark_changed(inst, vr[i]);
+    }
     after_set(inst, nvr);
     return fmi2OK;
 }
@@ -939,7 +1026,10 @@ FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference 
     Instance *inst = c;
     size_t offset;
     if (check_access(inst, "fmi2SetInteger", T_INTEGER, 1, vr, nvr, value, &offset)) return fmi2Error;
-    for (size_t i = 0; i < nvr; ++i) inst->integers[vr[i] - offset] = value[i];
+    for (size_t i = 0; i < nvr; ++i) {
+        inst->integers[vr[i] - offset] = value[i];
+        mark_changed(inst, vr[i]);
+    }
     after_set(inst, nvr);
     return fmi2OK;
 }
@@ -948,7 +1038,10 @@ FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference 
     Instance *inst = c;
     size_t offset;
     if (check_access(inst, "fmi2SetBoolean", T_BOOLEAN, 1, vr, nvr, value, &offset)) return fmi2Error;
-    for (size_t i = 0; i < nvr; ++i) inst->booleans[vr[i] - offset] = value[i] != fmi2False;
+    for (size_t i = 0; i < nvr; ++i) {
+        inst->booleans[vr[i] - offset] = value[i] != fmi2False;
+        mark_changed(inst, vr[i]);
+    }
     after_set(inst, nvr);
     return fmi2OK;
 }
@@ -965,20 +1058,18 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
     if (nvr == 0) return fmi2OK;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = fmi2OK;
-    PyObject *indices = index_tuple(vr, nvr, offset), *texts = py.PyTuple_New((Py_ssize_t)nvr);
-    for (size_t i = 0; texts && i < nvr; ++i) {
+    for (size_t i = 0; i < nvr && status == fmi2OK; ++i) {
         PyObject *text = py.PyUnicode_FromString(value[i]);
         if (!text) {
             py.PyErr_Clear();
             LOG_ERROR(inst, "fmi2SetString: the value for '%s' is not valid UTF-8", variable_name(inst, vr[i]));
             status = fmi2Error;
-            break;
+        } else if (py.PyDict_SetItem(inst->namespace, inst->keys[vr[i]], text)) {
+            log_python_exception(inst, fmi2Error, "fmi2SetString");
+            status = fmi2Error;
         }
-        py.PyTuple_SetItem(texts, (Py_ssize_t)i, text);
+        decref(text);
     }
-    if (status == fmi2OK && indices && texts) status = call_runtime(inst, "set_strings", py.Py_BuildValue("(OO)", indices, texts));
-    else if (status == fmi2OK) status = consume_messages(inst, NULL, "set_strings");
-    decref(indices), decref(texts);
     py.PyGILState_Release(gil);
     if (status <= fmi2Warning) after_set(inst, nvr);
     return status;
@@ -996,10 +1087,15 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
         return fmi2Error;
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *arguments = py.Py_BuildValue("(dd)", currentCommunicationPoint, communicationStepSize);
-    PyObject *result = arguments ? py.PyObject_CallObject(inst->step, arguments) : NULL;
-    decref(arguments);
-    fmi2Status status = consume_messages(inst, result, "step");
+    fmi2Status status = push_values(inst);
+    if (status <= fmi2Warning) {
+        PyObject *arguments = py.Py_BuildValue("(dd)", currentCommunicationPoint, communicationStepSize);
+        PyObject *result = arguments ? py.PyObject_CallObject(inst->step, arguments) : NULL;
+        decref(arguments);
+        status = consume_messages(inst, result, "step");
+        fmi2Status pulled = pull_values(inst);
+        if (pulled > status) status = pulled;
+    }
     py.PyGILState_Release(gil);
     if (status <= fmi2Warning) {
         inst->time = inst->last_successful_time = currentCommunicationPoint + communicationStepSize;
