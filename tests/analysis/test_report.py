@@ -62,14 +62,19 @@ def test_analysis_json_has_every_field_per_channel_and_design(report_dir):
         for reading in result["settings"]["readings"]:
             assert len(sweep[reading]["disk_margin"]) == len(sweep["amplitude"])
     assert result["eps_study"]["zero_error"]["exact"] is None
+    runs = result["time_domain"]["runs"]
+    assert {run["controller"] for run in runs} == {"adrc", "cc2"}
+    assert all(run["status"] == "ok" and run["predictions"] for run in runs)
 
 
 def test_markdown_and_plots_are_written(report_dir):
     text = (report_dir / "analysis.md").read_text()
     assert "| X | ladrc_baseline |" in text and "control.linearize" in text
+    assert "against the core simulator" in text
     pngs = sorted(p.name for p in report_dir.glob("*.png"))
     expected = {f"bode_{c}.png" for c in CHANNELS} | {f"nyquist_{c}.png" for c in CHANNELS} | {
-        "equivalent_bandwidth_vs_amplitude.png", "margins_vs_amplitude.png", "linearize_eps.png"}
+        "equivalent_bandwidth_vs_amplitude.png", "margins_vs_amplitude.png", "linearize_eps.png",
+        "time_domain_X.png"}
     assert set(pngs) == expected
     for name in pngs:
         assert (report_dir / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
