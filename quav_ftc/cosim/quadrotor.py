@@ -19,7 +19,10 @@ fault case                ``none``, ``constant``,     Scenario (the whole paper 
                           ``time_varying``
 ========================  ==========================  ==============================================
 
-The SSD binds ``table1``, ``cc2`` and ``constant`` (:data:`DEFAULT_SETS`).
+The SSD binds one set per component, ``default`` (``default.<Component>.ssv``): the merge of
+``table1``, ``cc2`` and ``constant`` (:data:`DEFAULT_SETS`). One binding per component is what
+ecos needs: it applies a binding only when asked for its ParameterSet ``name``
+(``ecos simulate --parameterSet default``), and the parts of one set share that name.
 """
 
 from __future__ import annotations
@@ -46,8 +49,9 @@ GROUPS = {
     "controller": (("adrc", "cc1", "cc2"), ("Controller",)),
     "fault case": (FAULT_CASES, ("Scenario",)),
 }
-#: The sets the SSD binds (one per group).
+#: The sets merged into the ``default`` set the SSD binds (one per group).
 DEFAULT_SETS = ("table1", "cc2", "constant")
+DEFAULT_SET = "default"
 #: Core preset behind each preset set.
 PRESET_OF_SET = {"table1": "paper", "rigid_body": "rigid_body"}
 #: Prefix of the Controller FMU's per-channel gain parameters for each per-channel Preset field (docs/fmus.md).
@@ -73,8 +77,7 @@ def set_file(set_name: str, component: str) -> str:
 
 def system_components() -> list:
     """The three components with their connectors and default bindings."""
-    bindings = {c: [f"resources/{set_file(s, c)}" for s in DEFAULT_SETS
-                    if c in next(g for g in GROUPS.values() if s in g[0])[1]] for c in COMPONENT_FMUS}
+    bindings = {c: [f"resources/{set_file(DEFAULT_SET, c)}"] for c in COMPONENT_FMUS}
     return [
         ComponentSpec("Scenario", fmu_source("Scenario"), [], list(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
                       bindings["Scenario"]),
@@ -174,6 +177,11 @@ def parameter_sets() -> dict:
         sets[controller] = {"Controller": {"controller": controller}}
     for case in FAULT_CASES:
         sets[case] = {"Scenario": _scenario_parameters(case)}
+    default: dict = {}
+    for name in DEFAULT_SETS:
+        for component, values in sets[name].items():
+            default.setdefault(component, {}).update(values)
+    sets[DEFAULT_SET] = default
     return sets
 
 
@@ -182,7 +190,7 @@ def parameter_set_files() -> dict:
     files = {}
     for set_name, per_component in parameter_sets().items():
         for component, values in per_component.items():
-            files[set_file(set_name, component)] = ssv_text(f"{set_name}.{component}", values)
+            files[set_file(set_name, component)] = ssv_text(set_name, values)
     return files
 
 
