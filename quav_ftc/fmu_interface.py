@@ -8,15 +8,13 @@ every connection of the loop joins two variables of the same name,
 - FaultTolerantController ``U1``, ``U_X`` .. ``U_psi`` -> QuadrotorPlant,
 - QuadrotorPlant ``X`` .. ``psi_dot`` (the 12 states) -> FaultTolerantController.
 
-A slave reads and writes each contiguous run of Real variables (a :class:`RealBlock`) with one
-slice of the slave's value buffer instead of one descriptor call per variable: the per-step
-cost of an FMU is then about one entry into Python per ``fmi2DoStep``.
+A slave declares, reads and writes each group of Real variables as one :class:`RealBlock`.
 """
 
 from __future__ import annotations
 
-import array
 import math
+import operator
 
 from pyfmu_build import Real
 
@@ -133,12 +131,12 @@ def description_of(name: str) -> str:
 
 
 class RealBlock:
-    """A contiguous run of Real variables of one slave, read and written as one buffer slice.
+    """A run of Real variables of one slave, read and written together.
 
     Parameters
     ----------
     names : sequence of str
-        FMI names, in buffer order (they become class attributes of the same name).
+        FMI names (they become class attributes of the same name).
     causality : str
         Causality of every variable of the block.
     units, descriptions : callable, optional
@@ -156,32 +154,21 @@ class RealBlock:
             extra = {} if starts is None else {"start": starts[i]}
             self.variables[name] = Real(causality=causality, unit=units(name),
                                         description=descriptions(name), **extra)
-        self._first = None
+        self._get = operator.attrgetter(*self.names)
 
     def declare(self) -> dict:
         """The variables to place in a Slave class body (``locals().update(block.declare())``)."""
         return dict(self.variables)
 
-    @property
-    def first(self) -> int:
-        """Index of the block's first variable in the Real buffer (checks that the run is contiguous)."""
-        if self._first is None:
-            indices = [variable.index for variable in self.variables.values()]
-            if indices != list(range(indices[0], indices[0] + len(indices))) or indices[0] < 0:
-                raise RuntimeError(f"Real block {self.names[0]}..{self.names[-1]} is not contiguous: {indices}")
-            self._first = indices[0]
-        return self._first
-
     def read(self, slave) -> list:
         """The block's current values as a list of floats."""
-        first = self.first
-        return slave._pyfmu_reals[first:first + len(self.names)].tolist()
+        values = self._get(slave)
+        return [float(v) for v in values] if len(self.names) > 1 else [float(values)]
 
     def write(self, slave, values) -> None:
         """Set the block's values from a sequence of floats of the block's length."""
-        first = self.first
-        # same-length slice assignment: in place, the C side keeps its pointer into the buffer
-        slave._pyfmu_reals[first:first + len(self.names)] = array.array("d", values)
+        for name, value in zip(self.names, values):
+            setattr(slave, name, value)
 
     def first_non_finite(self, values) -> str | None:
         """Name of the first variable whose value in ``values`` is not finite, else None."""

@@ -1,0 +1,378 @@
+"""``quav-ftc fmu-test``: regression-test one FMU in isolation against a recorded reference trace.
+
+``quav-ftc fmu-test FMU --inputs CSV --reference CSV [--rtol R] [--atol A] [--parameter NAME=VALUE ...]``
+
+The FMU runs alone in FMPy on the recorded inputs. Both CSV files have a ``time`` column and one
+column per FMI variable; their time columns must be equal (these are the communication points).
+The runner initialises the FMU at the first time (parameters set after instantiation, the first
+inputs row during initialisation), then for every row k sets the inputs of row k and calls
+``fmi2DoStep(t[k], h[k])`` (``h[k] = t[1] - t[0]`` on a uniform grid ``t[k] = t[0] + k h``,
+else ``t[k+1] - t[k]``). The outputs it reads after initialisation and after each
+step are compared with the reference rows: a sample passes when
+``|value - reference| <= atol + rtol * |reference|``.
+
+Exit status: 0 and a one-line summary when every sample passes; 1 and the worst channel
+(name, time, value, reference, error) when one does not; 2 and one line for a bad file, a bad
+FMU or an FMU that reports an error (its logged reason is quoted).
+
+:func:`assert_fmu_matches_reference` does the same inside a pytest test.
+"""
+
+from __future__ import annotations
+
+import csv
+import ctypes
+import math
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .cli import UserError
+
+DEFAULT_RTOL = 1e-9
+DEFAULT_ATOL = 1e-12
+
+
+class FmuRunError(UserError):
+    """The FMU reported an error (or could not be loaded); the message holds its logged reason."""
+
+
+# ---------------------------------------------------------------------------- traces
+@dataclass
+class Trace:
+    """A CSV trace: the ``time`` column and the named value columns."""
+
+    path: Path
+    time: np.ndarray
+    columns: dict
+
+    @property
+    def names(self) -> list:
+        return list(self.columns)
+
+
+def read_trace(path) -> Trace:
+    """Read a trace CSV (header ``time,<name>,...``; one finite number per cell).
+
+    Raises
+    ------
+    UserError
+        Naming the file and the offending line/column.
+    """
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read trace ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not a UTF-8 text file") from None
+    if not rows or not rows[0]:
+        raise UserError(f"{path}: empty trace (expected a header line starting with 'time')")
+    header = [name.strip() for name in rows[0]]
+    if header[0] != "time":
+        raise UserError(f"{path}: line 1: the first column must be 'time', not {header[0]!r}")
+    duplicates = sorted({name for name in header if header.count(name) > 1})
+    if duplicates:
+        raise UserError(f"{path}: line 1: column {duplicates[0]!r} appears more than once")
+    values = []
+    for line_number, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise UserError(f"{path}: line {line_number}: {len(row)} values for {len(header)} columns")
+        numbers = []
+        for name, cell in zip(header, row):
+            try:
+                number = float(cell)
+            except ValueError:
+                raise UserError(f"{path}: line {line_number}, column {name!r}: {cell!r} is not a number") from None
+            if not math.isfinite(number):
+                raise UserError(f"{path}: line {line_number}, column {name!r}: {cell!r} is not finite")
+            numbers.append(number)
+        values.append(numbers)
+    if not values:
+        raise UserError(f"{path}: no data rows")
+    data = np.array(values)
+    time = data[:, 0]
+    steps = np.diff(time)
+    if np.any(steps <= 0.0):
+        k = int(np.flatnonzero(steps <= 0.0)[0])
+        raise UserError(f"{path}: line {k + 3}: time {time[k + 1]!r} does not increase (previous {time[k]!r})")
+    return Trace(path, time, {name: data[:, i] for i, name in enumerate(header) if i > 0})
+
+
+# ---------------------------------------------------------------------------- running the FMU
+def communication_steps(t: np.ndarray) -> np.ndarray:
+    """Step sizes between the communication points ``t``.
+
+    On a uniform grid ``t[k] = t[0] + k h`` (as a fixed-step master with integer step counting
+    produces it) every step is exactly ``h = t[1] - t[0]``, the step the trace was recorded with;
+    otherwise the differences ``t[k+1] - t[k]``.
+    """
+    if t.size < 2:
+        return np.zeros(0)
+    h = t[1] - t[0]
+    if np.array_equal(t, t[0] + np.arange(t.size) * h):
+        return np.full(t.size - 1, h)
+    return np.diff(t)
+
+
+class FmuLogger:
+    """FMI callbacks whose logger keeps the FMU's messages (the reason of an fmi2Error)."""
+
+    def __init__(self):
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        self.messages = []
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        libc = ctypes.CDLL(None)
+        self._calloc = fmi2CallbackAllocateMemoryTYPE(libc.calloc)
+        self._free = fmi2CallbackFreeMemoryTYPE(libc.free)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = self._calloc
+        self.callbacks.freeMemory = self._free
+        addLoggerProxy(ctypes.byref(self.callbacks))
+
+    def _log(self, environment, instance_name, status, category, message):
+        self.messages.append((status, message.decode(errors="replace")))
+
+    def reason(self) -> str:
+        """The last error-level message in one line (its last line: a traceback's exception line)."""
+        errors = [text for status, text in self.messages if status >= 3] or [text for _, text in self.messages]
+        if not errors:
+            return "no message logged"
+        lines = [line.strip() for line in errors[-1].strip().splitlines() if line.strip()]
+        return lines[-1] if lines else "empty message"
+
+
+def _parameter_value(variable, text):
+    kind = variable.type
+    try:
+        if kind == "Real":
+            return float(text)
+        if kind in ("Integer", "Enumeration"):
+            return int(text)
+    except ValueError:
+        raise UserError(f"parameter {variable.name}: {text!r} is not a valid {kind}") from None
+    if kind == "Boolean":
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise UserError(f"parameter {variable.name}: {text!r} is not a Boolean (true/false)")
+        return text.lower() in ("true", "1")
+    return str(text)
+
+
+class FmuRunner:
+    """One FMU opened with FMPy for isolated runs on recorded inputs.
+
+    Parameters
+    ----------
+    fmu : path-like
+        The .fmu archive.
+    """
+
+    def __init__(self, fmu):
+        from fmpy import extract, read_model_description
+
+        self.path = Path(fmu)
+        if not self.path.is_file():
+            raise UserError(f"{self.path}: FMU not found")
+        try:
+            self.description = read_model_description(str(self.path))
+        except Exception as exc:  # fmpy raises bare Exceptions for broken archives
+            raise UserError(f"{self.path}: not a readable FMU ({exc})") from None
+        if self.description.coSimulation is None:
+            raise UserError(f"{self.path}: not a co-simulation FMU")
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="quav_fmu_test_"))
+
+    def close(self) -> None:
+        shutil.rmtree(self._unzipped, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _names_of(self, names, causality: str, path) -> list:
+        for name in names:
+            variable = self.variables.get(name)
+            if variable is None:
+                raise UserError(f"{path}: column {name!r} is not a variable of {self.path.name}")
+            if variable.causality != causality:
+                raise UserError(f"{path}: column {name!r} is not an {causality} of {self.path.name} "
+                                f"(its causality is {variable.causality})")
+            if variable.type != "Real":
+                raise UserError(f"{path}: column {name!r} is a {variable.type} variable (traces hold Reals)")
+        return [self.variables[name].valueReference for name in names]
+
+    def check_columns(self, inputs: Trace, reference: Trace) -> None:
+        """Every input column must be a Real input of the FMU, every reference column a Real output."""
+        self._names_of(inputs.names, "input", inputs.path)
+        self._names_of(reference.names, "output", reference.path)
+
+    def run(self, inputs: Trace, outputs: list, parameters: dict | None = None, output_path=None) -> np.ndarray:
+        """Run the FMU on ``inputs`` and return the ``outputs`` (names) at every trace time, (N, len(outputs)).
+
+        Raises
+        ------
+        FmuRunError
+            When an FMI call fails; the message quotes the FMU's logged reason and the time.
+        """
+        from fmpy.fmi2 import FMU2Slave
+
+        input_refs = self._names_of(inputs.names, "input", inputs.path)
+        output_refs = self._names_of(outputs, "output", output_path or "reference")
+        settings = []
+        for name, text in (parameters or {}).items():
+            variable = self.variables.get(name)
+            if variable is None or variable.causality != "parameter":
+                raise UserError(f"{name!r} is not a parameter of {self.path.name}")
+            settings.append((variable, _parameter_value(variable, str(text))))
+        logger = FmuLogger()
+        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self._unzipped,
+                          modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName="fmu_test")
+        t = inputs.time
+        table = np.column_stack(list(inputs.columns.values())) if input_refs else np.zeros((t.size, 0))
+        result = np.empty((t.size, len(outputs)))
+        when = "instantiation"
+        try:
+            slave.instantiate(callbacks=logger.callbacks)
+            when = "setting the parameters"
+            for variable, value in settings:
+                setter = {"Real": slave.setReal, "Integer": slave.setInteger, "Enumeration": slave.setInteger,
+                          "Boolean": slave.setBoolean, "String": slave.setString}[variable.type]
+                setter([variable.valueReference], [value])
+            when = "initialisation"
+            slave.setupExperiment(startTime=float(t[0]))
+            slave.enterInitializationMode()
+            if input_refs:
+                slave.setReal(input_refs, table[0].tolist())
+            slave.exitInitializationMode()
+            result[0] = slave.getReal(output_refs)
+            steps = communication_steps(t)
+            for k in range(t.size - 1):
+                when = f"the step from t={float(t[k])!r}"
+                if input_refs:
+                    slave.setReal(input_refs, table[k].tolist())
+                slave.doStep(float(t[k]), float(steps[k]))
+                result[k + 1] = slave.getReal(output_refs)
+        except Exception as exc:
+            reason = logger.reason() if logger.messages else str(exc)
+            raise FmuRunError(f"{self.path.name} failed during {when}: {reason}") from None
+        finally:
+            try:
+                slave.terminate()
+            except Exception:  # already in error: freeing is what matters
+                pass
+            slave.freeInstance()
+        return result
+
+
+# ---------------------------------------------------------------------------- comparing
+@dataclass
+class Comparison:
+    """Outcome of comparing an FMU's outputs with a reference trace."""
+
+    passed: bool
+    channel: str
+    time: float
+    value: float
+    reference: float
+    error: float
+    samples: int
+    channels: int
+    rtol: float
+    atol: float
+
+    def summary(self) -> str:
+        where = (f"worst {self.channel} at t={self.time:.6g}: value {self.value!r}, reference {self.reference!r}, "
+                 f"error {self.error:.3g}")
+        if self.passed:
+            return (f"{self.channels} outputs x {self.samples} samples match (rtol={self.rtol:g}, atol={self.atol:g}); "
+                    + where)
+        return f"MISMATCH (rtol={self.rtol:g}, atol={self.atol:g}): {where}"
+
+
+def compare(outputs: np.ndarray, reference: Trace, rtol: float, atol: float) -> Comparison:
+    """Compare ``outputs`` (N, channels; in ``reference.names`` order) with the reference trace."""
+    expected = np.column_stack(list(reference.columns.values()))
+    error = np.abs(outputs - expected)
+    allowed = atol + rtol * np.abs(expected)
+    # score <= 1 passes; an exact match scores 0 even with a zero tolerance, a NaN output never passes
+    score = np.zeros_like(error)
+    np.divide(error, allowed, out=score, where=(error > 0) & (allowed > 0))
+    score[(error > 0) & (allowed == 0)] = np.inf
+    score[~np.isfinite(error)] = np.inf
+    k, j = np.unravel_index(int(np.argmax(score)), score.shape)
+    return Comparison(passed=bool(score[k, j] <= 1.0), channel=reference.names[j], time=float(reference.time[k]),
+                      value=float(outputs[k, j]), reference=float(expected[k, j]), error=float(error[k, j]),
+                      samples=int(expected.shape[0]), channels=int(expected.shape[1]), rtol=rtol, atol=atol)
+
+
+def check_fmu(fmu, inputs_csv, reference_csv, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+              parameters: dict | None = None) -> Comparison:
+    """Run ``fmu`` on ``inputs_csv`` and compare with ``reference_csv`` (module docstring)."""
+    if not (rtol >= 0.0 and atol >= 0.0) or rtol + atol == 0.0:
+        raise UserError(f"tolerances must be >= 0 and not both 0, got rtol={rtol!r}, atol={atol!r}")
+    inputs, reference = read_trace(inputs_csv), read_trace(reference_csv)
+    if not reference.names:
+        raise UserError(f"{reference.path}: no output columns to compare")
+    with FmuRunner(fmu) as runner:
+        runner.check_columns(inputs, reference)
+        if inputs.time.shape != reference.time.shape or not np.array_equal(inputs.time, reference.time):
+            raise UserError(f"{reference.path}: its time column differs from the one of {inputs.path} "
+                            f"({reference.time.size} vs {inputs.time.size} rows); both must list the same "
+                            "communication points")
+        outputs = runner.run(inputs, reference.names, parameters, output_path=reference.path)
+    return compare(outputs, reference, rtol, atol)
+
+
+def assert_fmu_matches_reference(fmu, inputs_csv, reference_csv, *, rtol: float = DEFAULT_RTOL,
+                                 atol: float = DEFAULT_ATOL, parameters: dict | None = None) -> Comparison:
+    """pytest helper: :func:`check_fmu`, raising ``AssertionError`` with the worst channel on a mismatch."""
+    comparison = check_fmu(fmu, inputs_csv, reference_csv, rtol=rtol, atol=atol, parameters=parameters)
+    if not comparison.passed:
+        raise AssertionError(f"{Path(fmu).name} vs {Path(reference_csv).name}: {comparison.summary()}")
+    return comparison
+
+
+# ---------------------------------------------------------------------------- CLI
+def _parameter(text: str) -> tuple:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise UserError(f"--parameter {text!r}: expected NAME=VALUE")
+    return name.strip(), value
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser("fmu-test", help="regression-test one FMU in isolation against a reference trace",
+                                   description=__doc__.split("\n\n")[0])
+    parser.add_argument("fmu", metavar="FMU", help="the .fmu to test")
+    parser.add_argument("--inputs", required=True, metavar="CSV", help="input trace: time + input variable columns")
+    parser.add_argument("--reference", required=True, metavar="CSV",
+                        help="reference trace: time + output variable columns")
+    parser.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative tolerance (default {DEFAULT_RTOL:g})")
+    parser.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"absolute tolerance (default {DEFAULT_ATOL:g})")
+    parser.add_argument("--parameter", action="append", default=[], metavar="NAME=VALUE",
+                        help="set a parameter before initialisation (repeatable)")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    parameters = dict(_parameter(text) for text in args.parameter)
+    comparison = check_fmu(args.fmu, args.inputs, args.reference, rtol=args.rtol, atol=args.atol,
+                           parameters=parameters)
+    print(f"quav-ftc fmu-test: {Path(args.fmu).name}: {comparison.summary()}")
+    return 0 if comparison.passed else 1
+
+
+__all__ = ["assert_fmu_matches_reference", "check_fmu", "compare", "read_trace", "FmuRunner", "FmuRunError",
+           "Comparison", "Trace", "communication_steps", "FmuLogger"]
