@@ -71,7 +71,10 @@ def build_tasks(spec: CampaignSpec) -> list[RunTask]:
     from ..core.presets import get_preset
 
     base = base_scenario(spec)
-    preset = get_preset(spec.preset)
+    try:
+        preset = get_preset(spec.preset)
+    except ValueError as exc:
+        raise ValueError(f"{spec.source}: preset: {exc}") from None
     return [RunTask(row=row, scenario=row_scenario(base, row, spec.name),
                     preset=scale_input_gains(preset, row["b0_scale"]), criterion=spec.success,
                     metric_settings=spec.metric_settings, divergence=spec.divergence)
