@@ -1,0 +1,112 @@
+"""The committed ssp/ files, the built archive, and the reporting of malformed .ssd/.ssv files."""
+
+from __future__ import annotations
+
+import re
+import zipfile
+from pathlib import Path
+
+import pytest
+from toy_system import CONNECTIONS, components, make_toy_ssp
+
+from quav_ftc.cosim import quadrotor
+from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
+from quav_ftc.cosim.system import read_system
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_committed_ssp_files_equal_the_generated_ones():
+    generated = quadrotor.generated_files()
+    committed = {str(p.relative_to(REPO / "ssp")): p.read_text() for p in (REPO / "ssp").rglob("*.ss[dv]")}
+    assert set(committed) == set(generated), "regenerate with: python3 -m quav_ftc.cosim.quadrotor"
+    for name, text in generated.items():
+        assert committed[name] == text, f"ssp/{name} is stale: python3 -m quav_ftc.cosim.quadrotor"
+
+
+def test_sets_of_a_group_replace_each_other():
+    # every set of a group gives the same parameters, so applying one after another replaces it
+    sets = quadrotor.parameter_sets()
+    for group, (names, parts) in quadrotor.GROUPS.items():
+        for component in parts:
+            keys = {name: set(sets[name][component]) for name in names}
+            assert len({frozenset(k) for k in keys.values()}) == 1, (group, component)
+    default = sets[quadrotor.DEFAULT_SET]
+    assert default["Controller"]["controller"] == "cc2" and default["Scenario"]["fault_case"] == "constant"
+    assert sets["rigid_body"]["Plant"]["coupling"] == "rigid_body"
+
+
+def test_built_archive_is_schema_valid_for_fmpy_and_complete(quadrotor_ssp):
+    from fmpy.ssp.ssd import read_ssd
+
+    ssd = read_ssd(str(quadrotor_ssp), validate=True)  # FMPy's schema check of the SSD and every bound .ssv
+    assert [c.name for c in ssd.system.elements] == ["Scenario", "Controller", "Plant"]
+    assert not ssd.system.connectors  # component-to-component only
+    system = read_system(quadrotor_ssp)
+    assert system.step_size == 1e-3 and system.stop_time == 50.0
+    assert [c.name for c in system.components if c.sampled] == ["Controller"]
+    assert len(system.connections) == 12 + 12 + 7 + 12
+    assert set(system.parameter_sets) == {"default", "table1", "rigid_body", "adrc", "cc1", "cc2", "none", "constant",
+                                          "time_varying"}
+    with zipfile.ZipFile(quadrotor_ssp) as zf:
+        names = set(zf.namelist())
+    assert {"resources/QuadrotorPlant.fmu", "resources/FaultTolerantController.fmu", "resources/Scenario.fmu"} <= names
+
+
+def _ssd(**changes) -> str:
+    return ssd_text("toy", changes.get("components", components()), changes.get("connections", CONNECTIONS),
+                    stop_time=1.0, step_size=0.1)
+
+
+def _error(tmp_path, toy_fmus, ssd=None, resources=None) -> str:
+    path = make_toy_ssp(tmp_path / "bad.ssp", toy_fmus, ssd=ssd, resources=resources)
+    with pytest.raises(ValueError) as info:
+        read_system(path)
+    return str(info.value)
+
+
+@pytest.mark.parametrize("mutate, expected", [
+    # schema violation (the connector kind is an enumeration): FMPy's schema check, with the line
+    (lambda s: s.replace('kind="output"', 'kind="out"', 1),
+     r"bad.ssp:SystemStructure.ssd: not valid against the SSP 1.0 schema SystemStructureDescription.xsd:\n"
+     r"ERROR \(line \d+, column \d+\).*kind"),
+    (lambda s: s.replace("<ssd:Elements>", "<ssd:Elements", 1), r"not well-formed XML"),
+    (lambda s: s.replace('endConnector="y"', 'endConnector="yy"'),
+     r"SystemStructure.ssd: line \d+: <Connection> Plant.x -> Ctl.yy: Ctl has no input connector 'yy'"),
+    (lambda s: s.replace('startElement="Plant"', 'startElement="Plnt"'),
+     r"line \d+: <Connection> Plnt.x -> Ctl.y: no component named 'Plnt'"),
+    (lambda s: s.replace('source="resources/Integrator.fmu"', 'source="resources/Missing.fmu"'),
+     r"line \d+: <Component> 'Plant': source 'resources/Missing.fmu' is not in the archive"),
+    (lambda s: s.replace('<ssd:Elements>', '<ssd:Connectors><ssd:Connector name="out" kind="output"/></ssd:Connectors>'
+                         '<ssd:Elements>', 1),
+     r"line \d+: <Connectors>: system-level connectors are not supported"),
+])
+def test_malformed_ssd_names_file_and_element(tmp_path, toy_fmus, mutate, expected):
+
+
+    message = _error(tmp_path, toy_fmus, ssd=mutate(_ssd()))
+    assert re.search(expected, message, re.S), message
+
+
+def test_unconnected_and_doubly_driven_inputs_are_reported(tmp_path, toy_fmus):
+    message = _error(tmp_path, toy_fmus, ssd=_ssd(connections=CONNECTIONS[:-1]))
+    assert "input connector Plant.d is not connected" in message
+    message = _error(tmp_path, toy_fmus, ssd=_ssd(connections=CONNECTIONS + [("Ctl", "u", "Plant", "d")]))
+    assert "Ctl.u -> Plant.d: Plant.d is already driven by Source.r" in message
+
+
+def test_malformed_ssv_names_the_file_and_parameter(tmp_path, toy_fmus):
+    text = ssv_text("default", {"kp": 1.0}).replace('value="1.0"', 'value="fast"')
+    message = _error(tmp_path, toy_fmus, resources={"resources/default.Ctl.ssv": text.encode()})
+    assert "resources/default.Ctl.ssv: not valid against the SSP 1.0 schema SystemStructureParameterValues.xsd" in message
+    text = ssv_text("default", {"kp": 1.0}).replace('value="1.0"', 'value="INF"')
+    message = _error(tmp_path, toy_fmus, resources={"resources/default.Ctl.ssv": text.encode()})
+    assert "resources/default.Ctl.ssv: line 4: <Parameter> 'kp': value 'INF' is not finite" in message
+
+
+def test_not_an_archive(tmp_path):
+    (tmp_path / "x.ssp").write_text("no zip")
+    with pytest.raises(ValueError, match=r"x.ssp: not an .ssp \(zip\) archive"):
+        read_system(tmp_path / "x.ssp")
+    with pytest.raises(ValueError, match="no such file"):
+        read_system(tmp_path / "missing.ssp")
