@@ -29,7 +29,7 @@ import zipfile
 from pathlib import Path
 
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy_driver import close, open_initialised
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
@@ -75,24 +75,15 @@ def compile_c_host(out_dir: Path) -> Path:
 
 
 def fmpy_seconds_per_step(unzipped: Path, steps: int) -> float:
-    description = read_model_description(str(unzipped))
-    vr = {v.name: v.valueReference for v in description.modelVariables}
+    slave, vr = open_initialised(unzipped, "bench")
     vr_in, vr_out = [vr[n] for n in INPUTS], [vr[n] for n in OUTPUTS]
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=str(unzipped),
-                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="bench")
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
     start = time.perf_counter()
     for step in range(steps):
         slave.setReal(vr_in, [((step + k) % 5) * 0.5 for k in range(6)])
         slave.doStep(step * STEP, STEP)
         slave.getReal(vr_out)
     elapsed = time.perf_counter() - start
-    slave.terminate()
-    slave.freeInstance()
-    slave.freeLibrary()
+    close(slave)
     return elapsed / steps
 
 

@@ -85,6 +85,16 @@ def test_refused_step_is_a_discard_with_terminated_status(unzipped):
     slave.freeInstance()
 
 
+def test_a_variable_of_the_wrong_type_is_an_error_naming_it(unzipped):
+    slave = _faulty(unzipped, wrong_type_at_step=1)
+    slave.exitInitializationMode()
+    slave.doStep(0.0, 0.1)
+    with pytest.raises(FMICallException, match="status 3"):
+        slave.doStep(0.1, 0.1)
+    assert "the slave's variable 'y' holds 'not a number', not a number" in slave.recorder.text()
+    slave.freeInstance()
+
+
 def test_info_messages_need_logging_but_warnings_do_not(unzipped):
     quiet = _faulty(unzipped)
     quiet.exitInitializationMode()

@@ -10,6 +10,7 @@ class Faulty(Slave):
 
     raise_at_step = Integer(-1, causality="parameter", variability="tunable")
     refuse_at_step = Integer(-1, causality="parameter", variability="tunable")
+    wrong_type_at_step = Integer(-1, causality="parameter", variability="tunable")
     fail_setup = Boolean(False, causality="parameter")
     count = Integer(causality="output", initial="exact", start=0)
     y = Real(causality="output")
@@ -25,6 +26,9 @@ class Faulty(Slave):
             raise ZeroDivisionError(f"step {self.count} failed on purpose")
         if self.count == self.refuse_at_step:
             return False
+        if self.count == self.wrong_type_at_step:
+            self.y = "not a number"
+            return True
         if self.count == 2:
             self.log("third step is warned about", "warning")
         self.count += 1
