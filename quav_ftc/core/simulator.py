@@ -60,7 +60,7 @@ def _scenario_series(scenario, t: np.ndarray):
     bad = (rho < 0.0) | (rho > 1.0)
     if bad.any():
         k, i = np.argwhere(bad)[0]
-        raise ValueError(f"scenario effectiveness rho[{i}] = {rho[k, i]!r} at t={t[k]:g} s is outside [0, 1]")
+        raise ValueError(f"scenario effectiveness rho[{i}] = {float(rho[k, i])!r} at t={t[k]:g} s is outside [0, 1]")
     return ref, rho, dist
 
 
