@@ -82,8 +82,6 @@ def _error(tmp_path, toy_fmus, ssd=None, resources=None) -> str:
      r"line \d+: <Connectors>: system-level connectors are not supported"),
 ])
 def test_malformed_ssd_names_file_and_element(tmp_path, toy_fmus, mutate, expected):
-
-
     message = _error(tmp_path, toy_fmus, ssd=mutate(_ssd()))
     assert re.search(expected, message, re.S), message
 

@@ -1,0 +1,66 @@
+"""The FMU co-simulation (Gauss-Seidel) reproduces the core reference simulator to 1e-9.
+
+Short runs with the fault onset and the disturbance window moved into them, so that every part
+of the scenario is exercised: every controller on both presets, both fault cases, and a 2 ms step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.simulator import simulate
+from quav_ftc.simulate import simulate_ssp_file
+
+TOLERANCE = 1e-9
+DURATION, ONSET, WINDOW = 0.6, 0.3, (0.1, 0.45)
+
+
+def _scenario(case: str, step: float):
+    s = paper_scenario(case)
+    return dataclasses.replace(
+        s, duration=DURATION, sample_time=step, faults=dataclasses.replace(s.faults, onset=ONSET),
+        disturbances=dataclasses.replace(s.disturbances, start=WINDOW[0], end=WINDOW[1]))
+
+
+def _cosim(ssp, preset_set, controller, case, step):
+    overrides = {"Scenario.fault_onset": ONSET, "Scenario.disturbance_start": WINDOW[0],
+                 "Scenario.disturbance_end": WINDOW[1], "Scenario.duration": DURATION, "Scenario.sample_time": step}
+    return simulate_ssp_file(ssp, [preset_set, controller, case], stop_time=DURATION, step_size=step,
+                             overrides=overrides).result
+
+
+@pytest.mark.parametrize("preset_set, preset, controller, case, step", [
+    ("table1", "paper", "adrc", "constant", 1e-3),
+    ("table1", "paper", "cc1", "constant", 1e-3),
+    ("table1", "paper", "cc2", "constant", 1e-3),
+    ("table1", "paper", "cc2", "time_varying", 1e-3),
+    ("rigid_body", "rigid_body", "adrc", "time_varying", 1e-3),
+    ("rigid_body", "rigid_body", "cc1", "constant", 1e-3),
+    ("rigid_body", "rigid_body", "cc2", "constant", 1e-3),
+    ("table1", "paper", "cc2", "constant", 2e-3),
+])
+def test_cosimulation_reproduces_the_reference_simulator(quadrotor_ssp, preset_set, preset, controller, case, step):
+    ours = _cosim(quadrotor_ssp, preset_set, controller, case, step)
+    reference = simulate(_scenario(case, step), preset, controller)
+    assert ours.status == reference.status == "ok", ours.message
+    np.testing.assert_array_equal(ours.t, reference.t)
+    for name in ("state", "control", "eso", "reference", "effectiveness", "disturbance"):
+        difference = np.abs(getattr(ours, name) - getattr(reference, name)).max()
+        assert difference <= TOLERANCE, f"{name}: max |co-simulation - reference| = {difference:g}"
+    # the run crossed the disturbance window and the fault
+    assert np.any(reference.disturbance != 0) and np.any(reference.effectiveness < 1)
+
+
+def test_jacobi_differs_by_its_one_step_delay(quadrotor_ssp):
+    step = 1e-3
+    jacobi = simulate_ssp_file(quadrotor_ssp, ["cc2"], stop_time=0.2, step_size=step, algorithm="jacobi").result
+    exact = simulate_ssp_file(quadrotor_ssp, ["cc2"], stop_time=0.2, step_size=step).result
+    # the plant's first step is the same (Jacobi applies the initial output u(x0, r0)) ...
+    np.testing.assert_array_equal(jacobi.state[:2], exact.state[:2])
+    np.testing.assert_array_equal(jacobi.control[0], exact.control[0])
+    # ... then it applies the controller's previous sample
+    assert np.abs(jacobi.state[2:] - exact.state[2:]).max() > 1e-6

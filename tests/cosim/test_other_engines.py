@@ -1,0 +1,78 @@
+"""The same .ssp in FMPy's simulate_ssp, ecos (ecospy) and libcosim (libcosimpy), compared with our master.
+
+- ecos is a Jacobi master with an initialisation pass: it equals our Jacobi run bit for bit.
+- libcosim is Jacobi too; its clock counts integer nanoseconds and converts them to seconds,
+  so its t and h differ from ``k * 1e-3`` in the last digit; the controller integrates with that h:
+  equal to our Jacobi run to 1e-9 (about 1e-10 measured over 0.3 s).
+- FMPy's simulate_ssp is Jacobi without an initialisation pass: every connector starts at 0, so its
+  first plant step sees U = 0 and rho = 0 and its first controller sample sees x = 0, r = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quav_ftc.core.params import PlantParameters
+from quav_ftc.core.plant import Plant
+from quav_ftc.cosim import engines
+from quav_ftc.cosim.master import CoSimulation
+
+STOP, STEP = 0.3, 1e-3
+
+
+@pytest.fixture(scope="module")
+def ours(quadrotor_ssp):
+    runs = {}
+    for algorithm in ("gauss-seidel", "jacobi"):
+        with CoSimulation(quadrotor_ssp, algorithm=algorithm) as cosim:
+            runs[algorithm] = cosim.run(stop_time=STOP, step_size=STEP)
+    return runs
+
+
+def test_ecos_equals_our_jacobi_master(quadrotor_ssp, ours):
+    pytest.importorskip("ecospy")
+    ecos = engines.run_ecospy(quadrotor_ssp, STOP, STEP)
+    assert ecos.states.shape == (301, 12)
+    assert engines.difference(ecos, ours["jacobi"]) <= 1e-12
+    # and it is not the sampled-data loop: the one-step delay shows
+    assert engines.difference(ecos, ours["gauss-seidel"]) > 1e-3
+
+
+def test_libcosim_equals_our_jacobi_master_up_to_its_nanosecond_clock(quadrotor_ssp, ours):
+    pytest.importorskip("libcosimpy")
+    libcosim = engines.run_libcosim(quadrotor_ssp, STOP, STEP)
+    assert libcosim.states.shape == (300, 12)
+    assert engines.difference(libcosim, ours["jacobi"]) <= 1e-9
+    with pytest.raises(ValueError, match="whole nanoseconds"):
+        engines.run_libcosim(quadrotor_ssp, STOP, 1.5e-10)
+
+
+def test_fmpy_simulate_ssp_runs_without_initialisation(quadrotor_ssp, ours):
+    fmpy_run = engines.run_fmpy_simulate_ssp(quadrotor_ssp, STOP, STEP)
+    assert fmpy_run.states.shape[1] == 12 and fmpy_run.states.shape[0] in (300, 301)
+    # its first row: the plant stepped from x0 with every input connector still 0
+    plant = Plant(PlantParameters(), "paper")
+    x0 = engines.plant_states(ours["jacobi"])[0]
+    first = plant.advance_fast(tuple(x0), [0.0] * 7, [0.0] * 6, [0.0] * 6, STEP, 1)
+    np.testing.assert_allclose(fmpy_run.states[0], first, rtol=0, atol=1e-15)
+    # hence far from our runs at the start (the controller first samples x = 0)
+    assert engines.difference(fmpy_run, ours["jacobi"]) > 1e-2
+    assert engines.difference(fmpy_run, ours["gauss-seidel"]) > 1e-2
+
+
+def test_fmpy_parameter_set_refuses_a_string_it_cannot_set(quadrotor_ssp, tmp_path):
+    import zipfile
+
+    parameters = engines.fmpy_parameter_set(quadrotor_ssp)
+    names = {p.name for p in parameters.parameters}
+    assert "Plant.max_substep" in names and "Controller.eso_M1_X" in names and "Controller.controller" not in names
+    changed = tmp_path / "adrc_default.ssp"
+    with zipfile.ZipFile(quadrotor_ssp) as source, zipfile.ZipFile(changed, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "resources/default.Controller.ssv":
+                data = data.replace(b'<ssv:String value="cc2"/>', b'<ssv:String value="adrc"/>')
+            target.writestr(item, data)
+    with pytest.raises(ValueError, match=r"Controller.controller = 'adrc' differs from the FMU's start value"):
+        engines.fmpy_parameter_set(changed)
