@@ -141,8 +141,12 @@ def main(argv=None) -> int:
         ours = medians[("pyfmu_build", host)]
         ratios[f"pyfmu_build / pythonfmu ({host})"] = ours / medians[("pythonfmu", host)]
         ratios[f"pyfmu_build / native C ({host})"] = ours / medians[("native C", host)]
+        # what each wrapper adds on top of the host's own cost (the native FMU's time)
+        floor = medians[("native C", host)]
+        ratios[f"wrapper cost above native: pyfmu_build / pythonfmu ({host})"] = (
+            (ours - floor) / (medians[("pythonfmu", host)] - floor))
     for label, value in ratios.items():
-        print(f"{label:<40}{value:>8.2f}")
+        print(f"{label:<62}{value:>8.2f}")
     print("targets: pyfmu_build / pythonfmu (FMPy) <= 0.5; pyfmu_build / native C (FMPy) <= 2")
     if args.out:
         args.out.write_text(json.dumps({

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,3 +160,25 @@ def test_numpy_slave_matches_its_standalone_run(unzipped):
 def test_simulate_fmu_runs_to_the_end(fmus, name):
     result = simulate_fmu(str(fmus[name]), stop_time=0.2, output_interval=0.001)
     assert len(result) == 201
+
+
+@pytest.mark.parametrize("free", [True, False])
+def test_python_host_exits_cleanly_with_numpy_slave(unzipped, free):
+    script = f"""
+import sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from pyfmu_test_support import open_slave
+slave = open_slave(__import__("pathlib").Path({str(unzipped["Oscillators"])!r}))
+slave.setupExperiment(startTime=0.0)
+slave.enterInitializationMode()
+slave.exitInitializationMode()
+for n in range(100):
+    slave.doStep(n * 1e-3, 1e-3)
+if {free}:
+    slave.terminate()
+    slave.freeInstance()
+    slave.freeLibrary()
+print("done")
+"""
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and result.stdout.strip() == "done", result.stderr
