@@ -98,9 +98,9 @@ class QuadrotorPlant(Slave):
             raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
                              "the step is refused")
         rho = inputs[_RHO]
-        for name, value in zip(EFFECTIVENESS_NAMES, rho):
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; the step is refused")
+        if min(rho) < 0.0 or max(rho) > 1.0:
+            name, value = next((n, v) for n, v in zip(EFFECTIVENESS_NAMES, rho) if not 0.0 <= v <= 1.0)
+            raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; the step is refused")
         self._state = self._plant.advance_fast(self._state, inputs[:7], rho, inputs[13:], step_size,
                                                self.substep_count(step_size))
         _STATES.write(self, self._state)

@@ -160,18 +160,21 @@ class RealBlock:
         """The variables to place in a Slave class body (``locals().update(block.declare())``)."""
         return dict(self.variables)
 
-    def read(self, slave) -> list:
-        """The block's current values as a list of floats."""
+    def read(self, slave) -> tuple:
+        """The block's current values, a tuple in block order."""
         values = self._get(slave)
-        return [float(v) for v in values] if len(self.names) > 1 else [float(values)]
+        return values if len(self.names) > 1 else (values,)
 
     def write(self, slave, values) -> None:
         """Set the block's values from a sequence of floats of the block's length."""
-        for name, value in zip(self.names, values):
-            setattr(slave, name, value)
+        # Slave variables are plain instance attributes (pyfmu_build): one dict update sets them all.
+        slave.__dict__.update(zip(self.names, values))
 
     def first_non_finite(self, values) -> str | None:
         """Name of the first variable whose value in ``values`` is not finite, else None."""
+        # A finite sum proves every term finite; only a non-finite one needs the search.
+        if math.isfinite(sum(values)):
+            return None
         for name, value in zip(self.names, values):
             if not math.isfinite(value):
                 return name
