@@ -77,6 +77,24 @@ def closed_loop(plant: ChannelPlant, controller: control.StateSpace) -> control.
         outlist=["plant.y", "controller.u"], outputs=["y", "u"])
 
 
+def sampled_spectral_radius(plant: ChannelPlant, controller: control.StateSpace, dt: float) -> float:
+    """Largest |pole| of the sampled loop: plant zero-order held, controller by forward Euler.
+
+    Forward Euler of the controller, with its output read from the current estimate, is how the
+    core samples the ESOs and, with ``feedback_discretisation = "explicit"``, eq. (15): a value
+    above 1 means that sampled loop is unstable at ``dt`` even though the continuous one is not.
+    """
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"sample time dt must be > 0, got {dt!r}")
+    plant_d = control.c2d(plant.state_space(), dt, method="zoh")
+    controller_d = control.c2d(controller, dt, method="euler")
+    loop = control.interconnect(
+        [plant_d.copy(name="plant"), controller_d.copy(name="controller")],
+        connections=[["plant.u", "controller.u"], ["controller.y", "plant.y"]],
+        inplist=["controller.r", "plant.f"], outlist=["plant.y"])
+    return float(np.max(np.abs(loop.poles())))
+
+
 @dataclass
 class LoopAnalysis:
     """Transfer functions and figures of merit of one channel loop (loop broken at the plant input)."""
@@ -97,6 +115,7 @@ class LoopAnalysis:
     peak_sensitivity: float
     bandwidth_rad_s: float
     step: dict
+    sampled_spectral_radius: float
 
     def summary(self) -> dict:
         """The JSON-ready numbers (poles as ``[re, im]`` pairs sorted by real part)."""
@@ -113,6 +132,7 @@ class LoopAnalysis:
             "peak_sensitivity": _finite_or_none(self.peak_sensitivity),
             "bandwidth_rad_s": _finite_or_none(self.bandwidth_rad_s),
             "step": {k: _finite_or_none(v) for k, v in self.step.items()},
+            "sampled_spectral_radius": _finite_or_none(self.sampled_spectral_radius),
         }
 
 
@@ -121,8 +141,13 @@ def _finite_or_none(value: float) -> float | None:
     return value if np.isfinite(value) else None
 
 
+#: Sample time of the sampled-data check [s] (the paper's 1 ms).
+SAMPLE_TIME = 1e-3
+
+
 def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADRC,
-                 omega: np.ndarray = OMEGA, *, with_step: bool = True) -> LoopAnalysis:
+                 omega: np.ndarray = OMEGA, *, with_step: bool = True,
+                 sample_time: float = SAMPLE_TIME) -> LoopAnalysis:
     """Poles, margins, bandwidth and step response of ``plant`` closed by ``controller``.
 
     Parameters
@@ -134,6 +159,8 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
         Frequencies [rad/s] for the disk margin and the peak sensitivity.
     with_step : bool
         Simulate the step response (the slow part; amplitude sweeps switch it off).
+    sample_time : float
+        For :func:`sampled_spectral_radius`.
 
     Notes
     -----
@@ -180,7 +207,8 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
                         phase_margin_deg=float(pm), disk_margin=float(dm),
                         disk_gain_margin=float(dgm), disk_phase_margin_deg=float(dpm),
                         crossover_rad_s=float(wgc), peak_sensitivity=ms, bandwidth_rad_s=bw,
-                        step=step)
+                        step=step,
+                        sampled_spectral_radius=sampled_spectral_radius(plant, controller, sample_time))
 
 
 def step_time(poles: np.ndarray, n: int = 4000) -> np.ndarray:

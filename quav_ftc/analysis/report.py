@@ -31,7 +31,7 @@ EPS_VALUES = np.logspace(-12, -1, 12)
 #: The columns of the pinned/markdown table, in order.
 TABLE_COLUMNS = ("channel", "design", "b0", "slowest_pole", "fastest_pole", "gain_margin",
                  "phase_margin_deg", "disk_margin", "bandwidth_rad_s", "wo_eq", "wc_eq",
-                 "rise_time_s", "overshoot_pct")
+                 "rise_time_s", "overshoot_pct", "sampled_spectral_radius")
 
 
 def analyse(settings: DesignSettings = DesignSettings(), *, with_drag: bool = True,
@@ -134,7 +134,8 @@ def table_rows(result: dict) -> list[dict]:
                          "disk_margin": d["disk_margin"], "bandwidth_rad_s": d["bandwidth_rad_s"],
                          "wo_eq": eq.get("wo"), "wc_eq": eq.get("wc"),
                          "rise_time_s": d["step"].get("rise_time_s"),
-                         "overshoot_pct": d["step"].get("overshoot_pct")})
+                         "overshoot_pct": d["step"].get("overshoot_pct"),
+                         "sampled_spectral_radius": d["sampled_spectral_radius"]})
     return rows
 
 
@@ -150,7 +151,7 @@ def _fmt(value, digits: int = 4) -> str:
 def markdown_table(rows: list[dict], channels=None) -> str:
     """The table as GitHub markdown (optionally only some channels)."""
     header = ("| channel | design | B0 | slowest pole | fastest pole | GM | PM [deg] | disk margin | "
-              "BW [rad/s] | wo_eq | wc_eq | rise [s] | overshoot [%] |")
+              "BW [rad/s] | wo_eq | wc_eq | rise [s] | overshoot [%] | rho(1 ms) |")
     lines = [header, "|" + "---|" * len(TABLE_COLUMNS)]
     for r in rows:
         if channels is not None and r["channel"] not in channels:
@@ -171,7 +172,9 @@ def markdown_report(result: dict) -> str:
              f"`ft_tangent`: control.linearize at {s['operating_point']} with eps = {s['eps']:g}.",
              "GM is python-control's (the crossover closest to 1 in log scale; < 1 is a gain-reduction "
              "margin); disk margin is the balanced (skew 0) alpha; BW is the -3 dB bandwidth of Y/R; "
-             "wo_eq = 3 l3/l2 and wc_eq = 2 kp/kd are the LADRC bandwidths with the same integrated errors.",
+             "wo_eq = 3 l3/l2 and wc_eq = 2 kp/kd are the LADRC bandwidths with the same integrated errors; "
+             "rho(1 ms) is the spectral radius of the loop sampled at 1 ms (plant ZOH, controller forward "
+             "Euler = the core's explicit discretisation): > 1 is unstable.",
              "", markdown_table(table_rows(result)), "",
              f"## Finite-difference step of control.linearize (channel X, reading {result['eps_study']['reading']})",
              ""]

@@ -86,3 +86,20 @@ def test_bad_channel_and_plant_raise():
         channel_plant("W")
     with pytest.raises(ValueError, match="drag"):
         ChannelPlant(drag=-1.0)
+
+
+def test_sampled_loop_tends_to_the_continuous_one_and_fails_for_fast_observers():
+    from quav_ftc.analysis.loop import sampled_spectral_radius
+
+    design = LinearADRC.from_bandwidths(30.0, 10.0, 1.0)
+    plant = ChannelPlant(b=1.0)
+    dt = 1e-5
+    slowest = np.max(closed_loop(plant, design.state_space()).poles().real)
+    # Compare rates log(rho)/dt: the double pole at -wc splits by O(sqrt(dt)) when sampled.
+    rate = np.log(sampled_spectral_radius(plant, design.state_space(), dt)) / dt
+    assert rate == pytest.approx(slowest, rel=0.03)
+    # Forward Euler of an observer pole at -3000 rad/s: |1 - 3000 dt| = 2 at dt = 1 ms.
+    fast = LinearADRC.from_bandwidths(3000.0, 10.0, 1.0)
+    assert sampled_spectral_radius(plant, fast.state_space(), 1e-3) > 1.0
+    with pytest.raises(ValueError, match="sample time"):
+        sampled_spectral_radius(plant, design.state_space(), 0.0)
