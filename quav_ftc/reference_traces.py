@@ -44,9 +44,12 @@ MANIFEST = "traces.json"
 SHORT_DURATION, SHORT_DISTURBANCE, SHORT_ONSET = 0.5, (0.1, 0.3), 0.2
 #: Communication step of the scenario traces [s] (the FMU serves the same table as the simulator).
 SCENARIO_TRACE_STEP = 0.1
-#: Default tolerances of the committed traces: the FMU runs the core's own code on the same
-#: step sizes (fmu-test recovers the exact dt of a uniform grid), so it matches to rounding.
-RTOL, ATOL = 1e-9, 1e-12
+#: Tolerances of the committed traces. The FMUs run the core's own code on the same step sizes
+#: (fmu-test recovers the exact dt of a uniform grid), so an unchanged core matches exactly. The
+#: controller's tolerance is looser on purpose: cc2's implicit eq. (15) is solved to 1e-12 of the
+#: scale of xi2 (quav_ftc.core.laws), i.e. to about 1e-9 in U, and a change of the solver's path
+#: within that accuracy is not a regression.
+TOLERANCES = {"QuadrotorPlant": (1e-9, 1e-12), "FaultTolerantController": (1e-8, 1e-9), "Scenario": (1e-12, 1e-15)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,7 +157,8 @@ def generate(out_dir=DATA_DIR, specs=TRACES) -> Path:
         write_csv(out_dir / f"{spec.name}_reference.csv", t, reference)
         manifest.append({"name": spec.name, "fmu": spec.fmu, "description": spec.description,
                          "inputs": f"{spec.name}_inputs.csv", "reference": f"{spec.name}_reference.csv",
-                         "parameters": spec.parameters, "rtol": RTOL, "atol": ATOL,
+                         "parameters": spec.parameters, "rtol": TOLERANCES[spec.fmu][0],
+                         "atol": TOLERANCES[spec.fmu][1],
                          "source": {"preset": spec.preset, "controller": spec.controller,
                                     "fault_case": spec.fault_case}})
     path = out_dir / MANIFEST
