@@ -811,6 +811,7 @@ fail:
 }
 
 FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    if (!c) return; /* like free(NULL) */
     Instance *inst = checked(c, "fmi2FreeInstance", S_ANY_BUT_FATAL | S_FATAL);
     if (!inst) return;
     if (inst->runtime && python_usable()) {
