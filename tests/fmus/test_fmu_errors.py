@@ -114,3 +114,16 @@ def test_controller_outputs_are_set_after_initialisation(controller):
     controller.exitInitializationMode()
     u1 = controller.getReal(refs(controller, CONTROL_NAMES[:1]))[0]
     assert u1 == pytest.approx(2.0 * 9.8)  # hover thrust of the 2 kg vehicle at rest on its reference
+
+
+def test_a_refused_set_leaves_the_fmu_usable(plant):
+    initialise(plant)
+    plant.doStep(0.0, 1e-3)
+    with pytest.raises(FMICallException):
+        plant.setReal(refs(plant, ["M"]), [3.0])  # a fixed parameter, while stepping
+    assert "'M'" in logged(plant) and "cannot be set" in logged(plant)
+    with pytest.raises(FMICallException):
+        plant.setReal(refs(plant, ["X"]), [1.0])  # an output
+    plant.setReal(refs(plant, ["U_Z"]), [9.8])
+    plant.doStep(1e-3, 1e-3)
+    assert plant.getReal(refs(plant, ["X"]))[0] == 0.0
