@@ -15,7 +15,6 @@ The scenario path is relative to the run file. The scenario file alone is an ord
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -23,7 +22,7 @@ from ..core.params import CHANNELS
 from ..core.scenario import load_scenario
 from .execute import RunTask, run_task
 from .rows import scale_input_gains
-from .spec import PARAMETER_BY_NAME, RunRow, read_run_settings
+from .spec import PARAMETER_BY_NAME, RunRow, read_json, read_run_settings
 from .table import metric_column
 
 RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "campaign", "run_id",
@@ -39,12 +38,7 @@ def load_run_file(path: str | Path) -> tuple[dict, object]:
         Unreadable file, unknown or missing key, bad value (message names the file and key).
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read run file: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON: {exc}") from exc
+    data = read_json(path, "run file")
     if not isinstance(data, dict):
         raise ValueError(f"{path}: a run file holds a JSON object")
     unknown = sorted(set(data) - RUN_FILE_KEYS)

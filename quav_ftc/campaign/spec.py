@@ -333,13 +333,17 @@ def load_campaign(path: str | Path) -> CampaignSpec:
         The file is not valid JSON or an element is wrong; the message names the file and element.
     """
     path = Path(path)
+    return parse_campaign(read_json(path, "campaign file"), source=str(path), base_dir=str(path.parent))
+
+
+def read_json(path: Path, what: str) -> Any:
+    """The parsed content of a JSON file; ValueError naming the file when it cannot be read."""
     try:
-        data = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read campaign file: {exc.strerror}") from exc
+        raise ValueError(f"{path}: cannot read {what}: {exc.strerror}") from exc
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: not valid JSON: {exc}") from exc
-    return parse_campaign(data, source=str(path), base_dir=str(path.parent))
 
 
 def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = ".") -> CampaignSpec:
