@@ -2,8 +2,8 @@
 
 :class:`Component` wraps :class:`fmpy.fmi2.FMU2Slave`: it resolves the SSD connectors to value
 references, applies parameter values with type checks, captures the FMU's log messages, and
-exposes the C functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` (whose ``argtypes`` FMPy
-has already set) so that the master calls them directly on preallocated ctypes arrays.
+exposes the C functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` (with the ``argtypes`` FMPy
+gives them) so that the master calls them directly on preallocated ctypes arrays.
 """
 
 from __future__ import annotations
@@ -62,9 +62,15 @@ class Component:
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         dll = self.fmu.dll
         self.component = self.fmu.component
-        self.set_real = dll.fmi2SetReal
-        self.get_real = dll.fmi2GetReal
-        self.do_step = dll.fmi2DoStep
+        # The step loop's three calls go through PyDLL, which keeps the GIL: a Python-slave FMU
+        # re-enters the interpreter on every call, and CDLL's release and re-acquisition of the
+        # GIL around each call costs more than the call itself. (Same library handle, same
+        # signatures as FMPy's.)
+        held = ctypes.PyDLL(dll._name, handle=dll._handle)
+        for attribute, function in (("set_real", "fmi2SetReal"), ("get_real", "fmi2GetReal"), ("do_step", "fmi2DoStep")):
+            fast = getattr(held, function)
+            fast.argtypes, fast.restype = getattr(dll, function).argtypes, getattr(dll, function).restype
+            setattr(self, attribute, fast)
         self._terminated = False
         #: ``{variable: value text}`` of every parameter applied so far (a later set wins).
         self.applied = {}

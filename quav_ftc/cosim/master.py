@@ -214,7 +214,7 @@ class CoSimulation:
         component, gather, in_np, in_vrs, n_in, in_values, *_ = self._plan[name]
         if not n_in:
             return 0
-        np.take(self.buffer_np, gather, out=in_np)
+        self.buffer_np.take(gather, out=in_np, mode="clip")
         return component.set_real(component.component, in_vrs, n_in, in_values)
 
     def _read_outputs(self, name: str) -> int:
@@ -283,7 +283,9 @@ class CoSimulation:
             stepping.append((component, gather, in_np, in_vrs, n_in, in_values, component.component,
                              component.set_real, component.do_step, component.get_real, now, out_vrs, n_out, out_ptr))
         late = [(e[0], e[6], e[9], e[11], e[12], e[13]) for e in stepping if not e[10] and e[12] > 0]
-        buffer_np, take = self.buffer_np, np.take
+        # the bound method: numpy's np.take function adds microseconds of dispatch per call;
+        # mode="clip" avoids the buffered copy of the bounds-checking default (indices are valid)
+        buffer_np, take = self.buffer_np, self.buffer_np.take
         every = max(1, steps // PROGRESS_UPDATES)
         status, message, rows = "ok", "", steps + 1
         started = _time.perf_counter()
@@ -294,7 +296,7 @@ class CoSimulation:
                 for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
                      out_vrs, n_out, out_ptr) in stepping:
                     if n_in:
-                        take(buffer_np, gather, out=in_np)
+                        take(gather, out=in_np, mode="clip")
                         if set_real(c, in_vrs, n_in, in_values) > 1:
                             raise _StepFailed(component, "fmi2SetReal", t)
                     if do_step(c, t, h, 1) > 1:
@@ -314,7 +316,7 @@ class CoSimulation:
                 if not now:
                     continue
                 if n_in:
-                    take(buffer_np, gather, out=in_np)
+                    take(gather, out=in_np, mode="clip")
                     if set_real(c, in_vrs, n_in, in_values) > 1:
                         raise _StepFailed(component, "fmi2SetReal", t)
                 if do_step(c, t, h, 1) > 1 or get_real(c, out_vrs, n_out, out_ptr) > 1:

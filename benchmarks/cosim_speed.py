@@ -1,0 +1,92 @@
+"""Speed of the co-simulation: core reference simulator vs our FMPy master vs FMPy's simulate_ssp.
+
+One paper scenario (default: cc2, constant fault, 50 s at 1 ms), the three side by side in each
+round (interleaved, so machine noise hits all three alike); medians over the rounds and ratios.
+Each time is the whole call a user makes: the reference's ``simulate``, our
+``CoSimulation(...)`` + ``run`` (instantiation, initialisation, step loop), ``simulate_ssp``.
+Our step loop alone is reported too.
+
+Run::
+
+    python3 benchmarks/cosim_speed.py                # 3 rounds, 50 s scenario (about 5 minutes)
+    python3 benchmarks/cosim_speed.py --quick        # 1 round, 5 s scenario
+    python3 benchmarks/cosim_speed.py --controller adrc --rounds 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+# benchmarks/pyfmu_build/ would shadow the pyfmu_build package as a namespace package
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=50.0, help="scenario length [s]")
+    parser.add_argument("--controller", default="cc2", choices=("adrc", "cc1", "cc2"))
+    parser.add_argument("--quick", action="store_true", help="1 round of a 5 s scenario")
+    parser.add_argument("--ssp", type=Path, default=None, help="an archive of quav-ftc build (default: build one)")
+    parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.rounds, args.duration = 1, 5.0
+
+    from fmpy.ssp.simulation import simulate_ssp
+
+    from quav_ftc.build import default_ssp
+    from quav_ftc.core.scenario import paper_scenario
+    from quav_ftc.core.simulator import simulate
+    from quav_ftc.cosim.engines import fmpy_parameter_set
+    from quav_ftc.cosim.master import CoSimulation
+
+    ssp = args.ssp or default_ssp()
+    scenario = dataclasses.replace(paper_scenario("constant"), duration=args.duration)
+    fmpy_parameters = fmpy_parameter_set(ssp)
+    sets = [args.controller]
+    times = {"reference simulator": [], "our FMPy master": [], "our step loop only": [], "fmpy simulate_ssp": []}
+    for round_ in range(args.rounds):
+        started = time.perf_counter()
+        reference = simulate(scenario, "paper", args.controller)
+        times["reference simulator"].append(time.perf_counter() - started)
+
+        started = time.perf_counter()
+        with CoSimulation(ssp, sets) as cosim:
+            run = cosim.run(stop_time=args.duration)
+        times["our FMPy master"].append(time.perf_counter() - started)
+        times["our step loop only"].append(run.meta["wall_time_s"])
+
+        if args.controller == "cc2":  # simulate_ssp runs the SSD's default set (it cannot set the controller String)
+            started = time.perf_counter()
+            simulate_ssp(str(ssp), stop_time=args.duration, step_size=1e-3, parameter_set=fmpy_parameters)
+            times["fmpy simulate_ssp"].append(time.perf_counter() - started)
+        print(f"round {round_ + 1}/{args.rounds}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items() if v),
+              file=sys.stderr)
+        assert reference.status == run.status == "ok"
+
+    medians = {name: statistics.median(values) for name, values in times.items() if values}
+    base = medians["reference simulator"]
+    steps = int(round(args.duration / 1e-3))
+    print(f"\n{args.controller}, paper constant-fault scenario, {args.duration:g} s at 1 ms ({steps} steps), "
+          f"medians of {args.rounds} round(s):\n")
+    print("| run | median wall [s] | per step [us] | ratio to reference simulator |")
+    print("|---|---|---|---|")
+    for name, value in medians.items():
+        print(f"| {name} | {value:.2f} | {1e6 * value / steps:.0f} | {value / base:.2f} |")
+    if "fmpy simulate_ssp" in medians:
+        print(f"\nour master / simulate_ssp: {medians['our FMPy master'] / medians['fmpy simulate_ssp']:.2f}")
+    if args.json:
+        args.json.write_text(json.dumps({"controller": args.controller, "duration": args.duration, "rounds": args.rounds,
+                                         "times": times, "medians": medians}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
