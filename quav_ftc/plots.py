@@ -75,6 +75,25 @@ def _label(controller: str, result: SimulationResult) -> str:
     return label
 
 
+#: Time series longer than twice this are drawn as per-bin min/max envelopes (see :func:`_envelope`).
+ENVELOPE_BINS = 1500
+
+
+def _envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` reduced to each bin's minimum and maximum, in that order, for drawing.
+
+    At figure resolution (a bin is under a pixel wide) this draws the same picture as every sample,
+    a period-2 chattering band included, but in milliseconds instead of seconds.
+    """
+    if t.size <= 2 * bins:
+        return t, y
+    starts = np.linspace(0, t.size, bins, endpoint=False).astype(int)
+    low, high = np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)
+    ends = np.append(starts[1:], t.size) - 1
+    times = np.column_stack([t[starts], 0.5 * (t[starts] + t[ends])]).ravel()
+    return times, np.column_stack([low, high]).ravel()
+
+
 def _fit_y_to(axes, signals) -> None:
     """Scale the y axis to ``signals`` (the finished runs), so that a diverged run cannot flatten them."""
     finite = [x[np.isfinite(x)] for x in signals]
@@ -100,9 +119,13 @@ def plot_trajectory(results: dict, fault_case: str, path: Path) -> Path:
     figure = Figure(figsize=(6.4, 5.6))
     axes = figure.add_subplot(projection="3d")
     reference = max(results.values(), key=lambda r: r.t.size).reference
+    reference = reference[:: max(1, reference.shape[0] // 5000)]
     axes.plot(reference[:, 0], reference[:, 1], reference[:, 2], "k--", linewidth=1.0, label="reference")
     for controller, result in results.items():
-        axes.plot(result.state[:, 0], result.state[:, 1], result.state[:, 2], linewidth=0.9,
+        # at most ~5000 evenly spaced samples: the path is smooth at that scale and draws 10x faster
+        stride = max(1, result.t.size // 5000)
+        path_xyz = result.state[::stride, :3]
+        axes.plot(path_xyz[:, 0], path_xyz[:, 1], path_xyz[:, 2], linewidth=0.9,
                   label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
     finished = [r.state[:, :3] for r in results.values() if r.status == "ok"] + [reference[:, :3]]
     points = np.vstack(finished)
@@ -128,10 +151,10 @@ def plot_response(results: dict, fault_case: str, channel: str, path: Path) -> P
         "t [s]", f"{channel} [{unit}]",
     )
     for controller, result in results.items():
-        axes.plot(result.t, scale * result.state[:, index], linewidth=0.9, label=_label(controller, result),
-                  **CONTROLLER_STYLES.get(controller, {}))
+        axes.plot(*_envelope(result.t, scale * result.state[:, index]), linewidth=0.9,
+                  label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
     longest = max(results.values(), key=lambda r: r.t.size)
-    axes.plot(longest.t, scale * longest.reference[:, index], "k--", linewidth=1.0, label="reference")
+    axes.plot(*_envelope(longest.t, scale * longest.reference[:, index]), "k--", linewidth=1.0, label="reference")
     _fit_y_to(axes, [scale * r.state[:, index] for r in results.values() if r.status == "ok"]
               + [scale * longest.reference[:, index]])
     axes.legend(fontsize=8)
@@ -152,7 +175,7 @@ def plot_error(results: dict, fault_case: str, channel: str, path: Path, zoom_fr
         for controller, result in results.items():
             keep = slice(None) if row == 0 else result.t >= zoom_from
             error = scale * result.channel_error(channel)[keep]
-            axes.plot(result.t[keep], error, linewidth=0.9, label=_label(controller, result),
+            axes.plot(*_envelope(result.t[keep], error), linewidth=0.9, label=_label(controller, result),
                       **CONTROLLER_STYLES.get(controller, {}))
             if result.status == "ok":
                 shown.append(error)
@@ -179,7 +202,7 @@ def _plot_per_channel(results: dict, signal, ylabel: str, title: str, path: Path
     for row, channel in enumerate(TRACKED_CHANNELS):
         axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
         for controller, result in results.items():
-            axes.plot(result.t, signal(result, channel), linewidth=0.6, label=_label(controller, result),
+            axes.plot(*_envelope(result.t, signal(result, channel)), linewidth=0.6, label=_label(controller, result),
                       **CONTROLLER_STYLES.get(controller, {}))
         _fit_y_to(axes, [signal(r, channel)[r.t >= fit_from] for r in results.values() if r.status == "ok"])
         axes.set_ylabel(ylabel.format(channel=channel))
@@ -247,7 +270,8 @@ def plot_discretisation(
                 else:
                     keep, style = (result.t >= window[0]) & (result.t <= window[1]), {"marker": ".", "markersize": 2}
                     shown.append(result.control[keep, column])
-                axes.plot(result.t[keep], result.control[keep, column], linewidth=0.6, label=label, **style)
+                axes.plot(*_envelope(result.t[keep], result.control[keep, column]), linewidth=0.6, label=label,
+                          **style)
             _fit_y_to(axes, shown)
             axes.grid(True, alpha=0.3)
             if side == 0:

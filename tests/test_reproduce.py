@@ -12,6 +12,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from quav_ftc.cli import main
@@ -20,6 +21,7 @@ from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import FAULT_CASES, load_scenario, paper_scenario
 from quav_ftc.core.simulator import simulate
+from quav_ftc.plots import _envelope
 from quav_ftc.reproduce import CONTROLLERS, DISCRETISATION_LABELS, QUICK_DURATION, reproduce
 
 DATA = Path(__file__).parent / "data"
@@ -155,3 +157,16 @@ def test_quick_rigid_body_metrics_match_the_pinned_values(tmp_path):
     assert record["status"] == {key: info["status"] for key, info in summary["runs"].items()}
     assert_metrics_match(summary["metrics"], record["metrics"])
     assert_metrics_match(summary["discretisation"], record["discretisation"])
+
+
+def test_plot_envelope_keeps_every_extreme():
+    t = np.arange(50001) * 1e-3
+    chatter = 1e4 * (-1.0) ** np.arange(t.size) * (t > 25) + np.sin(t)
+    times, values = _envelope(t, chatter, bins=1000)
+    assert times.size == 2000 and np.all(np.diff(times) >= 0)
+    assert values.max() == chatter.max() and values.min() == chatter.min()
+    # before the chattering starts the envelope follows the sine within one bin's variation (50 ms)
+    quiet = times < 24
+    np.testing.assert_allclose(values[quiet], np.sin(times[quiet]), atol=0.05)
+    short_t, short_y = _envelope(t[:100], chatter[:100], bins=1000)  # short series are drawn as they are
+    assert np.array_equal(short_t, t[:100]) and np.array_equal(short_y, chatter[:100])
