@@ -168,6 +168,9 @@ class Controller:
             channel.observer.reset(x[i], x[i + 6], z3)
             if channel.td is not None:
                 channel.td.reset(x[i], x[i + 6])
+        for channel in self.channels:
+            if channel.fixed_time_law:
+                channel.feedback.last_u = 0.0
         if self.attitude_td is not None:
             self.attitude_td[0].reset(x[_THETA], x[_THETA + 6])
             self.attitude_td[1].reset(x[_PHI], x[_PHI + 6])
@@ -254,8 +257,9 @@ class Controller:
         )
 
     # -- state save/restore -----------------------------------------------------------------------
-    #: Layout of the flat state: 6 x (Z1, Z2, Z3), 6 x law TD (v1, v2, v2'), 2 x attitude TD.
-    STATE_SIZE = 18 + 18 + 6
+    #: Layout of the flat state: 6 x (Z1, Z2, Z3), 6 x law TD (v1, v2, v2'), 2 x attitude TD,
+    #: 6 x the fixed-time feedback's previous output (the implicit solver's starting guess).
+    STATE_SIZE = 18 + 18 + 6 + 6
 
     def get_state(self) -> np.ndarray:
         """Every discrete state of the controller as a flat float array (:attr:`STATE_SIZE`)."""
@@ -266,6 +270,7 @@ class Controller:
             out += c.td.get_state() if c.td is not None else [0.0, 0.0, 0.0]
         for k in range(2):
             out += self.attitude_td[k].get_state() if self.attitude_td is not None else [0.0, 0.0, 0.0]
+        out += [c.feedback.last_u if c.fixed_time_law else 0.0 for c in self.channels]
         return np.array(out, dtype=float)
 
     def set_state(self, state) -> None:
@@ -281,6 +286,9 @@ class Controller:
         if self.attitude_td is not None:
             self.attitude_td[0].set_state(values[36:39])
             self.attitude_td[1].set_state(values[39:42])
+        for i, c in enumerate(self.channels):
+            if c.fixed_time_law:
+                c.feedback.last_u = values[42 + i]
 
 
 def make_controller(name: str, preset_or_config) -> Controller:

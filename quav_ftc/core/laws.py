@@ -8,6 +8,9 @@ import math
 
 from .params import FixedTimeFeedbackGains
 
+#: Absolute tolerance on the implicit solution xi2+ [units of xi2]: 1e-16 keeps U exact to
+#: 1e-13 at 1 ms and stops bisecting rounding noise once a channel has converged.
+_V_ABS_TOL = 1e-16
 #: Discretisations of eq. (15) at a sample time dt.
 FEEDBACK_DISCRETISATIONS = ("explicit", "implicit")
 
@@ -44,7 +47,8 @@ def fixed_time_feedback(xi1: float, xi2: float, gains: FixedTimeFeedbackGains = 
 
 
 def implicit_fixed_time_feedback(
-    xi1: float, xi2: float, dt: float, gains: FixedTimeFeedbackGains = FixedTimeFeedbackGains(), *, terms=None
+    xi1: float, xi2: float, dt: float, gains: FixedTimeFeedbackGains = FixedTimeFeedbackGains(), *, terms=None,
+    guess: float | None = None,
 ) -> tuple[float, int]:
     """Implicit (backward-Euler) discretisation of the closed loop ``xi1' = xi2, xi2' = U(xi1, xi2)``.
 
@@ -67,6 +71,11 @@ def implicit_fixed_time_feedback(
         Gains of eq. (15).
     terms : tuple, optional
         Pre-extracted gains (speed path used by the controllers).
+    guess : float, optional
+        A guess of ``U`` (the previous sample's value): up to three plain Newton steps from it are
+        tried first and accepted once a step is below 1e-9 of the scale of ``xi2+`` (Newton converges
+        quadratically there, so the value is then exact to rounding); otherwise the
+        bracketed iteration runs from scratch. The result is deterministic for given arguments.
 
     Returns
     -------
@@ -79,6 +88,17 @@ def implicit_fixed_time_feedback(
     xi1, xi2 = float(xi1), float(xi2)
     if not dt > 0.0:
         raise ValueError(f"implicit feedback needs dt > 0, got {dt!r}")
+    if guess is not None:
+        v = xi2 + dt * guess
+        for iterations in range(1, 4):
+            phi, sa, sb = _phi_and_slopes(xi1 + dt * v, v, k)
+            slope = 1.0 + dt * (dt * sa + sb)
+            if slope == math.inf:
+                break
+            step = (v - xi2 + dt * phi) / slope
+            v -= step
+            if abs(step) <= 1e-9 * (abs(v) + abs(xi2)) + _V_ABS_TOL:
+                return (v - xi2) / dt, iterations
     g0 = dt * _phi_and_slopes(xi1 + dt * xi2, xi2, k)[0]
     if g0 == 0.0:
         return 0.0, 0
@@ -107,7 +127,7 @@ def implicit_fixed_time_feedback(
             candidate = v - step
             if not lo < candidate < hi:
                 candidate = 0.5 * (lo + hi)
-        if hi - lo <= 4e-16 * (abs(lo) + abs(hi)) + 1e-300:
+        if hi - lo <= 4e-16 * (abs(lo) + abs(hi)) + _V_ABS_TOL:
             v = candidate
             break
         v = candidate
@@ -138,11 +158,16 @@ class FixedTimeFeedback:
         self.discretisation = discretisation
         self._terms = _feedback_terms(gains)
         self.last_iterations = 0
+        #: The previous sample's output: the implicit solver's starting guess (part of the state).
+        self.last_u = 0.0
 
     def control(self, xi1: float, xi2: float, dt: float) -> float:
+        """The input to hold over the coming sample of length ``dt``."""
         if self.discretisation == "explicit":
-            return -_phi_and_slopes(xi1, xi2, self._terms)[0]
-        u, self.last_iterations = implicit_fixed_time_feedback(xi1, xi2, dt, terms=self._terms)
+            u = -_phi_and_slopes(xi1, xi2, self._terms)[0]
+        else:
+            u, self.last_iterations = implicit_fixed_time_feedback(xi1, xi2, dt, terms=self._terms, guess=self.last_u)
+        self.last_u = u
         return u
 
 

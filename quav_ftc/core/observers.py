@@ -27,7 +27,27 @@ def _check_dt(dt: float) -> float:
     return dt
 
 
-class FixedTimeESO:
+class _ExtendedStateEstimate:
+    """The estimate ``(Z1, Z2, Z3)`` shared by both observers: reset, read, save and restore."""
+
+    z1 = z2 = z3 = 0.0
+
+    def reset(self, y0: float, rate0: float = 0.0, disturbance0: float = 0.0) -> None:
+        """Start the estimate at ``(y0, rate0, disturbance0)``."""
+        self.z1, self.z2, self.z3 = float(y0), float(rate0), float(disturbance0)
+
+    @property
+    def estimate(self) -> tuple[float, float, float]:
+        return self.z1, self.z2, self.z3
+
+    def get_state(self) -> np.ndarray:
+        return np.array([self.z1, self.z2, self.z3])
+
+    def set_state(self, state) -> None:
+        self.z1, self.z2, self.z3 = (float(v) for v in state)
+
+
+class FixedTimeESO(_ExtendedStateEstimate):
     """Fixed-time ESO of eq. (11) for one channel.
 
     ``Z1' = Z2 - M1 [[E1]]^A1 - N1 [[E1]]^B1``,
@@ -54,11 +74,6 @@ class FixedTimeESO:
         self.substeps = int(substeps)
         self._a = gains.exponents_A
         self._b = gains.exponents_B
-        self.z1 = self.z2 = self.z3 = 0.0
-
-    def reset(self, y0: float, rate0: float = 0.0, disturbance0: float = 0.0) -> None:
-        """Start the estimate at ``(y0, rate0, disturbance0)``."""
-        self.z1, self.z2, self.z3 = float(y0), float(rate0), float(disturbance0)
 
     def derivative(self, z1: float, z2: float, z3: float, y: float, u: float):
         """Right-hand side of eq. (11) at estimate ``(z1, z2, z3)``; returns a 3-tuple."""
@@ -77,6 +92,12 @@ class FixedTimeESO:
 
     def update(self, y: float, u: float, dt: float):
         """Advance the estimate by ``dt`` (forward Euler); returns ``(Z1, Z2, Z3)``."""
+        if self.substeps == 1:
+            d1, d2, d3 = self.derivative(self.z1, self.z2, self.z3, y, u)
+            self.z1 += dt * d1
+            self.z2 += dt * d2
+            self.z3 += dt * d3
+            return self.z1, self.z2, self.z3
         h = dt / self.substeps
         z1, z2, z3 = self.z1, self.z2, self.z3
         for _ in range(self.substeps):
@@ -87,18 +108,8 @@ class FixedTimeESO:
         self.z1, self.z2, self.z3 = z1, z2, z3
         return z1, z2, z3
 
-    @property
-    def estimate(self) -> tuple[float, float, float]:
-        return self.z1, self.z2, self.z3
 
-    def get_state(self) -> np.ndarray:
-        return np.array([self.z1, self.z2, self.z3])
-
-    def set_state(self, state) -> None:
-        self.z1, self.z2, self.z3 = (float(v) for v in state)
-
-
-class LinearESO:
+class LinearESO(_ExtendedStateEstimate):
     """Linear ESO of eq. (10): ``Z1' = Z2 - b1 E1``, ``Z2' = Z3 - b2 E1 + b0 u``, ``Z3' = -b3 E1``.
 
     Parameters
@@ -118,11 +129,6 @@ class LinearESO:
         self.substeps = int(substeps)
         self.beta1, self.beta2, self.beta3 = gains.betas
         self.b0 = gains.b0
-        self.z1 = self.z2 = self.z3 = 0.0
-
-    def reset(self, y0: float, rate0: float = 0.0, disturbance0: float = 0.0) -> None:
-        """Start the estimate at ``(y0, rate0, disturbance0)``."""
-        self.z1, self.z2, self.z3 = float(y0), float(rate0), float(disturbance0)
 
     def derivative(self, z1: float, z2: float, z3: float, y: float, u: float):
         """Right-hand side of the linear ESO; returns a 3-tuple."""
@@ -156,13 +162,3 @@ class LinearESO:
         for _ in range(self.substeps):
             Ad, Bd = Ad_step @ Ad, Ad_step @ Bd + Bd_step
         return Ad, Bd
-
-    @property
-    def estimate(self) -> tuple[float, float, float]:
-        return self.z1, self.z2, self.z3
-
-    def get_state(self) -> np.ndarray:
-        return np.array([self.z1, self.z2, self.z3])
-
-    def set_state(self, state) -> None:
-        self.z1, self.z2, self.z3 = (float(v) for v in state)

@@ -64,7 +64,14 @@ def _scenario_series(scenario, t: np.ndarray):
     return ref, rho, dist
 
 
+_SMALLEST_LIMIT = min(DIVERGENCE_LIMITS)
+
+
 def _divergence_reason(x) -> str:
+    # Fast path: finite (a NaN makes the sum NaN, an inf makes the max inf) and below every limit.
+    total = sum(x)
+    if total == total and max(map(abs, x)) < _SMALLEST_LIMIT:
+        return ""
     lp, la, lv, lw = DIVERGENCE_LIMITS
     if not all(math.isfinite(v) for v in x):
         return "non-finite state"

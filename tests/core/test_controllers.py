@@ -47,7 +47,7 @@ def test_state_save_restore_is_bit_for_bit(name, preset):
     second = _run(b, 30)
     for p, q in zip(first, second):
         assert np.array_equal(p.u, q.u) and np.array_equal(p.eso, q.eso)
-    with pytest.raises(ValueError, match="42 elements"):
+    with pytest.raises(ValueError, match="48 elements"):
         b.set_state(np.zeros(5))
 
 

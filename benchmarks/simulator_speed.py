@@ -1,0 +1,89 @@
+"""Wall time of the reference simulator: one full paper scenario (default 50 s at 1 ms).
+
+Runs ``simulate`` for each controller (and, with ``--presets``, each preset) several times and
+prints the median wall time, simulated seconds per wall second and the ratio to the fastest
+configuration, plus a breakdown of one cc2 sample (plant RK4 step, one ESO update, one implicit
+and one explicit eq. (15) evaluation) measured with timeit. The machine is shared: read medians,
+not single runs.
+
+    python3 benchmarks/simulator_speed.py                 # 50 s, 3 repeats, paper preset
+    python3 benchmarks/simulator_speed.py --repeats 5 --presets paper rigid_body paper_explicit
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+import timeit
+
+from quav_ftc.core.laws import FixedTimeFeedback
+from quav_ftc.core.observers import FixedTimeESO
+from quav_ftc.core.params import FixedTimeFeedbackGains
+from quav_ftc.core.plant import Plant
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.simulator import simulate
+
+
+def time_run(scenario, preset: str, controller: str, repeats: int) -> list[float]:
+    walls = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        result = simulate(scenario, preset, controller)
+        walls.append(time.perf_counter() - started)
+        if result.status != "ok":
+            print(f"  note: {preset}/{controller} {result.status}: {result.message}")
+    return walls
+
+
+def per_sample_breakdown(number: int = 20000) -> dict:
+    plant = Plant()
+    x = (0.1, 0.2, 2.0, 0.01, -0.02, 1.0, 0.1, 0.2, 0.1, 0.01, 0.02, 0.0)
+    u, rho, F = [19.6, 0.1, 0.2, 9.8, 0.01, 0.02, 0.0], [1.0] * 6, [0.0] * 6
+    eso = FixedTimeESO()
+    implicit = FixedTimeFeedback(FixedTimeFeedbackGains().time_scaled(1.0, input_gain=0.09), "implicit")
+    explicit = FixedTimeFeedback(FixedTimeFeedbackGains().time_scaled(1.0, input_gain=0.09), "explicit")
+    state = {"xi2": 1e-3}
+
+    def implicit_step():
+        # a slowly moving error, as in closed loop, so the warm start is representative
+        state["xi2"] *= 0.999
+        implicit.control(2e-4, state["xi2"], 1e-3)
+
+    cases = {
+        "plant RK4 step (1 substep)": lambda: plant.advance_fast(x, u, rho, F, 1e-3, 1),
+        "fixed-time ESO update": lambda: eso.update(0.01, 0.2, 1e-3),
+        "eq. (15) implicit (warm start)": implicit_step,
+        "eq. (15) explicit": lambda: explicit.control(2e-4, 1e-3, 1e-3),
+    }
+    return {name: min(timeit.repeat(fn, number=number, repeat=3)) / number * 1e6 for name, fn in cases.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=50.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--presets", nargs="+", default=["paper"])
+    parser.add_argument("--controllers", nargs="+", default=["cc2", "cc1", "adrc"])
+    args = parser.parse_args()
+
+    scenario = dataclasses.replace(paper_scenario("constant"), duration=args.duration)
+    print(f"scenario paper_constant, {args.duration:g} s at {scenario.sample_time * 1e3:g} ms, "
+          f"{args.repeats} repeats, medians")
+    rows = []
+    for preset in args.presets:
+        for controller in args.controllers:
+            walls = time_run(scenario, preset, controller, args.repeats)
+            rows.append((preset, controller, statistics.median(walls), min(walls), max(walls)))
+    fastest = min(r[2] for r in rows)
+    print(f"{'preset':<24} {'controller':<6} {'median s':>9} {'min':>7} {'max':>7} {'sim s/wall s':>13} {'ratio':>6}")
+    for preset, controller, med, lo, hi in rows:
+        print(f"{preset:<24} {controller:<6} {med:9.2f} {lo:7.2f} {hi:7.2f} {args.duration / med:13.1f} {med / fastest:6.2f}")
+    print("per-sample costs (best of 3 timeit repeats, microseconds):")
+    for name, micro in per_sample_breakdown().items():
+        print(f"  {name:<34} {micro:7.2f}")
+
+
+if __name__ == "__main__":
+    main()
