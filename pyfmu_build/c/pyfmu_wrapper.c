@@ -1285,72 +1285,70 @@ FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     return fmi2OK;
 }
 
-/* Pickles the state once; the bytes are kept for fmi2SerializeFMUstate. Called with the GIL. */
-static fmi2Status ensure_serialized(Instance *inst, SavedState *saved) {
-    if (saved->serialized) return fmi2OK;
-    return call_runtime_value(inst, "serialize", saved->python_state, &saved->serialized);
+/* Common part of fmi2SerializedFMUstateSize and fmi2SerializeFMUstate: validates the arguments and
+ * pickles the state once (the bytes stay with the SavedState, so *payload outlives the GIL). */
+static fmi2Status serialized_payload(fmi2Component c, const char *function, fmi2FMUstate FMUstate, const void *out,
+                                     Instance **inst, SavedState **saved, const char **payload, size_t *length) {
+    *inst = checked(c, function, S_ANY_BUT_FATAL);
+    if (!*inst || !state_capable(*inst, function)) return fmi2Error;
+    *saved = checked_state(*inst, function, FMUstate);
+    if (!*saved) return fmi2Error;
+    if (!out) {
+        LOG_ERROR(*inst, "%s: the output argument is NULL", function);
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = fmi2OK;
+    if (!(*saved)->serialized)
+        status = call_runtime_value(*inst, "serialize", (*saved)->python_state, &(*saved)->serialized);
+    char *data = NULL;
+    Py_ssize_t size = 0;
+    if (status <= fmi2Warning && py.PyBytes_AsStringAndSize((*saved)->serialized, &data, &size)) {
+        py.PyErr_Clear();
+        LOG_ERROR(*inst, "%s: the runtime did not return bytes", function);
+        status = fmi2Error;
+    }
+    py.PyGILState_Release(gil);
+    *payload = data;
+    *length = (size_t)size;
+    return settle(*inst, status);
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    Instance *inst = checked(c, "fmi2SerializedFMUstateSize", S_ANY_BUT_FATAL);
-    if (!inst || !state_capable(inst, "fmi2SerializedFMUstateSize")) return fmi2Error;
-    SavedState *saved = checked_state(inst, "fmi2SerializedFMUstateSize", FMUstate);
-    if (!saved) return fmi2Error;
-    if (!size) {
-        LOG_ERROR(inst, "fmi2SerializedFMUstateSize: size is NULL");
-        return fmi2Error;
-    }
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = ensure_serialized(inst, saved);
-    char *data;
-    Py_ssize_t length = 0;
-    if (status <= fmi2Warning && py.PyBytes_AsStringAndSize(saved->serialized, &data, &length)) {
-        py.PyErr_Clear();
-        LOG_ERROR(inst, "fmi2SerializedFMUstateSize: the runtime did not return bytes");
-        status = fmi2Error;
-    }
-    py.PyGILState_Release(gil);
-    if (status <= fmi2Warning) *size = sizeof(SerialHeader) + (size_t)length;
-    return settle(inst, status);
+    Instance *inst;
+    SavedState *saved;
+    const char *payload;
+    size_t length;
+    fmi2Status status = serialized_payload(c, "fmi2SerializedFMUstateSize", FMUstate, size, &inst, &saved, &payload, &length);
+    if (status <= fmi2Warning) *size = sizeof(SerialHeader) + length;
+    return status;
 }
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
-    Instance *inst = checked(c, "fmi2SerializeFMUstate", S_ANY_BUT_FATAL);
-    if (!inst || !state_capable(inst, "fmi2SerializeFMUstate")) return fmi2Error;
-    SavedState *saved = checked_state(inst, "fmi2SerializeFMUstate", FMUstate);
-    if (!saved) return fmi2Error;
-    if (!serializedState) {
-        LOG_ERROR(inst, "fmi2SerializeFMUstate: serializedState is NULL");
+    Instance *inst;
+    SavedState *saved;
+    const char *payload;
+    size_t length;
+    fmi2Status status = serialized_payload(c, "fmi2SerializeFMUstate", FMUstate, serializedState, &inst, &saved,
+                                           &payload, &length);
+    if (status > fmi2Warning) return status;
+    if (size != sizeof(SerialHeader) + length) {
+        LOG_ERROR(inst, "fmi2SerializeFMUstate: size is %zu but fmi2SerializedFMUstateSize gives %zu", size,
+                  sizeof(SerialHeader) + length);
         return fmi2Error;
     }
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = ensure_serialized(inst, saved);
-    char *data = NULL;
-    Py_ssize_t length = 0;
-    if (status <= fmi2Warning && py.PyBytes_AsStringAndSize(saved->serialized, &data, &length)) {
-        py.PyErr_Clear();
-        status = fmi2Error;
-    }
-    if (status <= fmi2Warning && size != sizeof(SerialHeader) + (size_t)length) {
-        LOG_ERROR(inst, "fmi2SerializeFMUstate: size is %zu but fmi2SerializedFMUstateSize gives %zu", size,
-                  sizeof(SerialHeader) + (size_t)length);
-        status = fmi2Error;
-    }
-    if (status <= fmi2Warning) {
-        SerialHeader header;
-        memset(&header, 0, sizeof header);
-        memcpy(header.magic, SERIAL_MAGIC, sizeof SERIAL_MAGIC);
-        header.time = saved->time;
-        header.last_successful_time = saved->last_successful_time;
-        header.state = saved->state;
-        header.terminate_requested = saved->terminate_requested;
-        header.dirty = saved->dirty;
-        header.payload_size = (uint64_t)length;
-        memcpy(serializedState, &header, sizeof header);
-        memcpy(serializedState + sizeof header, data, (size_t)length);
-    }
-    py.PyGILState_Release(gil);
-    return status > fmi2Warning ? status : fmi2OK;
+    SerialHeader header;
+    memset(&header, 0, sizeof header);
+    memcpy(header.magic, SERIAL_MAGIC, sizeof SERIAL_MAGIC);
+    header.time = saved->time;
+    header.last_successful_time = saved->last_successful_time;
+    header.state = saved->state;
+    header.terminate_requested = saved->terminate_requested;
+    header.dirty = saved->dirty;
+    header.payload_size = (uint64_t)length;
+    memcpy(serializedState, &header, sizeof header);
+    memcpy(serializedState + sizeof header, payload, length);
+    return status;
 }
 
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
