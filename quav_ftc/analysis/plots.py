@@ -14,9 +14,10 @@ import control  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..core.params import CHANNELS  # noqa: E402
 
 BODE_OMEGA = np.logspace(-2, 4, 600)
+#: One channel per distinct plant: Y and Z have X's drag KF/M, phi has theta's (J1 = J2).
+PLOTTED_CHANNELS = ("X", "theta", "psi")
 
 
 def _plotted(loops: dict, result: dict) -> list[tuple[str, object]]:
@@ -155,7 +156,7 @@ def plot_time_domain(traces: dict, channel: str, path: Path) -> Path:
 def write_plots(result: dict, loops: dict, out: Path, traces: dict | None = None) -> list[Path]:
     """Every PNG of the report into ``out``; ``loops`` and ``traces`` as filled by :func:`report.analyse`."""
     paths = []
-    for channel in CHANNELS:
+    for channel in PLOTTED_CHANNELS:
         plotted = _plotted(loops[channel], result)
         paths.append(plot_bode(channel, plotted, out / f"bode_{channel}.png"))
         paths.append(plot_nyquist(channel, plotted, out / f"nyquist_{channel}.png"))

@@ -48,24 +48,20 @@ def analyse(settings: DesignSettings = DesignSettings(), *, with_drag: bool = Tr
         Run the simulator cross-check (part 4).
     """
     channels = {}
+    # Channels with the same plant and gains (X, Y, Z; theta, phi with J1 = J2) give the same
+    # numbers: compute each distinct channel once.
+    computed = {}
     for channel in CHANNELS:
         plant = channel_plant(channel, with_drag=with_drag)
-        entries = {}
-        for design in build_designs(settings, channel):
-            entry = {"description": design.description, "b0": design.b0}
-            analysis = analyse_loop(plant, design.controller())
-            if loops is not None:
-                loops.setdefault(channel, {})[design.name] = analysis.loop
-            entry.update(analysis.summary())
-            if design.linear is not None:
-                entry["gains"] = {k: getattr(design.linear, k) for k in ("l1", "l2", "l3", "kp", "kd")}
-                wo, wc = design.linear.equivalent_bandwidths()
-                entry["equivalent_bandwidths"] = {"wo": wo, "wc": wc}
-            entries[design.name] = entry
+        readings = settings.channel_readings(channel)
+        key = (plant, tuple(readings), settings.baseline_design(channel))
+        if key not in computed:
+            computed[key] = _analyse_channel(settings, channel, plant, readings, amplitudes)
+        entries, sweep, channel_loops = computed[key]
+        if loops is not None:
+            loops[channel] = channel_loops
         channels[channel] = {"plant": {"b": plant.b, "drag": plant.drag},
-                             "designs": entries,
-                             "equivalent_vs_amplitude": amplitude_sweep(
-                                 plant, settings.channel_readings(channel), amplitudes)}
+                             "designs": entries, "equivalent_vs_amplitude": sweep}
     point = settings.operating_point
     zero_error = OperatingPoint(tracking_error=point.tracking_error, rate_error=0.0,
                                 observer_error=0.0, reference=point.reference)
@@ -91,6 +87,22 @@ def analyse(settings: DesignSettings = DesignSettings(), *, with_drag: bool = Tr
                                               first.closure)},
         "time_domain": crosscheck(settings, traces=traces) if time_domain else None,
     }
+
+
+def _analyse_channel(settings: DesignSettings, channel: str, plant, readings, amplitudes):
+    """Designs' figures, the amplitude sweep and the loop gains of one channel."""
+    entries, channel_loops = {}, {}
+    for design in build_designs(settings, channel):
+        entry = {"description": design.description, "b0": design.b0}
+        analysis = analyse_loop(plant, design.controller())
+        channel_loops[design.name] = analysis.loop
+        entry.update(analysis.summary())
+        if design.linear is not None:
+            entry["gains"] = {k: getattr(design.linear, k) for k in ("l1", "l2", "l3", "kp", "kd")}
+            wo, wc = design.linear.equivalent_bandwidths()
+            entry["equivalent_bandwidths"] = {"wo": wo, "wc": wc}
+        entries[design.name] = entry
+    return entries, amplitude_sweep(plant, readings, amplitudes), channel_loops
 
 
 def amplitude_sweep(plant, readings: list[Reading], amplitudes) -> dict:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from quav_ftc.analysis.plots import PLOTTED_CHANNELS
 from quav_ftc.analysis.report import TABLE_COLUMNS
 from quav_ftc.cli import main
 from quav_ftc.core.params import CHANNELS
@@ -72,7 +73,7 @@ def test_markdown_and_plots_are_written(report_dir):
     assert "| X | ladrc_baseline |" in text and "control.linearize" in text
     assert "against the core simulator" in text
     pngs = sorted(p.name for p in report_dir.glob("*.png"))
-    expected = {f"bode_{c}.png" for c in CHANNELS} | {f"nyquist_{c}.png" for c in CHANNELS} | {
+    expected = {f"bode_{c}.png" for c in PLOTTED_CHANNELS} | {f"nyquist_{c}.png" for c in PLOTTED_CHANNELS} | {
         "equivalent_bandwidth_vs_amplitude.png", "margins_vs_amplitude.png", "linearize_eps.png",
         "time_domain_X.png"}
     assert set(pngs) == expected
