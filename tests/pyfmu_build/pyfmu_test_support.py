@@ -18,6 +18,7 @@ SLAVE_FILES = {
     "Faulty": SLAVES / "faulty.py",
     "TwinA": SLAVES / "twin_a" / "model.py",
     "TwinB": SLAVES / "twin_b" / "model.py",
+    "PackageUser": SLAVES / "package_user" / "user.py",
 }
 
 

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import re
+import shutil
 import subprocess
 import sys
 import threading
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
-from pyfmu_test_support import SLAVE_FILES, open_slave
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from pyfmu_test_support import SLAVE_FILES, Recorder, open_slave
 
 from pyfmu_build.builder import load_slave_class
 
@@ -134,6 +138,38 @@ def test_fmus_whose_modules_share_names_do_not_collide(unzipped):
     for slave in opened:
         slave.terminate()
         slave.freeInstance()
+
+
+def test_bundled_package_is_imported_privately(unzipped, fmus):
+    with zipfile.ZipFile(fmus["PackageUser"]) as archive:
+        assert "resources/python/gadgets/core.py" in archive.namelist()
+    slave = open_slave(unzipped["PackageUser"])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.setReal([slave.vr["u"]], [2.0])
+    assert slave.getReal([slave.vr["y"]]) == [6.0]  # setup() ran on demand
+    slave.exitInitializationMode()
+    slave.setReal([slave.vr["u"]], [-1.5])
+    slave.doStep(0.0, 0.1)
+    assert slave.getReal([slave.vr["y"]]) == [-4.5]
+    assert "gadgets" not in sys.modules
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_python_host_of_another_version_is_refused(unzipped, tmp_path):
+    other = tmp_path / "Lag"
+    shutil.copytree(unzipped["Lag"], other)
+    record = other / "resources" / "pyfmu_record.txt"
+    record.write_text(re.sub(r"python_version=.*", "python_version=3.99", record.read_text()))
+    description = read_model_description(str(other))
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=str(other), modelIdentifier="Lag", instanceName="x")
+    recorder = Recorder()
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave.instantiate(callbacks=recorder.callbacks)
+    running = ".".join(map(str, sys.version_info[:3]))
+    assert f"this FMU was built for Python 3.99 but the process runs Python {running}" in recorder.text()
+    slave.freeLibrary()
 
 
 def test_numpy_slave_matches_its_standalone_run(unzipped):

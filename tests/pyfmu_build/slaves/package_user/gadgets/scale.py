@@ -1,0 +1,3 @@
+"""Constants of the bundled package."""
+
+FACTOR = 3.0
