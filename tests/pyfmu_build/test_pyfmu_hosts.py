@@ -120,3 +120,22 @@ def test_ecospy_in_process_with_parameters_of_all_types(fmus):
         assert simulation.get_integer("lag::steps") == 50
         assert simulation.get_real("lag::y") == pytest.approx(2.0 * (1 - 0.9**50), rel=1e-12)
         simulation.terminate()
+
+
+def test_libcosim_engine_runs_the_numpy_fmu(fmus, unzipped):
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_step_size(step_size=10_000_000)  # integer nanoseconds: 10 ms
+    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmus["Oscillators"]),
+                                                                  instance_name="osc"))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    references = {variable.name.decode(): variable.reference for variable in execution.slave_variables(index)}
+    execution.simulate_until(target_time=500_000_000)
+    got = observer.last_real_values(slave_index=index, variable_references=[references["x0"], references["energy"]])
+    assert got == pytest.approx(_fmpy_outputs(unzipped["Oscillators"], 50, [], ["x0", "energy"], h=0.01), rel=1e-12)
