@@ -96,6 +96,9 @@ class Slave:
     can_get_and_set_state : bool
         Whether the FMU offers fmi2Get/SetFMUstate and serialisation (default True).
 
+    A subclass rarely needs ``__init__`` (create state in ``setup``); one that defines it must
+    accept ``**kwargs`` and call ``super().__init__(**kwargs)`` first.
+
     Attributes available to a running slave
     ---------------------------------------
     instance_name : str
