@@ -16,7 +16,9 @@ Windows (all inclusive of their end samples):
   ``recovery_time_s``, ``recovery_time_relative_s``, ``chattering_index_post_fault``;
 - the *pre-fault window* ``[onset - pre_fault_window, onset)`` (default 5 s): the level that
   ``recovery_time_relative_s`` returns to;
-- the *initial transient* ``[0, transient_end)``: ``settling_time_s``, ``overshoot``.
+- the *initial transient* ``[0, transient_end)``: ``overshoot``;
+- the *quiet start* ``[0, first event)``, up to the start of the disturbance window or the fault
+  onset, whichever comes first (the end of the run if neither): ``settling_time_s``.
 
 Definitions:
 
@@ -36,7 +38,9 @@ Definitions:
     long the fault costs a controller relative to how well it tracked before, where the fixed band
     only tells whether the fault pushed it out of an absolute tolerance.
 ``settling_time_s``
-    the same as ``recovery_time_s`` from t = 0 (how fast the initial offset is removed); ``None`` if not settled.
+    time from t = 0 until |e| enters the fixed band and stays in it to the end of the quiet start
+    (how fast the initial offset is removed, before any disturbance or fault); ``None`` if it is
+    outside the band at the end of the quiet start.
 ``overshoot``
     how far the error crosses zero to the side opposite its initial value during the initial
     transient, max(0, max(-sgn(e(0)) e)); ``None`` when |e(0)| is below ``relative_band_floor``
@@ -224,6 +228,8 @@ def channel_metrics(
 
     evaluation = window_mask(t, settings.transient_end)
     transient = t < settings.transient_end
+    first_event = min(fault_onset, math.inf if disturbance_window is None else disturbance_window[0])
+    quiet = t < first_event if first_event <= t[-1] else np.ones(t.size, bool)
     te, ee, ue = t[evaluation], error[evaluation], control[evaluation]
     metrics = {
         "rmse": rms(ee),
@@ -235,7 +241,7 @@ def channel_metrics(
         "max_abs_error_post_fault": None,
         "recovery_time_s": None,
         "recovery_time_relative_s": None,
-        "settling_time_s": time_to_stay_within(t, error, band, 0.0),
+        "settling_time_s": time_to_stay_within(t[quiet], error[quiet], band, 0.0),
         "overshoot": overshoot(error[transient], settings.relative_band_floor * band),
         "control_effort": rms(ue),
         "max_abs_control": max_abs(ue),
