@@ -1,0 +1,188 @@
+# %% [markdown]
+# # 03 - The SSP system, co-simulated from FMPy
+#
+# `quav-ftc build` packs the three FMUs, the wiring (`SystemStructure.ssd`) and the parameter sets (`.ssv`) into
+# one `.ssp` archive; `quav-ftc simulate` runs it with the project's fixed-step master on FMPy (Gauss-Seidel by
+# default, Jacobi as an option; `quav_ftc.cosim.master`). This notebook reads the archive, runs it, checks it
+# against the core reference simulator, swaps parameter sets, compares Gauss-Seidel with Jacobi, and flies a
+# custom fault written as a data file - once as an `.ssv` parameter set for the Scenario FMU, once as a core
+# scenario file.
+#
+# **Parameters**: `SSP` an archive from `quav-ftc build` (`None`: build one now), `STOP_TIME` [s] of the paper
+# runs, `CUSTOM_FAULT_ONSET` and `CUSTOM_STOP_TIME` [s] of the custom fault, `OUT` a scratch folder (`None`: a new
+# temporary folder). The test suite runs 2 s versions.
+
+# %% tags=["parameters"]
+SSP = None
+STOP_TIME = 50.0
+CUSTOM_FAULT_ONSET = 5.0
+CUSTOM_STOP_TIME = 15.0
+OUT = None
+
+# %%
+import dataclasses
+import json
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import Markdown, display
+
+from quav_ftc.build import build_ssp
+from quav_ftc.core.metrics import MetricSettings, format_metric, run_metrics
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.scenario import load_scenario, paper_scenario
+from quav_ftc.core.simulator import simulate
+from quav_ftc.cosim.ssp_files import ssv_text
+from quav_ftc.cosim.system import read_system
+from quav_ftc.simulate import simulate_ssp_file
+
+out = Path(OUT) if OUT is not None else Path(tempfile.mkdtemp(prefix="quav-notebook03-"))
+out.mkdir(parents=True, exist_ok=True)
+ssp = Path(SSP) if SSP is not None else build_ssp(out / "build")
+settings = MetricSettings(transient_end=min(5.0, STOP_TIME / 4))
+print(ssp)
+
+# %% [markdown]
+# ## 1. What the archive holds
+
+# %%
+with zipfile.ZipFile(ssp) as archive:
+    for info in archive.infolist():
+        print(f"{info.file_size / 1e3:9.1f} kB  {info.filename}")
+
+# %% [markdown]
+# `read_system` parses and schema-checks it (the SSP 1.0 XSDs FMPy ships): the components, which one is sampled
+# (the controller: its outputs after `doStep(t, h)` hold over `[t, t + h)`), the connections, the default
+# experiment and the parameter sets the archive offers. The SSD binds `table1`, `cc2` and `constant`; any other
+# set is applied on top by name.
+
+# %%
+system = read_system(ssp)
+for component in system.components:
+    print(f"{component.name:>10}: {component.source}, {len(component.inputs)} inputs, {len(component.outputs)} outputs, "
+          f"sampled={component.sampled}, bindings {[b.source for b in component.bindings]}")
+print(f"{len(system.connections)} connections, experiment {system.start_time:g}-{system.stop_time:g} s, step {system.step_size:g} s")
+print("parameter sets:", {name: sorted(parts) for name, parts in system.parameter_sets.items()})
+
+# %% [markdown]
+# ## 2. One run, and the core reference simulator beside it
+#
+# `simulate_ssp_file` is the Python API of `quav-ftc simulate`: it returns the recorded outputs (`run`), the same
+# as a core `SimulationResult` (`result`), and what the parameters amounted to. Gauss-Seidel in the order
+# Scenario, Controller, Plant is the true sampled-data loop, so it must reproduce the reference simulator.
+
+# %%
+gauss_seidel = simulate_ssp_file(ssp, stop_time=STOP_TIME)
+meta = gauss_seidel.run.meta
+print(f"{gauss_seidel.run.status}: {meta['steps']} steps of {meta['step_size']:g} s, order {' -> '.join(meta['order'])}, "
+      f"{meta['wall_time_s']:.2f} s wall; controller {gauss_seidel.controller}, preset {gauss_seidel.preset}, "
+      f"fault case {gauss_seidel.fault_case}")
+scenario = dataclasses.replace(paper_scenario("constant"), duration=STOP_TIME)
+core = simulate(scenario, "paper", "cc2")
+for name in ("state", "control", "eso"):
+    gap = np.max(np.abs(getattr(gauss_seidel.result, name) - getattr(core, name)))
+    print(f"max |co-simulation - core| of {name}: {gap:.3g}")
+
+# %% [markdown]
+# ## 3. Gauss-Seidel versus Jacobi
+#
+# Jacobi steps every component on the values of `t_k` and passes all outputs on at the end of the macro step:
+# every link out of the controller gets one step (1 ms) of delay. The metrics show what that costs.
+
+# %%
+jacobi = simulate_ssp_file(ssp, stop_time=STOP_TIME, algorithm="jacobi")
+windows = dataclasses.replace(scenario)
+rows = []
+for label, outcome in (("gauss-seidel", gauss_seidel), ("jacobi", jacobi)):
+    metrics = run_metrics(outcome.result, windows, settings)
+    rows.append(f"| {label} | {outcome.run.status} | " + " | ".join(
+        format_metric(metrics[c]["rmse"] * (1e3 if c in ("X", "Y", "Z") else np.degrees(1.0)))
+        if metrics[c]["rmse"] is not None else "-" for c in ("X", "Y", "Z", "psi"))
+        + f" | {format_metric(metrics['Z']['chattering_index'])} |")
+display(Markdown("| master | status | RMSE X [mm] | RMSE Y [mm] | RMSE Z [mm] | RMSE psi [deg] | chattering U_Z [1/s] |\n"
+                 "|---|---|---|---|---|---|---|\n" + "\n".join(rows)))
+figure, axes = plt.subplots(figsize=(8, 3))
+for label, outcome in (("gauss-seidel", gauss_seidel), ("jacobi", jacobi)):
+    axes.plot(outcome.result.t, outcome.result.channel_error("Z") * 1e3, linewidth=0.8, label=label)
+axes.set_xlabel("t [s]")
+axes.set_ylabel("e_Z [mm]")
+axes.legend()
+plt.show()
+
+# %% [markdown]
+# ## 4. Swapping parameter sets
+#
+# A controller set (`adrc`, `cc1`, `cc2`), a preset set (`table1`, `rigid_body`) and a fault-case set (`none`,
+# `constant`, `time_varying`) are applied in the order given, on top of the SSD's bindings
+# (`quav-ftc simulate build/quav_ftc.ssp --parameter-set rigid_body --parameter-set adrc`).
+
+# %%
+choices = [[], ["adrc"], ["cc1"], ["time_varying"], ["rigid_body"], ["rigid_body", "adrc"]]
+rows = []
+for sets in choices:
+    outcome = simulate_ssp_file(ssp, sets, stop_time=STOP_TIME)
+    metrics = run_metrics(outcome.result, outcome.windows, settings)
+    rmse = [metrics[c]["rmse"] for c in ("X", "Z")]
+    rows.append(f"| {' + '.join(sets) or '(SSD defaults)'} | {outcome.controller} | {outcome.preset} | {outcome.fault_case} | "
+                f"{outcome.run.status} | " + " | ".join("-" if v is None else format_metric(v * 1e3) for v in rmse)
+                + f" | {outcome.run.meta['wall_time_s']:.2f} |")
+display(Markdown("| parameter sets | controller | preset | fault case | status | RMSE X [mm] | RMSE Z [mm] | wall [s] |\n"
+                 "|---|---|---|---|---|---|---|---|\n" + "\n".join(rows)))
+
+# %% [markdown]
+# ## 5. A custom fault, written as data
+#
+# The fault: channel X keeps 30 % of its effectiveness from `CUSTOM_FAULT_ONSET` on, every other channel stays
+# healthy; disturbances and reference as in the paper.
+#
+# **As an SSP parameter set.** The Scenario FMU's parameters (docs/fmus.md) describe it; an `.ssv` file named
+# `resources/<set>.Scenario.ssv` inside the archive makes it a parameter set `<set>`. `ssv_text` writes the XML;
+# any zip tool adds it to (a copy of) the archive.
+
+# %%
+custom = {"fault_case": "constant", "fault_onset": CUSTOM_FAULT_ONSET, "duration": CUSTOM_STOP_TIME,
+          **{f"fault_value_{c}": (0.3 if c == "X" else 1.0) for c in CHANNELS}}
+ssv = ssv_text("x_fault.Scenario", custom, description="rho_X = 0.3 from the onset, the other channels healthy")
+print(ssv)
+custom_ssp = out / "with_x_fault.ssp"
+shutil.copyfile(ssp, custom_ssp)
+with zipfile.ZipFile(custom_ssp, "a") as archive:
+    archive.writestr("resources/x_fault.Scenario.ssv", ssv)
+cosim = simulate_ssp_file(custom_ssp, ["x_fault"], stop_time=CUSTOM_STOP_TIME)
+print(cosim.run.status, cosim.fault_case, f"{cosim.run.meta['wall_time_s']:.2f} s wall")
+
+# %% [markdown]
+# **As a core scenario file.** The same fault in the scenario format of `quav_ftc.core.scenario` (JSON; one
+# profile for X, no profile means healthy), derived from the shipped paper scenario and run by the reference
+# simulator. Any command that takes scenarios reads it (`quav-ftc reproduce --scenario-dir`, campaigns' base
+# scenarios).
+
+# %%
+document = paper_scenario("constant").to_dict()
+document.update(name="x_fault", description="rho_X = 0.3 from the onset, the other channels healthy",
+                duration=CUSTOM_STOP_TIME)
+document["faults"] = {"onset": CUSTOM_FAULT_ONSET, "profiles": {"X": {"type": "step", "value": 0.3}}}
+scenario_file = out / "x_fault.json"
+scenario_file.write_text(json.dumps(document, indent=1))
+print(json.dumps(document["faults"]))
+x_fault = load_scenario(scenario_file)
+reference_run = simulate(x_fault, "paper", "cc2")
+print("max |co-simulation - core| of the states:", f"{np.max(np.abs(cosim.result.state - reference_run.state)):.3g}")
+
+# %%
+figure, axes = plt.subplots(2, 1, figsize=(8, 4.5), sharex=True)
+axes[0].plot(cosim.result.t, cosim.result.effectiveness[:, 0], label="rho_X (Scenario FMU)")
+axes[0].plot(reference_run.t, reference_run.effectiveness[:, 0], "k--", linewidth=0.8, label="rho_X (core)")
+axes[0].legend(fontsize=8)
+axes[1].plot(cosim.result.t, cosim.result.channel_error("X") * 1e3, label="co-simulation")
+axes[1].plot(reference_run.t, reference_run.channel_error("X") * 1e3, "k--", linewidth=0.8, label="core")
+axes[1].set_ylabel("e_X [mm]")
+axes[1].set_xlabel("t [s]")
+axes[1].legend(fontsize=8)
+plt.show()
+metrics = run_metrics(reference_run, x_fault, settings)
+print({k: metrics["X"][k] for k in ("rmse_post_fault", "max_abs_error_post_fault", "recovery_time_relative_s")})
