@@ -35,6 +35,7 @@ from .cli import UserError
 from .claims import claims_markdown, evaluate_claims
 from .core.metrics import format_metric, run_metrics
 from .core.params import CHANNELS
+from .core.presets import get_preset
 from .core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
 
 CONTROLLERS = ("adrc", "cc1", "cc2")
@@ -123,8 +124,6 @@ def load_scenarios(scenario_dir: Path | None = None, quick: bool = False) -> dic
 
 
 def _check_preset(name: str):
-    from .core.presets import get_preset
-
     try:
         return get_preset(name)
     except ValueError as exc:
@@ -149,6 +148,8 @@ def _prepare_out_dir(out: Path) -> Path:
 
 def _simulate_run(preset, controller: str, scenario: Scenario):
     """One closed-loop run (in a worker process)."""
+    # imported here, like tqdm and the plots (matplotlib): the CLI imports every subcommand's
+    # module to build its parser, and these would slow down every `quav-ftc ...` call
     from .core.simulator import simulate
 
     return simulate(scenario, preset, controller)
