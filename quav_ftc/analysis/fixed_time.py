@@ -116,6 +116,15 @@ def equivalent_design(eso: FixedTimeESOGains, law: FixedTimeFeedbackGains,
 
     The same amplitude ``X`` is used for the ESO's output error ``E1`` and the tracking error
     ``x1`` (see :func:`equivalent_feedback_gains` for ``x2``).
+
+    Parameters
+    ----------
+    eso, law : FixedTimeESOGains, FixedTimeFeedbackGains
+        The fixed-time design.
+    amplitude : float
+        Sine amplitude ``X > 0``.
+    closure : {"input_gain", "law_gain"}
+        How ``Z3`` and ``B0`` enter the input (module docstring).
     """
     if not (np.isscalar(amplitude) and amplitude > 0.0):
         raise ValueError(f"amplitude must be a positive scalar, got {amplitude!r}")

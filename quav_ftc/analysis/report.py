@@ -1,6 +1,7 @@
 """``quav-ftc analyze``: the channel linearisation report (analysis.json, analysis.md, plots).
 
-Rerun: ``quav-ftc analyze --out results/analysis`` (about 20-40 s on two busy cores).
+Rerun: ``quav-ftc analyze --out results/analysis`` (about 25 s of CPU time; wall time grows with
+the machine's load).
 """
 
 from __future__ import annotations
