@@ -79,7 +79,7 @@ def _run_campaign(spec, args) -> int:
     except (ValueError, BackendUnavailable) as exc:
         raise UserError(str(exc)) from None
     rows = read_table(progress.table)
-    document = write_summary(rows, spec, out)
+    document = write_summary(rows, spec, out, progress.ssp)
     figures = [] if args.no_plots else write_plots(rows, spec, out, success_map=args.map)
     print(f"{progress.done} runs done now, {progress.skipped} were already recorded, "
           f"{progress.remaining} remain; table: {progress.table}")
@@ -92,12 +92,14 @@ def _run_campaign(spec, args) -> int:
 
 
 def _replay_row(spec, run_id: int, out: Path) -> int:
+    from .runner import fmu_archive
     from .summary import export_run
 
     try:
         row = spec.row(run_id)
-        _, run_file = export_run(spec, row, out)
-    except ValueError as exc:
+        ssp = fmu_archive(spec, out) if row["backend"] == "fmu" else None
+        _, run_file = export_run(spec, row, out, ssp)
+    except (ValueError, BackendUnavailable) as exc:
         raise UserError(str(exc)) from None
     return _replay_file(run_file, out)
 

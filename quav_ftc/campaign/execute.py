@@ -18,8 +18,6 @@ from ..core.params import ATTITUDE_CHANNELS, CHANNELS
 from .spec import DivergenceBounds, RunRow, SuccessCriterion
 from .table import METRICS, metric_column
 
-#: Module the FMU co-simulation backend (issue 4) is expected in.
-FMU_BACKEND_MODULE = "quav_ftc.cosim"
 
 
 class BackendUnavailable(RuntimeError):
@@ -44,6 +42,8 @@ class RunTask:
         Windows and bands of the metrics.
     divergence : DivergenceBounds
         Tracking-error envelope of a flight that has not diverged.
+    ssp : str, optional
+        The .ssp archive of the FMU system, for backend ``fmu`` (a path the worker can read).
     """
 
     row: RunRow
@@ -52,6 +52,7 @@ class RunTask:
     criterion: SuccessCriterion
     metric_settings: object
     divergence: DivergenceBounds = DivergenceBounds()
+    ssp: str | None = None
 
 
 def simulate_task(task: RunTask):
@@ -60,15 +61,20 @@ def simulate_task(task: RunTask):
     Raises
     ------
     BackendUnavailable
-        For ``backend = "fmu"`` while the FMU co-simulation master does not exist yet.
+        For ``backend = "fmu"`` without an archive or without the co-simulation master.
     """
     backend = task.row["backend"]
+    require_backend(backend)
     if backend == "core":
         from ..core.simulator import simulate
 
         return simulate(task.scenario, task.preset, task.row["controller"])
-    require_backend(backend)
-    raise AssertionError("unreachable")  # pragma: no cover
+    if task.ssp is None:
+        raise BackendUnavailable("backend 'fmu' needs the .ssp archive of the FMU system "
+                                 "(quav-ftc build writes build/quav_ftc.ssp)")
+    from .fmu_backend import cosimulate
+
+    return cosimulate(task.ssp, task.scenario, task.preset, task.row["controller"])
 
 
 def require_backend(backend: str) -> None:
@@ -76,9 +82,11 @@ def require_backend(backend: str) -> None:
     if backend == "core":
         return
     if backend == "fmu":
-        raise BackendUnavailable(
-            "backend 'fmu' (FMU co-simulation, issue 4) is not available yet: the co-simulation "
-            f"master ({FMU_BACKEND_MODULE}) has not landed; use backend 'core'")
+        try:
+            import quav_ftc.cosim.master  # noqa: F401  (needs FMPy)
+        except ImportError as exc:
+            raise BackendUnavailable(f"backend 'fmu' (FMU co-simulation) is not available here: {exc}") from None
+        return
     raise BackendUnavailable(f"unknown backend {backend!r}")
 
 

@@ -9,7 +9,8 @@ A run file is what :func:`quav_ftc.campaign.summary.export_run` writes::
      "divergence": {"max_position_error_m": 10.0, "max_attitude_error_deg": 90.0},
      "success": {"max_recovery_time_s": 2.0, "channels": ["X", "Y", "Z", "psi"]}}
 
-The scenario path is relative to the run file. The scenario file alone is an ordinary scenario
+The scenario path (and ``ssp``, the FMU system archive of an ``fmu`` run) is relative to the run
+file unless absolute. The scenario file alone is an ordinary scenario
 (quav_ftc.core.scenario): with ``b0_scale`` 1 it is the whole run.
 """
 
@@ -25,7 +26,7 @@ from .rows import scale_input_gains
 from .spec import PARAMETER_BY_NAME, RunRow, read_json, read_run_settings
 from .table import metric_column
 
-RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "campaign", "run_id",
+RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "ssp", "campaign", "run_id",
                  "metrics", "divergence", "success"}
 
 
@@ -81,9 +82,10 @@ def replay_run_file(path: str | Path) -> dict:
     values = {p.name: p.default for p in PARAMETER_BY_NAME.values()}
     values.update(controller=data["controller"], backend=data["backend"], b0_scale=data["b0_scale"])
     row = RunRow(run_id=int(data.get("run_id", 0)), sample=0, seed=0, values=values)
+    ssp = str(Path(path).parent / data["ssp"]) if isinstance(data.get("ssp"), str) else None
     record, result = run_task(RunTask(row=row, scenario=scenario, preset=preset,
                                       criterion=criterion, metric_settings=settings,
-                                      divergence=bounds))
+                                      divergence=bounds, ssp=ssp))
     recovery = {c: record.get(metric_column("recovery_time_s", c)) for c in CHANNELS}
     return {"run_file": str(path), "status": record["status"], "reason": record["reason"],
             "success": record["success"], "wall_time_s": record["wall_time_s"],

@@ -19,7 +19,6 @@ a campaign, exported as a scenario file, or replayed is the same run.
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 from ..core import scenario as scenario_format
 from ..core.params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
@@ -41,10 +40,7 @@ def base_scenario(spec: CampaignSpec) -> scenario_format.Scenario:
     if name in PAPER_FAULT_CASES:
         base = scenario_format.paper_scenario(name)
     else:
-        path = Path(name)
-        if not path.is_absolute():
-            path = Path(spec.base_dir) / path
-        base = scenario_format.load_scenario(path)
+        base = scenario_format.load_scenario(spec.resolve(name))
     changes = {}
     if spec.duration_s is not None:
         changes["duration"] = float(spec.duration_s)

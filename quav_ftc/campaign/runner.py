@@ -20,7 +20,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from .execute import RunTask, execute_run, require_backend
+from .execute import BackendUnavailable, RunTask, execute_run, require_backend
 from .rows import base_scenario, row_scenario, scale_input_gains
 from .spec import CampaignSpec, parse_campaign
 from .table import ResultsTable, read_table, recorded_ids
@@ -47,6 +47,8 @@ class CampaignProgress:
         Runs this call recorded.
     statuses : dict
         Status -> count over the runs this call recorded.
+    ssp : str or None
+        The FMU system archive of the campaign's ``fmu`` runs (None without such runs).
     """
 
     table: Path
@@ -54,14 +56,17 @@ class CampaignProgress:
     skipped: int
     done: int
     statuses: dict
+    ssp: str | None = None
 
     @property
     def remaining(self) -> int:
         return self.total - self.skipped - self.done
 
 
-def build_tasks(spec: CampaignSpec) -> list[RunTask]:
+def build_tasks(spec: CampaignSpec, ssp: str | None = None) -> list[RunTask]:
     """Every run of ``spec`` with its scenario and preset made concrete (on the client).
+
+    ``ssp`` is the FMU system archive the ``fmu`` runs use (see :func:`fmu_archive`).
 
     Raises
     ------
@@ -77,8 +82,54 @@ def build_tasks(spec: CampaignSpec) -> list[RunTask]:
         raise ValueError(f"{spec.source}: preset: {exc}") from None
     return [RunTask(row=row, scenario=row_scenario(base, row, spec.name),
                     preset=scale_input_gains(preset, row["b0_scale"]), criterion=spec.success,
-                    metric_settings=spec.metric_settings, divergence=spec.divergence)
+                    metric_settings=spec.metric_settings, divergence=spec.divergence,
+                    ssp=ssp if row["backend"] == "fmu" else None)
             for row in spec.rows()]
+
+
+def check_fmu_rows(spec: CampaignSpec, tasks: list[RunTask]) -> None:
+    """Refuse a campaign with an ``fmu`` run the FMU system cannot represent (before anything runs).
+
+    Raises
+    ------
+    ValueError
+        Naming the campaign file, the first such run and what it needs.
+    """
+    from .fmu_backend import NotExpressible, scenario_parameters
+
+    for task in tasks:
+        if task.row["backend"] == "fmu":
+            try:
+                scenario_parameters(task.scenario)
+            except NotExpressible as exc:
+                raise ValueError(f"{spec.source}: run {task.row.run_id}: backend 'fmu': {exc}; run "
+                                 "such faults with backend 'core'") from None
+
+
+def fmu_archive(spec: CampaignSpec, out_dir: Path) -> str:
+    """The .ssp archive for ``fmu`` runs: the campaign's ``ssp``, else one built (once) into
+    ``out_dir/fmu`` with quav_ftc.build (kept for --resume and replays).
+
+    Raises
+    ------
+    BackendUnavailable
+        The named archive is missing, or building the FMUs failed.
+    """
+    if spec.ssp is not None:
+        path = spec.resolve(spec.ssp)
+        if not path.is_file():
+            raise BackendUnavailable(f"{spec.source}: ssp: {path} does not exist (quav-ftc build writes one)")
+        return str(path.resolve())
+    from ..build import SSP_NAME, build_ssp
+
+    built = out_dir / "fmu" / SSP_NAME
+    if not built.is_file():
+        try:
+            build_ssp(out_dir / "fmu")
+        except Exception as exc:  # compiler or packaging trouble: the campaign cannot use the backend
+            raise BackendUnavailable(f"building the FMU system for backend 'fmu' into {out_dir / 'fmu'} "
+                                     f"failed: {exc}") from exc
+    return str(built.resolve())
 
 
 def prepare_output(spec: CampaignSpec, out_dir: Path, resume: bool) -> set[int]:
@@ -147,9 +198,15 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
         raise ValueError(f"limit must not be negative, got {limit}")
     out_dir = Path(out_dir)
     tasks = build_tasks(spec)
-    for backend in sorted({task.row["backend"] for task in tasks}):
+    backends = {task.row["backend"] for task in tasks}
+    for backend in sorted(backends):
         require_backend(backend)
+    if "fmu" in backends:
+        check_fmu_rows(spec, tasks)
     done = prepare_output(spec, out_dir, resume)
+    ssp = fmu_archive(spec, out_dir) if "fmu" in backends else None
+    if ssp is not None:
+        tasks = build_tasks(spec, ssp)
     pending = [task for task in tasks if task.row.run_id not in done]
     if limit is not None:
         pending = pending[:limit]
@@ -161,7 +218,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
                 execute_tasks(client, pending, table.append, statuses, progress=progress,
                               label=spec.name)
     return CampaignProgress(table=table_path, total=len(tasks), skipped=len(done),
-                            done=sum(statuses.values()), statuses=dict(statuses))
+                            done=sum(statuses.values()), statuses=dict(statuses), ssp=ssp)
 
 
 @contextmanager

@@ -7,6 +7,7 @@ A campaign file is JSON (data, not code)::
       "name": "example",
       "base_scenario": "none",          # a paper fault case, or a scenario file relative to this file
       "preset": "paper",
+      "ssp": "build/quav_ftc.ssp",     # FMU system archive for backend "fmu" (optional)
       "duration_s": 4.0,                # overrides the base scenario's duration (optional)
       "sample_time_s": 0.002,           # overrides its sample time (optional)
       "samples": 10,                    # random draws; each is crossed with every grid point
@@ -237,7 +238,9 @@ class CampaignSpec:
     success: SuccessCriterion = field(default_factory=SuccessCriterion)
     metric_settings: MetricSettings = field(default_factory=MetricSettings)
     divergence: DivergenceBounds = field(default_factory=DivergenceBounds)
-    #: Folder a relative ``base_scenario`` path is resolved against.
+    #: The FMU system archive for backend "fmu" (None: built into the output folder when needed).
+    ssp: str | None = None
+    #: Folder a relative ``base_scenario`` or ``ssp`` path is resolved against.
     base_dir: str = "."
     #: Where it came from, for error messages.
     source: str = "<campaign>"
@@ -316,10 +319,17 @@ class CampaignSpec:
             data["duration_s"] = self.duration_s
         if self.sample_time_s is not None:
             data["sample_time_s"] = self.sample_time_s
+        if self.ssp is not None:
+            data["ssp"] = self.ssp
         return data
 
+    def resolve(self, path: str) -> Path:
+        """``path`` from the campaign file, relative to the file's folder unless absolute."""
+        path = Path(path)
+        return path if path.is_absolute() else Path(self.base_dir) / path
 
-_TOP_KEYS = {"version", "name", "description", "base_scenario", "preset", "duration_s",
+
+_TOP_KEYS = {"version", "name", "description", "base_scenario", "preset", "ssp", "duration_s",
              "sample_time_s", "samples", "seed", "success", "metrics", "divergence",
              "parameters"}
 
@@ -375,6 +385,9 @@ def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = "."
     preset = data.get("preset", "paper")
     if not isinstance(preset, str):
         fail("preset", f"{preset!r} is not a preset name")
+    ssp = data.get("ssp")
+    if ssp is not None and (not isinstance(ssp, str) or not ssp):
+        fail("ssp", f"{ssp!r} is not a path to an .ssp archive")
 
     settings, bounds, criterion = read_run_settings(data, fail)
 
@@ -387,7 +400,7 @@ def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = "."
     return CampaignSpec(name=str(data.get("name", Path(source).stem)), base_scenario=base,
                         preset=preset, samples=data["samples"], seed=data["seed"],
                         parameters=dict(parameters), duration_s=data.get("duration_s"),
-                        sample_time_s=data.get("sample_time_s"),
+                        sample_time_s=data.get("sample_time_s"), ssp=ssp,
                         success=criterion,
                         metric_settings=settings, divergence=bounds,
                         base_dir=base_dir, source=source)

@@ -91,10 +91,12 @@ def _describe(row: dict) -> dict:
                                 for c in ("X", "Y", "Z", "theta", "phi", "psi")}}
 
 
-def export_run(spec: CampaignSpec, row: RunRow, folder: Path) -> tuple[Path, Path]:
+def export_run(spec: CampaignSpec, row: RunRow, folder: Path, ssp: str | None = None
+               ) -> tuple[Path, Path]:
     """Write run ``row`` as ``<campaign>_run<K>.scenario.json`` (a scenario file) and
     ``<campaign>_run<K>.run.json`` (that scenario + preset + controller + backend + b0_scale),
     which :func:`quav_ftc.campaign.replay.replay_run_file` and ``quav-ftc campaign --replay`` run.
+    An ``fmu`` run's file also names its archive ``ssp``.
     """
     folder.mkdir(parents=True, exist_ok=True)
     stem = f"{spec.name}_run{row.run_id}"
@@ -110,12 +112,14 @@ def export_run(spec: CampaignSpec, row: RunRow, folder: Path) -> tuple[Path, Pat
         "campaign": spec.name,
         "run_id": row.run_id,
         **run_settings_dict(spec.metric_settings, spec.divergence, spec.success),
+        **({"ssp": ssp} if row["backend"] == "fmu" and ssp else {}),
     }, indent=2) + "\n")
     return scenario_path, run_path
 
 
-def write_summary(rows: list[dict], spec: CampaignSpec, out_dir: Path) -> dict:
-    """Write summary.json, summary.md and each controller's worst case (under worst/)."""
+def write_summary(rows: list[dict], spec: CampaignSpec, out_dir: Path, ssp: str | None = None) -> dict:
+    """Write summary.json, summary.md and each controller's worst case (under worst/); ``ssp``
+    is the FMU archive the campaign's ``fmu`` runs used."""
     out_dir = Path(out_dir)
     summary = summarise(rows, spec)
     spec_rows = None
@@ -123,7 +127,7 @@ def write_summary(rows: list[dict], spec: CampaignSpec, out_dir: Path) -> dict:
         if entry["worst_case"] is not None:
             spec_rows = spec_rows or spec.rows()
             scenario_path, run_path = export_run(spec, spec_rows[entry["worst_case"]["run_id"]],
-                                                 out_dir / WORST_DIR)
+                                                 out_dir / WORST_DIR, ssp)
             entry["worst_case"]["scenario_file"] = str(scenario_path.relative_to(out_dir))
             entry["worst_case"]["run_file"] = str(run_path.relative_to(out_dir))
     document = {"campaign": spec.name, "runs_in_table": len(rows), "runs_in_campaign": spec.run_count,

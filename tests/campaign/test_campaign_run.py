@@ -131,9 +131,34 @@ def test_replaying_a_row_reproduces_its_table_entry(campaign, tmp_path):
     assert main(["campaign", str(tmp_path / f"t_run{ok_id}.run.json"), "--out", str(tmp_path / "again")]) == 0
 
 
-def test_the_fmu_backend_is_refused_before_anything_runs(tmp_path, capsys):
+def test_fmu_runs_the_fault_forms_the_scenario_fmu_lacks_are_refused_first(tmp_path, capsys):
     path = tmp_path / "fmu.json"
-    path.write_text(json.dumps({**CAMPAIGN, "parameters": {"backend": "fmu"}}))
+    path.write_text(json.dumps({**CAMPAIGN, "parameters": {"backend": "fmu", "rho_X": 0.5,
+                                                           "fault_profile": "ramp"}}))
     assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
-    assert "backend 'fmu' (FMU co-simulation, issue 4) is not available yet" in capsys.readouterr().err
+    assert ("fmu.json: run 0: backend 'fmu': the Scenario FMU has step or sine faults only"
+            in capsys.readouterr().err)
     assert not (tmp_path / "out").exists()
+
+
+def test_the_fmu_backend_flies_the_same_runs_as_the_core(tmp_path):
+    # Paired on the grid: the same draws on both backends; the FMU system is built into the
+    # output folder. The co-simulation is the sampled-data loop of the reference simulator, so
+    # every metric must agree to the last digit.
+    path = tmp_path / "pair.json"
+    path.write_text(json.dumps({**CAMPAIGN, "samples": 1, "duration_s": 2.0, "parameters": {
+        "backend": {"grid": ["core", "fmu"]}, "controller": {"grid": ["adrc", "cc2"]},
+        "fault_profile": {"grid": ["step", "sine"]}, "rho_Z": {"uniform": [0.4, 0.9]},
+        "rho_psi": 0.6, "fault_onset_s": 1.0, "disturbance_scale": 0.5, "b0_scale": 1.5}}))
+    out = tmp_path / "out"
+    progress = run_campaign(load_campaign(path), out, workers=2, progress=False)
+    assert progress.ssp == str((out / "fmu" / "quav_ftc.ssp").resolve())
+    rows = read_table(progress.table)
+    assert len(rows) == 8 and all(row["status"] == "ok" for row in rows)
+    by_key = {(row["backend"], row["controller"], row["fault_profile"]): row for row in rows}
+    metric_columns = [c for c in rows[0] if c.startswith(("rmse", "max_abs", "recovery", "chattering"))]
+    for (backend, controller, profile), row in by_key.items():
+        if backend == "fmu":
+            core = by_key[("core", controller, profile)]
+            assert {c: row[c] for c in metric_columns} == pytest.approx(
+                {c: core[c] for c in metric_columns}, rel=1e-9, abs=1e-12, nan_ok=True)

@@ -65,14 +65,15 @@ def test_an_exception_becomes_a_failed_run():
     bad = dataclasses.replace(get_preset("paper"), plant=PlantParameters(M=-1.0))
     record = execute_run(_task(preset=bad))
     assert record["status"] == "failed" and record["reason"].startswith("ValueError: ")
-    fmu = execute_run(_task(backend="fmu"))
-    assert fmu["status"] == "failed" and "not available yet" in fmu["reason"]
+    fmu = execute_run(_task(backend="fmu"))           # no archive given
+    assert fmu["status"] == "failed" and "backend 'fmu' needs the .ssp archive" in fmu["reason"]
 
 
 def test_backend_check():
     require_backend("core")
-    with pytest.raises(BackendUnavailable, match="backend 'fmu' .* is not available yet"):
-        require_backend("fmu")
+    require_backend("fmu")
+    with pytest.raises(BackendUnavailable, match="unknown backend 'ode'"):
+        require_backend("ode")
 
 
 @pytest.mark.parametrize("record, expected", [
