@@ -31,6 +31,8 @@ DISTURBANCE_NAMES = tuple(f"F_{c}" for c in CHANNELS)
 #: ESO estimates in the core's order: Z1, Z2, Z3 of X, then of Y, ... (``ControllerOutput.eso`` flattened).
 ESO_NAMES = tuple(f"Z{k}_{c}" for c in CHANNELS for k in (1, 2, 3))
 ATTITUDE_REFERENCE_NAMES = ("theta_d", "phi_d")
+#: The input each channel's ESO was fed at the sample (``B0 * eso_input`` is its modelled input effect).
+ESO_INPUT_NAMES = tuple(f"eso_input_{c}" for c in CHANNELS)
 
 _POSITION = {"X", "Y", "Z"}
 
@@ -108,6 +110,8 @@ def unit_of(name: str) -> str:
         return eso_unit(name)
     if name in ATTITUDE_REFERENCE_NAMES:
         return "rad"
+    if name in ESO_INPUT_NAMES:
+        return channel_unit(name[10:], 2)
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
@@ -127,6 +131,9 @@ def description_of(name: str) -> str:
         return eso_description(name)
     if name in ATTITUDE_REFERENCE_NAMES:
         return f"{'pitch' if name == 'theta_d' else 'roll'} reference from the attitude inverse solution (eq. 2-4)"
+    if name in ESO_INPUT_NAMES:
+        return (f"input the ESO of channel {name[10:]} was fed (B0 times it is the input effect the ESO models; "
+                "the true total disturbance is the acceleration minus that)")
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
@@ -183,5 +190,5 @@ class RealBlock:
 
 __all__ = [
     "CHANNELS", "CONTROL_NAMES", "STATE_NAMES", "REFERENCE_CHANNELS", "REFERENCE_NAMES", "EFFECTIVENESS_NAMES",
-    "DISTURBANCE_NAMES", "ESO_NAMES", "ATTITUDE_REFERENCE_NAMES", "RealBlock", "unit_of", "description_of",
+    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "RealBlock", "unit_of", "description_of",
 ]

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .core.controllers import make_controller
+from .core.presets import get_preset
 from .core.scenario import paper_scenario
 from .core.simulator import simulate
 from .fmu_interface import (
@@ -33,6 +35,7 @@ from .fmu_interface import (
     CONTROL_NAMES,
     DISTURBANCE_NAMES,
     EFFECTIVENESS_NAMES,
+    ESO_INPUT_NAMES,
     ESO_NAMES,
     REFERENCE_NAMES,
     STATE_NAMES,
@@ -129,11 +132,29 @@ def trace_columns(spec: TraceSpec) -> tuple[np.ndarray, dict, dict]:
     scenario = short_scenario(spec.fault_case)
     reference = scenario.reference_trace(t).reshape(t.size, 12)
     inputs = np.hstack([result.state, reference])
-    samples = np.hstack([result.control, result.reference[:, 3:5], result.eso.reshape(t.size, 18)])
+    samples = _controller_samples(spec, result, reference)
     # the output at t[k+1] is the sample computed at t[k]; after initialisation it is the first sample
     reported = np.vstack([samples[:1], samples[:-1]])
-    names = CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES
+    names = CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES + ESO_INPUT_NAMES
     return t, dict(zip(STATE_NAMES + REFERENCE_NAMES, inputs.T)), dict(zip(names, reported.T))
+
+
+def _controller_samples(spec: TraceSpec, result, reference: np.ndarray) -> np.ndarray:
+    """Every controller output at each sample: the core controller replayed on the run's inputs.
+
+    The replay also yields what the ESOs were fed (not kept in a SimulationResult); its controls
+    must equal the run's, which checks that the replay is the run.
+    """
+    controller = make_controller(spec.controller, get_preset(spec.preset))
+    controller.reset(result.state[0])
+    rows = []
+    for x, r in zip(result.state.tolist(), reference.tolist()):
+        u, theta_d, phi_d, eso, fed = controller.step(x, [r[0:3], r[3:6], r[6:9], r[9:12]])
+        rows.append(u + [theta_d, phi_d] + eso + fed)
+    samples = np.array(rows)
+    if not np.array_equal(samples[:, :7], result.control):
+        raise RuntimeError(f"trace {spec.name}: replaying the core controller did not reproduce the run's controls")
+    return samples
 
 
 def write_csv(path: Path, t: np.ndarray, columns: dict) -> Path:

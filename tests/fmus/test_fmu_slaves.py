@@ -11,7 +11,10 @@ from fmpy.validation import validate_fmu
 
 from pyfmu_build.builder import load_slave_class
 from quav_ftc.core.plant import Plant
-from quav_ftc.core.presets import get_preset
+from quav_ftc.core.presets import PRESET_NAMES, get_preset
+from quav_ftc.core.scenario import FaultProfile, paper_scenario
+from quav_ftc.fmu_parameters import (controller_parameter_values, plant_parameter_values, scenario_document,
+                                     scenario_parameter_values)
 from quav_ftc.fmu_test import communication_steps
 from quav_ftc.fmus import FMU_SLAVES, slave_path
 
@@ -76,18 +79,56 @@ def test_controller_parameters_cover_every_gain_of_every_channel():
                 assert f"{prefix}_{gain.name}_{channel}" in description_names
 
 
-def test_scenario_document_of_the_defaults_is_the_paper_scenario():
-    from quav_ftc.core.scenario import paper_scenario
-
+@pytest.mark.parametrize("case", ["none", "constant", "time_varying"])
+def test_scenario_parameter_values_reproduce_the_paper_scenario(case):
     slave = _slave("Scenario")
-    for case in ("none", "constant", "time_varying"):
-        slave.fault_case = case
-        slave.setup(0.0)
-        paper = paper_scenario(case)
-        t = np.linspace(0.0, 50.0, 1001)
-        np.testing.assert_array_equal(slave._scenario.reference_trace(t), paper.reference_trace(t))
-        np.testing.assert_array_equal(slave._scenario.effectiveness_trace(t), paper.effectiveness_trace(t))
-        np.testing.assert_array_equal(slave._scenario.disturbance_trace(t), paper.disturbance_trace(t))
+    paper = paper_scenario(case)
+    for name, value in scenario_parameter_values(paper).items():
+        setattr(slave, name, value)
+    slave.setup(0.0)
+    t = np.linspace(0.0, 50.0, 1001)
+    np.testing.assert_array_equal(slave._scenario.reference_trace(t), paper.reference_trace(t))
+    np.testing.assert_array_equal(slave._scenario.effectiveness_trace(t), paper.effectiveness_trace(t))
+    np.testing.assert_array_equal(slave._scenario.disturbance_trace(t), paper.disturbance_trace(t))
+
+
+def test_scenario_start_values_are_the_constant_fault_case():
+    assert _slave("Scenario").scenario_document() == scenario_document(
+        scenario_parameter_values(paper_scenario("constant")).__getitem__)
+
+
+def test_scenarios_outside_the_paper_family_are_refused():
+    paper = paper_scenario("constant")
+    ramp = dataclasses.replace(paper, faults=dataclasses.replace(
+        paper.faults, profiles={"X": FaultProfile(type="ramp", value=0.5, duration=2.0)}))
+    with pytest.raises(ValueError, match="are neither none, steps nor sines"):
+        scenario_parameter_values(ramp)
+
+
+def test_a_fault_on_some_channels_keeps_the_others_healthy():
+    paper = paper_scenario("time_varying")
+    partial = dataclasses.replace(paper, faults=dataclasses.replace(
+        paper.faults, profiles={"Y": paper.faults.profiles["Y"]}))
+    slave = _slave("Scenario")
+    for name, value in scenario_parameter_values(partial).items():
+        setattr(slave, name, value)
+    slave.setup(0.0)
+    t = np.linspace(0.0, 50.0, 1001)
+    np.testing.assert_array_equal(slave._scenario.effectiveness_trace(t), partial.effectiveness_trace(t))
+
+
+@pytest.mark.parametrize("preset", PRESET_NAMES)
+def test_controller_parameter_values_reproduce_each_preset(preset):
+    slave = _slave("FaultTolerantController")
+    for name, value in controller_parameter_values(preset).items():
+        setattr(slave, name, value)
+    assert dataclasses.replace(slave.resolved_preset(), name=preset) == get_preset(preset)
+
+
+def test_plant_parameter_values_follow_the_preset():
+    values = plant_parameter_values("rigid_body", paper_scenario("none").initial_state)
+    assert values["coupling"] == "rigid_body" and values["max_substep"] == 0.0
+    assert values["initial_psi"] == pytest.approx(np.radians(59.0))
 
 
 def test_communication_steps_recover_the_grid_step():

@@ -1,0 +1,301 @@
+"""The parameters of the quadrotor FMUs and their mapping onto the core's presets and scenarios.
+
+One definition serves the slaves (which declare and read these parameters) and whoever writes
+parameter values for them (SSP parameter sets, tests):
+
+- :data:`CONTROLLER_PARAMETERS`, generated from the :class:`~quav_ftc.core.presets.Preset` dataclass:
+  one parameter per preset field the controller reads, per channel for the gains
+  (``eso_M1_X``, ``feedback_l2_psi``, ``leso_wo_Z``, ``adrc_R_theta``, ``input_limits_phi``, ...).
+  :func:`controller_parameter_values` gives a preset's values, :func:`resolve_preset` builds a
+  preset back from values (the defaults rule of docs/fmus.md).
+- :func:`plant_parameter_values`, :func:`scenario_parameter_values` and :func:`scenario_document`
+  do the same for the plant and the scenario.
+
+FMI start values must be finite, so an unbounded per-channel limit (``inf`` in the core) is the
+parameter value 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from .core.params import CHANNELS
+from .core.presets import PRESET_NAMES, get_preset
+from .core.result import STATE_NAMES
+from .fmu_interface import channel_unit
+
+#: The preset whose values are the controller parameters' start values.
+DEFAULT_PRESET = "paper"
+#: Preset fields the controller does not read (plant side or identification) or that come from the step size.
+NOT_CONTROLLER_FIELDS = frozenset({"name", "description", "coupling", "sample_time", "plant_substeps", "plant"})
+#: Prefix of the per-channel gain parameters of each per-channel Preset field.
+GAIN_PREFIX = {"eso": "eso", "feedback": "feedback", "linear_eso": "leso", "adrc_law": "adrc"}
+_GAIN_GROUP_TEXT = {"eso": "fixed-time ESO (eq. 11)", "feedback": "fixed-time feedback (eq. 15)",
+                    "linear_eso": "linear ESO (eq. 10)", "adrc_law": "ADRC law and tracking differentiator (eq. 10)"}
+#: Units of gains with an SI unit; the others multiply fractional powers of the channel's error
+#: (their unit depends on channel and exponent) and are declared "1".
+_GAIN_UNITS = {("linear_eso", "wo"): "rad/s", ("adrc_law", "wc"): "rad/s", ("adrc_law", "h0"): "s"}
+_FIELD_TEXT = {
+    "feedback_discretisation": ("", "cc2: eq. (15) sampled 'explicit' (as printed) or 'implicit' (backward-Euler consistent)"),
+    "closure": ("", "cc1/cc2: how Z3 and B0 enter the applied input, 'input_gain' or 'law_gain'"),
+    "adrc_rate_reference": ("", "adrc/cc1: the law's rate reference, 'td' (TD output v2) or 'none' (0, as printed)"),
+    "attitude_reference": ("", "cc2: theta_d/phi_d derivatives from a 'tracking_differentiator' or 'zero'"),
+    "attitude_td_R": ("1", "cc2: speed factor of the attitude-reference tracking differentiator"),
+    "attitude_td_h0": ("s", "cc2: filter factor of the attitude-reference tracking differentiator"),
+    "position_eso_input": ("", "what the position ESOs are fed: the 'commanded' or the 'realised' virtual control"),
+    "min_vertical_accel": ("m/s2", "lower bound on U_Z fed to the attitude inverse solution (AISC)"),
+    "max_tilt": ("rad", "bound on |theta_d| and |phi_d|"),
+    "eso_substeps": ("", "forward-Euler sub-steps of every ESO per sample (>= 1)"),
+    "input_limits": ("1", "bound on |u| of the channel's applied input (unit of that input)"),
+    "hover_initial_estimate": ("", "start the Z channel's Z3 at its hover value (gravity) instead of 0"),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class PresetParameter:
+    """One controller FMU parameter mapped onto a preset field.
+
+    ``channel`` >= 0 for per-channel fields; ``gain`` names the field of a per-channel gains
+    dataclass (empty for per-channel numbers such as ``input_limits``).
+    """
+
+    name: str
+    field: str
+    start: object
+    unit: str
+    description: str
+    channel: int = -1
+    gain: str = ""
+
+    def value_in(self, preset):
+        """This parameter's value for ``preset`` (FMI encoding: inf -> 0)."""
+        if self.field == "plant":
+            return preset.plant.M
+        value = getattr(preset, self.field)
+        if self.channel < 0:
+            return value
+        value = value[self.channel]
+        if self.gain:
+            return getattr(value, self.gain)
+        return 0.0 if value == math.inf else value
+
+
+def _controller_parameters() -> tuple:
+    preset = get_preset(DEFAULT_PRESET)
+    out = [PresetParameter("M", "plant", preset.plant.M, "kg", "vehicle mass the AISC assumes")]
+    for preset_field in dataclasses.fields(preset):
+        name = preset_field.name
+        if name in NOT_CONTROLLER_FIELDS:
+            continue
+        value = getattr(preset, name)
+        unit, text = _FIELD_TEXT.get(name, ("1", f"preset field {name}"))
+        if isinstance(value, tuple) and not dataclasses.is_dataclass(value[0]):
+            for i, channel in enumerate(CHANNELS):
+                start, note = (0.0, " (0: unbounded)") if value[i] == math.inf else (value[i], "")
+                out.append(PresetParameter(f"{name}_{channel}", name, start, unit, f"{text}, channel {channel}{note}", i))
+        elif isinstance(value, tuple):
+            for i, channel in enumerate(CHANNELS):
+                for gain in dataclasses.fields(value[i]):
+                    gain_unit = (channel_unit(channel, 0) if gain.name == "tanh_width"
+                                 else _GAIN_UNITS.get((name, gain.name), "1"))
+                    out.append(PresetParameter(
+                        f"{GAIN_PREFIX.get(name, name)}_{gain.name}_{channel}", name, getattr(value[i], gain.name),
+                        gain_unit, f"{_GAIN_GROUP_TEXT.get(name, name)}, channel {channel}: {gain.name}", i,
+                        gain.name))
+        else:
+            out.append(PresetParameter(name, name, value, unit, text))
+    return tuple(out)
+
+
+CONTROLLER_PARAMETERS = _controller_parameters()
+
+
+def controller_parameter_values(preset) -> dict:
+    """``{parameter: value}`` of every controller parameter for ``preset`` (a Preset or a preset name).
+
+    With ``preset`` (the String parameter) included, so that applying them reproduces the preset.
+    """
+    preset = get_preset(preset) if isinstance(preset, str) else preset
+    values = {"preset": preset.name if preset.name in PRESET_NAMES else DEFAULT_PRESET}
+    values.update({p.name: p.value_in(preset) for p in CONTROLLER_PARAMETERS})
+    return values
+
+
+def resolve_preset(preset_name: str, value_of) -> "Preset":  # noqa: F821 (the core's Preset)
+    """The preset ``preset_name`` with every parameter that differs from its start value applied.
+
+    Parameters
+    ----------
+    preset_name : str
+        The ``preset`` parameter.
+    value_of : callable
+        ``parameter name -> current value``.
+
+    Raises
+    ------
+    ValueError
+        Unknown preset, non-finite value, or a value the core's Preset rejects (its message).
+    """
+    if preset_name not in PRESET_NAMES:
+        raise ValueError(f"parameter preset = {preset_name!r}: choose one of {PRESET_NAMES}")
+    base = get_preset(preset_name)
+    changes, per_channel = {}, {}
+    for p in CONTROLLER_PARAMETERS:
+        value = value_of(p.name)
+        if value == p.start:
+            continue
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"parameter {p.name} = {value!r} is not finite")
+        if p.field == "plant":
+            if not 0.0 < value < math.inf:
+                raise ValueError(f"parameter M = {value!r}: the mass must be a finite number > 0")
+            changes["plant"] = dataclasses.replace(base.plant, M=value)
+        elif p.channel >= 0 and not p.gain:
+            per_channel.setdefault(p.field, {})[p.channel] = math.inf if value == 0.0 else value
+        elif p.channel >= 0:
+            per_channel.setdefault(p.field, {}).setdefault(p.channel, {})[p.gain] = value
+        else:
+            changes[p.field] = value
+    for field, channels in per_channel.items():
+        values = list(getattr(base, field))
+        for i, change in channels.items():
+            values[i] = dataclasses.replace(values[i], **change) if isinstance(change, dict) else change
+        changes[field] = tuple(values)
+    if not changes:
+        return base
+    try:
+        return dataclasses.replace(base, name=f"{base.name}+fmu_parameters", **changes)
+    except ValueError as exc:
+        raise ValueError(f"parameters: {exc}") from None
+
+
+# ---------------------------------------------------------------------------- plant
+PLANT_TABLE1 = ("J1", "J2", "J3", "KF", "M", "G")
+
+
+def plant_parameter_values(preset, initial_state) -> dict:
+    """QuadrotorPlant parameters for ``preset`` (Table 1 values, coupling, RK4 sub-steps) and ``initial_state`` (12,).
+
+    ``max_substep`` is 0: exactly ``preset.plant_substeps`` RK4 steps per communication step, as
+    the reference simulator takes per sample.
+    """
+    preset = get_preset(preset) if isinstance(preset, str) else preset
+    values = {name: float(getattr(preset.plant, name)) for name in PLANT_TABLE1}
+    values.update({"coupling": preset.coupling, "substeps": int(preset.plant_substeps), "max_substep": 0.0})
+    values.update({f"initial_{name}": float(v) for name, v in zip(STATE_NAMES, initial_state)})
+    return values
+
+
+# ---------------------------------------------------------------------------- scenario
+#: Slots of eq. (37) per channel, in the order the terms are summed: a sgn(sin(w t)) term and two cosines.
+DISTURBANCE_SLOTS = (("sign", "sign_sin"), ("cos1", "cos"), ("cos2", "cos"))
+#: Fault profiles the Scenario FMU expresses, per fault case.
+_CASE_PROFILE = {"constant": "step", "time_varying": "sine"}
+
+
+def scenario_parameter_values(scenario) -> dict:
+    """Scenario FMU parameters reproducing a core :class:`~quav_ftc.core.scenario.Scenario`.
+
+    Every fault parameter is given (the step values and the sine; those of the other case keep
+    the paper's values), so parameter sets built from it replace each other completely.
+
+    Raises
+    ------
+    ValueError
+        When the scenario leaves the paper's family: fault profiles other than steps or sines (one
+        kind for all faulty channels; healthy channels are fine), per-profile onsets, total
+        losses, sines with different time origins, or disturbance terms that do not fit
+        :data:`DISTURBANCE_SLOTS`.
+    """
+    from .core.scenario import FaultProfile, paper_scenario
+
+    profiles = scenario.faults.profiles
+    kinds = {p.type for p in profiles.values()}
+    if not profiles:
+        case = "none"
+    elif len(kinds) == 1 and kinds <= set(_CASE_PROFILE.values()):
+        case = "constant" if kinds == {"step"} else "time_varying"
+    else:
+        raise ValueError(f"scenario {scenario.name!r}: its faults ({', '.join(sorted(kinds))}) are neither none, "
+                         "steps nor sines (one kind for all faulty channels)")
+    if scenario.faults.losses or any(p.onset is not None for p in profiles.values()):
+        raise ValueError(f"scenario {scenario.name!r}: per-profile onsets and total losses have no Scenario FMU "
+                         "parameter")
+    # A healthy channel of the active case is a step to 1 or a sine of amplitude 0 around 1 (rho = 1
+    # exactly); the other case's parameters keep the paper's values.
+    healthy = {"step": FaultProfile(type="step", value=1.0),
+               "sine": FaultProfile(type="sine", base=1.0, amplitude=0.0, frequency=1.0)}
+    step = dict(paper_scenario("constant").faults.profiles)
+    sine = dict(paper_scenario("time_varying").faults.profiles)
+    active = step if case == "constant" else sine if case == "time_varying" else {}
+    for channel in CHANNELS if active else ():
+        active[channel] = profiles.get(channel, healthy[_CASE_PROFILE[case]])
+    origins = {p.time for p in profiles.values() if p.type == "sine"} or {sine[CHANNELS[0]].time}
+    if len(origins) != 1:
+        raise ValueError(f"scenario {scenario.name!r}: the sine faults mix time origins {sorted(origins)}")
+    values = {"fault_case": case, "fault_onset": float(scenario.faults.onset), "fault_time_origin": origins.pop(),
+              "duration": float(scenario.duration), "sample_time": float(scenario.sample_time),
+              "disturbance_start": float(scenario.disturbances.start),
+              "disturbance_end": float(scenario.disturbances.end)}
+    for channel in CHANNELS:
+        values[f"fault_value_{channel}"] = float(step[channel].value)
+        for key in ("base", "amplitude", "frequency"):
+            values[f"fault_{key}_{channel}"] = float(getattr(sine[channel], key))
+    for channel in CHANNELS:
+        terms = list(scenario.disturbances.channels.get(channel, ()))
+        for slot, kind in DISTURBANCE_SLOTS:
+            term = terms.pop(0) if terms and terms[0].type == kind else None
+            values[f"disturbance_{slot}_amplitude_{channel}"] = float(term.amplitude) if term else 0.0
+            values[f"disturbance_{slot}_frequency_{channel}"] = float(term.frequency) if term else 0.0
+        if terms:
+            raise ValueError(f"scenario {scenario.name!r}: the disturbance of {channel} does not fit the slots "
+                             f"{[kind for _, kind in DISTURBANCE_SLOTS]} of the Scenario FMU")
+    reference = scenario.reference_spec
+    values.update({f"reference_{key}": float(getattr(reference, key))
+                   for key in ("radius", "angular_rate", "climb_rate", "z0", "psi_deg")})
+    return values
+
+
+def scenario_document(value_of) -> dict:
+    """The core scenario document (JSON schema of quav_ftc.core.scenario) of Scenario FMU parameter values.
+
+    ``value_of``: ``parameter name -> current value``. Disturbance terms with amplitude 0 are left out.
+    """
+    from .core.scenario import FAULT_CASES, SINE_TIME_ORIGINS
+
+    case, origin = value_of("fault_case"), value_of("fault_time_origin")
+    if case not in FAULT_CASES:
+        raise ValueError(f"parameter fault_case = {case!r}: choose one of {FAULT_CASES}")
+    if origin not in SINE_TIME_ORIGINS:
+        raise ValueError(f"parameter fault_time_origin = {origin!r}: choose one of {SINE_TIME_ORIGINS}")
+    profiles = {}
+    for channel in CHANNELS if case != "none" else ():
+        if case == "constant":
+            profiles[channel] = {"type": "step", "value": value_of(f"fault_value_{channel}")}
+        else:
+            profiles[channel] = {"type": "sine", "time": origin,
+                                 **{key: value_of(f"fault_{key}_{channel}") for key in ("base", "amplitude", "frequency")}}
+    disturbances = {}
+    for channel in CHANNELS:
+        terms = [{"type": kind, "amplitude": value_of(f"disturbance_{slot}_amplitude_{channel}"),
+                  "frequency": value_of(f"disturbance_{slot}_frequency_{channel}")}
+                 for slot, kind in DISTURBANCE_SLOTS if value_of(f"disturbance_{slot}_amplitude_{channel}") != 0.0]
+        if terms:
+            disturbances[channel] = terms
+    return {
+        "version": 1,
+        "name": f"fmu_{case}",
+        "duration": value_of("duration"),
+        "sample_time": value_of("sample_time"),
+        "reference": {"type": "helix", **{key: value_of(f"reference_{key}")
+                                          for key in ("radius", "angular_rate", "climb_rate", "z0", "psi_deg")}},
+        "disturbances": {"start": value_of("disturbance_start"), "end": value_of("disturbance_end"),
+                         "channels": disturbances},
+        "faults": {"onset": value_of("fault_onset"), "profiles": profiles},
+    }
+
+
+__all__ = ["CONTROLLER_PARAMETERS", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX", "NOT_CONTROLLER_FIELDS",
+           "PresetParameter", "controller_parameter_values", "plant_parameter_values", "resolve_preset",
+           "scenario_document", "scenario_parameter_values"]
