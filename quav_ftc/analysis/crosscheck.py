@@ -97,14 +97,16 @@ def agreement(simulated: np.ndarray, predicted: np.ndarray, t: np.ndarray,
 
     ``step_error``: max |y_sim - y_lin| before the disturbance, relative to the step;
     ``disturbance_error``: max |y_sim - y_lin| after it, relative to the predicted peak
-    deviation caused by the disturbance.
+    deviation caused by the disturbance (None when that is 0: no disturbance).
     """
+    if scenario.step == 0.0:
+        raise ValueError("agreement is relative to the step: the scenario's step must be non-zero")
     before = t < scenario.disturbance_time
     gap = np.abs(simulated - predicted)
     predicted_peak = float(np.max(np.abs(predicted[~before] - scenario.step)))
     simulated_peak = float(np.max(np.abs(simulated[~before] - scenario.step)))
     return {"step_error": float(np.max(gap[before]) / abs(scenario.step)),
-            "disturbance_error": float(np.max(gap[~before]) / predicted_peak),
+            "disturbance_error": float(np.max(gap[~before]) / predicted_peak) if predicted_peak > 0.0 else None,
             "predicted_disturbance_peak": predicted_peak,
             "simulated_disturbance_peak": simulated_peak}
 

@@ -102,8 +102,15 @@ def _analyse_channel(settings: DesignSettings, channel: str, plant, readings, am
             entry["gains"] = {k: getattr(design.linear, k) for k in ("l1", "l2", "l3", "kp", "kd")}
             wo, wc = design.linear.equivalent_bandwidths()
             entry["equivalent_bandwidths"] = {"wo": wo, "wc": wc}
+            entry["controller_tf"] = _coefficients(design.linear.controller_tf())
+            entry["prefilter_tf"] = _coefficients(design.linear.prefilter_tf())
         entries[design.name] = entry
     return entries, amplitude_sweep(plant, readings, amplitudes), channel_loops
+
+
+def _coefficients(tf) -> dict:
+    """``{"num": [...], "den": [...]}`` of a SISO transfer function, highest power first."""
+    return {"num": [float(c) for c in tf.num[0][0]], "den": [float(c) for c in tf.den[0][0]]}
 
 
 def amplitude_sweep(plant, readings: list[Reading], amplitudes) -> dict:

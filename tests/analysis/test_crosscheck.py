@@ -75,6 +75,14 @@ def test_step_scenario_runs_in_the_core_simulator_for_a_rotational_channel():
     assert result.reference[0, 5] == pytest.approx(0.01)
 
 
+def test_agreement_without_disturbance_and_with_a_zero_step():
+    t = np.linspace(0.0, 5.0, 501)
+    y = np.full(t.shape, 0.1)
+    assert agreement(y, y, t, StepScenario(step=0.1, disturbance_step=0.0))["disturbance_error"] is None
+    with pytest.raises(ValueError, match="non-zero"):
+        agreement(y, y, t, StepScenario(step=0.0))
+
+
 @pytest.mark.parametrize("kwargs", [dict(channel="Z"), dict(channel="W"), dict(disturbance_time=9.0)])
 def test_bad_step_scenarios_raise(kwargs):
     with pytest.raises(ValueError):

@@ -1,5 +1,7 @@
 """control.linearize of the nonlinear fixed-time channel against the exact Jacobian and the core."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ from quav_ftc.analysis.fixed_time import model_gain, tangent_design
 from quav_ftc.analysis.loop import ChannelPlant, closed_loop
 from quav_ftc.analysis.nonlinear import (OperatingPoint, eps_study, fixed_time_controller,
                                          linearize_closed_loop, linearize_controller)
+# The closure lives in this private class of the core; the test pins the nlsys to it.
 from quav_ftc.core.controllers import _Channel
 from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
@@ -18,8 +21,8 @@ PRESETS = ("paper", "paper_input_gain", "paper_unit_b0")
 @pytest.mark.parametrize("preset_name", PRESETS)
 def test_nonlinear_model_matches_the_core_channel_law(preset_name):
     """Same u and same observer right-hand side as the core's cc2 channel (explicit eq. 15)."""
-    preset = get_preset(preset_name)
-    preset = type(preset)(**{**preset.__dict__, "feedback_discretisation": "explicit"})
+    # The explicit discretisation evaluates eq. (15) at the current estimate: the continuous law.
+    preset = dataclasses.replace(get_preset(preset_name), feedback_discretisation="explicit")
     index = CHANNELS.index("psi")
     core = _Channel("cc2", preset, index)
     eso, law = preset.eso[index], preset.feedback[index]

@@ -58,6 +58,10 @@ def test_analysis_json_has_every_field_per_channel_and_design(report_dir):
         for name, design in data["designs"].items():
             for key in ("poles", "gain_margin", "phase_margin_deg", "disk_margin", "bandwidth_rad_s"):
                 assert key in design, (channel, name, key)
+            if "gains" in design:
+                # C(s) = [...] / [b0 s (...)]: one integrator, a denominator of degree 3.
+                assert len(design["controller_tf"]["den"]) == 4
+                assert design["controller_tf"]["den"][-1] == pytest.approx(0.0, abs=1e-9)
         sweep = data["equivalent_vs_amplitude"]
         assert len(sweep["wo_eq"]) == len(sweep["amplitude"]) == len(sweep["wc_eq"])
         for reading in result["settings"]["readings"]:
