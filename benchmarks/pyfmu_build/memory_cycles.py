@@ -3,7 +3,10 @@
 Each cycle: FMPy FMU2Slave load, fmi2Instantiate, setup, 10 steps, fmi2Terminate, fmi2FreeInstance,
 unload (dlclose). Reports the RSS after a warm-up of WARMUP cycles and after CYCLES more.
 
-Rerun: ``python3 benchmarks/pyfmu_build/memory_cycles.py [--cycles 1000] [--warmup 100]``
+With ``--tracemalloc`` it also reports how much of the growth is Python objects (tracemalloc makes
+the cycles slower and adds its own memory to the RSS figure).
+
+Rerun: ``python3 benchmarks/pyfmu_build/memory_cycles.py [--cycles 1000] [--warmup 100] [--tracemalloc]``
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import gc
 import os
 import sys
 import tempfile
+import tracemalloc
 import zipfile
 from pathlib import Path
 
@@ -41,6 +45,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=1000)
     parser.add_argument("--warmup", type=int, default=100)
+    parser.add_argument("--tracemalloc", action="store_true", help="also measure the Python-level growth")
     parser.add_argument("--slave", type=Path, default=REPO / "tests" / "pyfmu_build" / "slaves" / "oscillators.py")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="pyfmu_memory_") as scratch:
@@ -50,13 +55,19 @@ def main(argv=None) -> int:
             archive.extractall(unzipped)
         cycle(unzipped, args.warmup)
         gc.collect()
+        if args.tracemalloc:
+            tracemalloc.start()
         before = rss_bytes()
         cycle(unzipped, args.cycles)
         gc.collect()
         after = rss_bytes()
+        traced = tracemalloc.get_traced_memory()[0] if args.tracemalloc else None
     print(f"{fmu.name}: RSS {before / 2**20:.1f} MiB after {args.warmup} warm-up cycles, "
           f"{after / 2**20:.1f} MiB after {args.cycles} more: growth {(after - before) / 2**10:.0f} KiB "
           f"({(after - before) / args.cycles:.0f} bytes per cycle)")
+    if traced is not None:
+        print(f"Python objects allocated during the cycles and still alive: {traced / 2**10:.0f} KiB "
+              f"({traced / args.cycles:.0f} bytes per cycle)")
     return 0
 
 
