@@ -136,8 +136,8 @@ def test_fmu_runs_the_fault_forms_the_scenario_fmu_lacks_are_refused_first(tmp_p
     path.write_text(json.dumps({**CAMPAIGN, "parameters": {"backend": "fmu", "rho_X": 0.5,
                                                            "fault_profile": "ramp"}}))
     assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
-    assert ("fmu.json: run 0: backend 'fmu': the Scenario FMU has step or sine faults only"
-            in capsys.readouterr().err)
+    err = capsys.readouterr().err
+    assert "fmu.json: run 0: backend 'fmu': " in err and "(ramp) are neither none, steps nor sines" in err
     assert not (tmp_path / "out").exists()
 
 
