@@ -6,7 +6,6 @@ the machine's load).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from dataclasses import asdict
