@@ -57,17 +57,23 @@ def main(argv=None) -> int:
         gc.collect()
         if args.tracemalloc:
             tracemalloc.start()
+            start_snapshot = tracemalloc.take_snapshot()
         before = rss_bytes()
         cycle(unzipped, args.cycles)
         gc.collect()
         after = rss_bytes()
-        traced = tracemalloc.get_traced_memory()[0] if args.tracemalloc else None
+        traced = None
+        if args.tracemalloc:
+            traced = tracemalloc.get_traced_memory()[0]
+            largest = tracemalloc.take_snapshot().compare_to(start_snapshot, "filename")[:4]
     print(f"{fmu.name}: RSS {before / 2**20:.1f} MiB after {args.warmup} warm-up cycles, "
           f"{after / 2**20:.1f} MiB after {args.cycles} more: growth {(after - before) / 2**10:.0f} KiB "
           f"({(after - before) / args.cycles:.0f} bytes per cycle)")
     if traced is not None:
         print(f"Python objects allocated during the cycles and still alive: {traced / 2**10:.0f} KiB "
-              f"({traced / args.cycles:.0f} bytes per cycle)")
+              f"({traced / args.cycles:.0f} bytes per cycle); largest sources:")
+        for difference in largest:
+            print(f"  {difference.traceback[0].filename}: {difference.size_diff / 2**10:+.1f} KiB")
     return 0
 
 
