@@ -4,7 +4,10 @@ One paper scenario (default: cc2, constant fault, 50 s at 1 ms), the three side 
 round (interleaved, so machine noise hits all three alike); medians over the rounds and ratios.
 Each time is the whole call a user makes: the reference's ``simulate``, our
 ``CoSimulation(...)`` + ``run`` (instantiation, initialisation, step loop), ``simulate_ssp``.
-Our step loop alone is reported too.
+Our step loop alone is reported too, and the master's own share of it: on a toy loop of three
+trivial Python-slave FMUs (tests/cosim/slaves), our step loop against the bare
+``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal`` calls of the same FMUs with no exchange and no
+recording (``--overhead-steps``).
 
 Run::
 
@@ -35,6 +38,7 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="1 round of a 5 s scenario")
     parser.add_argument("--ssp", type=Path, default=None, help="an archive of quav-ftc build (default: build one)")
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    parser.add_argument("--overhead-steps", type=int, default=20000, help="steps of the toy-loop overhead measurement")
     args = parser.parse_args(argv)
     if args.quick:
         args.rounds, args.duration = 1, 5.0
@@ -82,10 +86,76 @@ def main(argv=None) -> int:
         print(f"| {name} | {value:.2f} | {1e6 * value / steps:.0f} | {value / base:.2f} |")
     if "fmpy simulate_ssp" in medians:
         print(f"\nour master / simulate_ssp: {medians['our FMPy master'] / medians['fmpy simulate_ssp']:.2f}")
+    inside = time_inside_fmus(ssp, sets, min(args.duration, 10.0))
+    print("\ntime inside each FMU's fmi2DoStep in our master (us/step, "
+          f"{min(args.duration, 10.0):g} s run): " + ", ".join(f"{k} {v:.0f}" for k, v in inside.items()))
+    overhead = master_overhead(args.overhead_steps, args.rounds)
+    print(f"\nmaster's own cost on three trivial FMUs ({args.overhead_steps} steps, medians): step loop "
+          f"{overhead['loop_us']:.1f} us/step, bare FMI calls {overhead['bare_us']:.1f} us/step, "
+          f"difference {overhead['loop_us'] - overhead['bare_us']:.1f} us/step")
     if args.json:
         args.json.write_text(json.dumps({"controller": args.controller, "duration": args.duration, "rounds": args.rounds,
-                                         "times": times, "medians": medians}, indent=1) + "\n")
+                                         "times": times, "medians": medians, "toy_overhead_us": overhead},
+                                        indent=1) + "\n")
     return 0
+
+
+def time_inside_fmus(ssp, sets, duration: float) -> dict:
+    """us/step spent inside each component's fmi2DoStep, and the whole step loop, in one run."""
+    from quav_ftc.cosim.master import CoSimulation
+
+    spent = {}
+    with CoSimulation(ssp, sets) as cosim:
+        for name, component in cosim.components.items():
+            spent[name] = 0.0
+
+            def timed(c, t, h, flag, do_step=component.do_step, name=name, clock=time.perf_counter):
+                started = clock()
+                status = do_step(c, t, h, flag)
+                spent[name] += clock() - started
+                return status
+
+            component.do_step = timed
+        cosim._wire()  # the plan holds the components; the loop reads component.do_step at the start of run
+        run = cosim.run(stop_time=duration)
+    steps = run.meta["steps"]
+    return {**{name: 1e6 * value / steps for name, value in spent.items()},
+            "whole step loop": 1e6 * run.meta["wall_time_s"] / steps}
+
+
+def master_overhead(steps: int, rounds: int) -> dict:
+    """Median us/step of our loop and of the bare FMI calls on the toy loop (module docstring)."""
+    import tempfile
+
+    from pyfmu_build import build_fmu
+
+    from quav_ftc.cosim.master import CoSimulation
+
+    tests = Path(__file__).resolve().parents[1] / "tests" / "cosim"
+    sys.path.insert(0, str(tests))
+    from toy_system import TOY_SLAVES, make_toy_ssp
+
+    folder = Path(tempfile.mkdtemp(prefix="quav-toy-"))
+    fmus = {name: build_fmu(tests / "slaves" / f"{stem}.py", folder) for name, stem in TOY_SLAVES.items()}
+    ssp = make_toy_ssp(folder / "toy.ssp", fmus)
+    h, loop, bare = 1e-3, [], []
+    for _ in range(max(rounds, 3)):
+        with CoSimulation(ssp) as cosim:
+            loop.append(cosim.run(stop_time=steps * h, step_size=h).meta["wall_time_s"])
+        with CoSimulation(ssp) as cosim:
+            cosim.initialise()
+            calls = [(p[0].component, p[0].set_real, p[0].do_step, p[0].get_real, *p[3:9])
+                     for p in (cosim._plan[name] for name in cosim.order)]
+            started = time.perf_counter()
+            for k in range(steps):
+                t = k * h
+                for c, set_real, do_step, get_real, in_vrs, n_in, in_values, out_vrs, n_out, out_ptr in calls:
+                    if n_in:
+                        set_real(c, in_vrs, n_in, in_values)
+                    do_step(c, t, h, 1)
+                    get_real(c, out_vrs, n_out, out_ptr)
+            bare.append(time.perf_counter() - started)
+    return {"loop_us": 1e6 * statistics.median(loop) / steps, "bare_us": 1e6 * statistics.median(bare) / steps}
 
 
 if __name__ == "__main__":
