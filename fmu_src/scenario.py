@@ -1,8 +1,10 @@
 """Scenario.fmu: the paper's reference (eq. 38), effectiveness faults (eq. 39-42) and disturbances (eq. 37).
 
 A thin adapter over :class:`quav_ftc.core.scenario.Scenario`: the parameters are assembled into
-a scenario document (the JSON schema of the core) and checked by the core's reader, so the FMU
-and the reference simulator evaluate the very same functions.
+a scenario document (the JSON schema of the core; :func:`quav_ftc.fmu_parameters.scenario_document`)
+and checked by the core's reader, so the FMU and the reference simulator evaluate the very same
+functions. The ``scenario_json`` parameter instead takes a whole document, for scenarios outside
+the paper's family (ramps, intermittent faults, total losses).
 
 Time semantics: the outputs at communication point ``t`` are the values at ``t`` - after
 initialisation the values at the start time, after ``fmi2DoStep(t, h)`` the values at ``t + h``.
@@ -20,14 +22,14 @@ import warnings
 
 from pyfmu_build import Real, Slave, String
 from quav_ftc.core.params import CHANNELS
-from quav_ftc.core.scenario import ScenarioWarning, paper_scenario, scenario_from_dict
+from quav_ftc.core.scenario import ScenarioWarning, scenario_from_dict
 from quav_ftc.fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, RealBlock, channel_unit
-from quav_ftc.fmu_parameters import DISTURBANCE_SLOTS, scenario_document, scenario_parameter_values
+from quav_ftc.fmu_parameters import DISTURBANCE_SLOTS, SCENARIO_START, scenario_document
 
 #: Largest precomputed table (samples) a parameter set may ask for (about 200 MB).
 MAX_TABLE_SAMPLES = 1_000_000
 #: Start values: the paper's constant-fault scenario (the time-varying fault's sine from its own case).
-_START = scenario_parameter_values(paper_scenario("constant"))
+_START = SCENARIO_START
 _REFERENCE_TEXT = {"radius": ("m", "helix radius"), "angular_rate": ("rad/s", "helix angular rate"),
                    "climb_rate": ("m/s", "climb rate"), "z0": ("m", "initial altitude reference"),
                    "psi_deg": ("deg", "constant yaw reference")}
@@ -70,6 +72,10 @@ def _parameters() -> dict:
     declared["duration"] = real("duration", "s", "scenario duration: values on the grid k * sample_time up to it "
                                 "come from a table filled once (later times are evaluated directly)")
     declared["sample_time"] = real("sample_time", "s", "grid of that table (the paper's sample time)")
+    declared["scenario_json"] = String("", causality="parameter",
+                                       description="a whole scenario document (the JSON of a quav-ftc scenario "
+                                                   "file: ramps, intermittent faults, losses, any eq. 37 terms); when "
+                                                   "set, every other parameter keeps its start value")
     return declared
 
 
@@ -93,13 +99,14 @@ class Scenario(Slave):
         with warnings.catch_warnings():
             # a fault outside [0, 1] would be clipped silently by the core: refuse it here
             warnings.simplefilter("error", ScenarioWarning)
+            source = "parameter scenario_json" if self.scenario_json else "Scenario FMU parameters"
             try:
-                self._scenario = scenario_from_dict(self.scenario_document(), "Scenario FMU parameters")
+                self._scenario = scenario_from_dict(self.scenario_document(), source)
             except ScenarioWarning as exc:
                 raise ValueError(f"{exc}".replace("faults.profiles.", "fault parameters of ")) from None
         if self._scenario.sample_count > MAX_TABLE_SAMPLES:
-            raise ValueError(f"parameters duration = {self.duration!r} and sample_time = {self.sample_time!r} ask for "
-                             f"a table of {self._scenario.sample_count} samples (at most {MAX_TABLE_SAMPLES})")
+            raise ValueError(f"duration = {self._scenario.duration!r} and sample_time = {self._scenario.sample_time!r} "
+                             f"ask for a table of {self._scenario.sample_count} samples (at most {MAX_TABLE_SAMPLES})")
         self._publish(start_time)
 
     def _publish(self, time: float) -> None:

@@ -9,7 +9,8 @@ parameter values for them (SSP parameter sets, tests):
   :func:`controller_parameter_values` gives a preset's values, :func:`resolve_preset` builds a
   preset back from values (the defaults rule of docs/fmus.md).
 - :func:`plant_parameter_values`, :func:`scenario_parameter_values` and :func:`scenario_document`
-  do the same for the plant and the scenario.
+  do the same for the plant and the scenario; :func:`scenario_json_parameters` passes any core
+  scenario whole through the Scenario FMU's ``scenario_json`` parameter.
 
 FMI start values must be finite, so an unbounded per-channel limit (``inf`` in the core) is the
 parameter value 0.
@@ -18,6 +19,7 @@ parameter value 0.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 from .core.params import CHANNELS
@@ -257,13 +259,47 @@ def scenario_parameter_values(scenario) -> dict:
     return values
 
 
+def scenario_json_parameters(scenario) -> dict:
+    """The ``scenario_json`` parameter carrying any core scenario whole (ramps, losses, ... included)."""
+    return {"scenario_json": json.dumps(scenario.to_dict(), separators=(",", ":"))}
+
+
+def _scenario_start() -> dict:
+    from .core.scenario import paper_scenario
+
+    return {**scenario_parameter_values(paper_scenario("constant")), "scenario_json": ""}
+
+
 def scenario_document(value_of) -> dict:
     """The core scenario document (JSON schema of quav_ftc.core.scenario) of Scenario FMU parameter values.
 
-    ``value_of``: ``parameter name -> current value``. Disturbance terms with amplitude 0 are left out.
+    ``value_of``: ``parameter name -> current value``. A non-empty ``scenario_json`` is the whole
+    document; every other parameter must then keep its start value (:data:`SCENARIO_START`).
+    Disturbance terms with amplitude 0 are left out.
+
+    Raises
+    ------
+    ValueError
+        Unknown choices, ``scenario_json`` that is not a JSON object, or a parameter set besides it.
     """
     from .core.scenario import FAULT_CASES, SINE_TIME_ORIGINS
 
+    text = value_of("scenario_json")
+    if text:
+        changed = [name for name, start in SCENARIO_START.items()
+                   if name != "scenario_json" and value_of(name) != start]
+        if changed:
+            raise ValueError(f"parameter scenario_json defines the whole scenario, but {changed[0]} was set too "
+                             f"({value_of(changed[0])!r}, start value {SCENARIO_START[changed[0]]!r}); set one or "
+                             "the other")
+        try:
+            document = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"parameter scenario_json is not valid JSON (line {exc.lineno}, column {exc.colno}: "
+                             f"{exc.msg})") from None
+        if not isinstance(document, dict):
+            raise ValueError(f"parameter scenario_json must hold a JSON object, not {type(document).__name__}")
+        return document
     case, origin = value_of("fault_case"), value_of("fault_time_origin")
     if case not in FAULT_CASES:
         raise ValueError(f"parameter fault_case = {case!r}: choose one of {FAULT_CASES}")
@@ -296,6 +332,9 @@ def scenario_document(value_of) -> dict:
     }
 
 
-__all__ = ["CONTROLLER_PARAMETERS", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX", "NOT_CONTROLLER_FIELDS",
+#: Start values of the Scenario FMU parameters: the paper's constant-fault scenario, no scenario_json.
+SCENARIO_START = _scenario_start()
+
+__all__ = ["CONTROLLER_PARAMETERS", "SCENARIO_START", "scenario_json_parameters", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX", "NOT_CONTROLLER_FIELDS",
            "PresetParameter", "controller_parameter_values", "plant_parameter_values", "resolve_preset",
            "scenario_document", "scenario_parameter_values"]

@@ -83,6 +83,7 @@ def test_non_finite_controller_input_is_an_error_naming_it(controller):
     ("Scenario", {"fault_value_phi": 1.5}, {}, "fault parameters of phi: asks for rho in [1.5, 1.5]"),
     ("Scenario", {"disturbance_end": 5.0}, {}, "disturbances.end: must not be before start"),
     ("Scenario", {"sample_time": 1e-6}, {}, "ask for a table of 50000001 samples"),
+    ("Scenario", {}, {"scenario_json": "[1, 2]"}, "parameter scenario_json must hold a JSON object, not list"),
 ])
 def test_bad_parameter_fails_initialisation_with_the_reason_and_reset_recovers(unzipped_fmus, fmu, reals, strings,
                                                                                message):

@@ -12,9 +12,9 @@ from fmpy.validation import validate_fmu
 from pyfmu_build.builder import load_slave_class
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import PRESET_NAMES, get_preset
-from quav_ftc.core.scenario import FaultProfile, paper_scenario
-from quav_ftc.fmu_parameters import (controller_parameter_values, plant_parameter_values, scenario_document,
-                                     scenario_parameter_values)
+from quav_ftc.core.scenario import FaultProfile, TotalLoss, paper_scenario
+from quav_ftc.fmu_parameters import (SCENARIO_START, controller_parameter_values, plant_parameter_values,
+                                     scenario_document, scenario_json_parameters, scenario_parameter_values)
 from quav_ftc.fmu_test import communication_steps
 from quav_ftc.fmus import FMU_SLAVES, slave_path
 
@@ -93,8 +93,9 @@ def test_scenario_parameter_values_reproduce_the_paper_scenario(case):
 
 
 def test_scenario_start_values_are_the_constant_fault_case():
-    assert _slave("Scenario").scenario_document() == scenario_document(
-        scenario_parameter_values(paper_scenario("constant")).__getitem__)
+    values = {**scenario_parameter_values(paper_scenario("constant")), "scenario_json": ""}
+    assert values == SCENARIO_START
+    assert _slave("Scenario").scenario_document() == scenario_document(values.__getitem__)
 
 
 def test_scenarios_outside_the_paper_family_are_refused():
@@ -115,6 +116,35 @@ def test_a_fault_on_some_channels_keeps_the_others_healthy():
     slave.setup(0.0)
     t = np.linspace(0.0, 50.0, 1001)
     np.testing.assert_array_equal(slave._scenario.effectiveness_trace(t), partial.effectiveness_trace(t))
+
+
+def test_scenario_json_carries_any_scenario_whole():
+    paper = paper_scenario("constant")
+    ramp = dataclasses.replace(paper, faults=dataclasses.replace(
+        paper.faults, profiles={"X": FaultProfile(type="ramp", value=0.5, duration=2.0)},
+        losses=(TotalLoss(channel="psi", start=30.0, end=31.0),)))
+    slave = _slave("Scenario")
+    slave.scenario_json = scenario_json_parameters(ramp)["scenario_json"]
+    slave.setup(0.0)
+    t = np.linspace(0.0, 50.0, 1001)
+    np.testing.assert_array_equal(slave._scenario.effectiveness_trace(t), ramp.effectiveness_trace(t))
+    slave.step(30.0, 0.5)
+    assert slave.rho_psi == 0.0 and slave.rho_X == 0.5
+
+
+def test_scenario_json_with_other_parameters_or_bad_text_is_refused():
+    slave = _slave("Scenario")
+    slave.scenario_json = scenario_json_parameters(paper_scenario("none"))["scenario_json"]
+    slave.fault_onset = 5.0
+    with pytest.raises(ValueError, match="defines the whole scenario, but fault_onset was set too"):
+        slave.setup(0.0)
+    slave.fault_onset = SCENARIO_START["fault_onset"]
+    slave.scenario_json = '{"version": 1, "faults": {"onset": 1, "profiles": {"X": {"type": "stp"}}}}'
+    with pytest.raises(ValueError, match="parameter scenario_json: faults.profiles.X.type: unknown profile 'stp'"):
+        slave.setup(0.0)
+    slave.scenario_json = "{not json"
+    with pytest.raises(ValueError, match="parameter scenario_json is not valid JSON"):
+        slave.setup(0.0)
 
 
 @pytest.mark.parametrize("preset", PRESET_NAMES)
