@@ -218,3 +218,66 @@ print("done")
 """
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0 and result.stdout.strip() == "done", result.stderr
+
+
+def test_calls_with_the_gil_held_by_the_caller(unzipped):
+    """ctypes.PyDLL keeps the GIL during the call (FMPy's CDLL releases it): both must work."""
+    import ctypes
+
+    directory = unzipped["Lag"]
+    description = read_model_description(str(directory))
+    library = ctypes.PyDLL(str(directory / "binaries" / "linux64" / "Lag.so"))
+    library.fmi2Instantiate.restype = ctypes.c_void_p
+    library.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                        ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
+    for name in ("fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate"):
+        getattr(library, name).argtypes = [ctypes.c_void_p]
+    library.fmi2FreeInstance.argtypes = [ctypes.c_void_p]
+    library.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+    library.fmi2SetReal.argtypes = library.fmi2GetReal.argtypes = [
+        ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)]
+    recorder = Recorder()
+    component = library.fmi2Instantiate(b"held", 1, description.guid.encode(),
+                                        (directory / "resources").as_uri().encode(),
+                                        ctypes.addressof(recorder.callbacks), 0, 0)
+    assert component
+    vr_u, vr_y = (ctypes.c_uint * 1)(2), (ctypes.c_uint * 1)(3)
+    assert library.fmi2EnterInitializationMode(component) == 0
+    assert library.fmi2SetReal(component, vr_u, 1, (ctypes.c_double * 1)(1.0)) == 0
+    assert library.fmi2ExitInitializationMode(component) == 0
+    for n in range(10):
+        assert library.fmi2DoStep(component, n * 0.01, 0.01, 1) == 0
+    y = (ctypes.c_double * 1)()
+    assert library.fmi2GetReal(component, vr_y, 1, y) == 0
+    assert y[0] == _standalone_lag(1.0, 1.0, 10, 0.01)
+    assert library.fmi2Terminate(component) == 0
+    library.fmi2FreeInstance(component)
+    assert recorder.messages == []
+
+
+def test_two_instances_stepped_concurrently_from_two_threads(unzipped):
+    slaves = [open_slave(unzipped["Oscillators"], instance_name=f"osc{i}") for i in range(2)]
+    for slave in slaves:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+    errors = []
+
+    def advance(slave):
+        try:
+            for n in range(300):
+                slave.doStep(n * 1e-3, 1e-3)
+        except Exception as exc:
+            errors.append(exc)
+
+    workers = [threading.Thread(target=advance, args=(slave,)) for slave in slaves]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join()
+    assert not errors
+    finals = [slave.getReal([slave.vr["x0"], slave.vr["energy"]]) for slave in slaves]
+    assert finals[0] == finals[1]
+    for slave in slaves:
+        slave.terminate()
+        slave.freeInstance()
