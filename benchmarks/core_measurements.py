@@ -1,0 +1,90 @@
+"""The measurements behind docs/core.md (not timings): closure/discretisation comparison and preset stability.
+
+    python3 benchmarks/core_measurements.py discretisation   # cc2 at 1 ms, literal vs implicit, side by side
+    python3 benchmarks/core_measurements.py presets          # adrc/cc1/cc2 x fault cases on paper and rigid_body
+
+Both run the full paper scenarios (50 s, 1 ms; ``--duration`` shortens them) and print markdown
+tables. Metrics, per channel, over t >= ``--skip`` s (default 2 s, after the initial transient):
+tracking RMSE, max |U| of the channel's applied input and its total variation per second
+(sum |U_k+1 - U_k| / time, the chattering index of the metrics module).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import numpy as np
+
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.simulator import simulate
+
+CHANNEL_COLUMNS = {"X": (0, 1), "Y": (1, 2), "Z": (2, 3), "theta": (3, 4), "phi": (4, 5), "psi": (5, 6)}
+
+
+def summarise(result, skip: float) -> dict:
+    late = result.t >= skip
+    out = {"status": result.status if result.status == "ok" else f"{result.status} ({result.message})"}
+    if late.sum() < 2:
+        return out
+    span = result.t[late][-1] - result.t[late][0]
+    for channel, (state_col, control_col) in CHANNEL_COLUMNS.items():
+        error = result.state[late, state_col] - result.reference[late, state_col]
+        u = result.control[late, control_col]
+        out[channel] = (float(np.sqrt(np.mean(error**2))), float(np.abs(u).max()), float(np.abs(np.diff(u)).sum() / span))
+    return out
+
+
+def print_table(rows, channels) -> None:
+    header = "| run | status | " + " | ".join(f"{c} rmse | {c} max\\|U\\| | {c} TV/s" for c in channels) + " |"
+    print(header)
+    print("|" + "---|" * (2 + 3 * len(channels)))
+    for label, summary in rows:
+        cells = []
+        for c in channels:
+            if c in summary:
+                rmse, umax, tv = summary[c]
+                cells += [f"{rmse:.2e}", f"{umax:.3g}", f"{tv:.3g}"]
+            else:
+                cells += ["-", "-", "-"]
+        print(f"| {label} | {summary['status']} | " + " | ".join(cells) + " |")
+
+
+def discretisation(args) -> None:
+    presets = [
+        "paper", "paper_explicit",
+        "paper_unit_b0", "paper_unit_b0_explicit",
+        "paper_input_gain", "paper_input_gain_explicit",
+    ]
+    for case in args.cases:
+        scenario = dataclasses.replace(paper_scenario(case), duration=args.duration)
+        rows = [(f"{p} cc2", summarise(simulate(scenario, p, "cc2"), args.skip)) for p in presets]
+        print(f"\n### cc2, fault case {case}, {args.duration:g} s at 1 ms, metrics over t >= {args.skip:g} s\n")
+        print_table(rows, ("X", "Z", "theta", "psi"))
+
+
+def presets(args) -> None:
+    for preset in ("paper", "rigid_body"):
+        rows = []
+        for case in args.cases:
+            scenario = dataclasses.replace(paper_scenario(case), duration=args.duration)
+            for controller in ("adrc", "cc1", "cc2"):
+                rows.append((f"{controller} {case}", summarise(simulate(scenario, preset, controller), args.skip)))
+        print(f"\n### preset {preset}, {args.duration:g} s at 1 ms, metrics over t >= {args.skip:g} s\n")
+        print_table(rows, ("X", "Y", "Z", "psi"))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=("discretisation", "presets"))
+    parser.add_argument("--duration", type=float, default=50.0)
+    parser.add_argument("--skip", type=float, default=2.0)
+    parser.add_argument("--cases", nargs="+", default=None)
+    args = parser.parse_args()
+    if args.cases is None:
+        args.cases = ["time_varying"] if args.what == "discretisation" else ["constant", "time_varying"]
+    {"discretisation": discretisation, "presets": presets}[args.what](args)
+
+
+if __name__ == "__main__":
+    main()
