@@ -435,8 +435,9 @@ static fmi2Status call_runtime_value(Instance *inst, const char *method, PyObjec
     return status;
 }
 
+/* False once the host's interpreter is shutting down or gone: then no Python object is touched. */
 static int python_usable(void) {
-    return py.ready && !(py.is_finalizing && py.is_finalizing());
+    return py.ready && py.Py_IsInitialized() && !(py.is_finalizing && py.is_finalizing());
 }
 
 /* ------------------------------------------------------------------ helpers */
@@ -1233,6 +1234,8 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) 
             status = fmi2Error;
         } else {
             decref(saved->python_state);
+            decref(saved->serialized); /* a reused state: its old pickle is stale */
+            saved->serialized = NULL;
             saved->magic = PYFMU_STATE_MAGIC;
             saved->python_state = python_state;
             python_state = NULL;

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import os
 
@@ -117,3 +118,22 @@ def test_1000_instantiate_free_cycles_have_bounded_memory_growth(unzipped):
     gc.collect()
     growth = _rss_bytes() - before
     assert growth < MEMORY_BOUND_BYTES, f"RSS grew by {growth} bytes over 1000 cycles"
+
+
+def test_a_reused_state_object_holds_the_newer_state(unzipped):
+    slave = _initialised(unzipped["Oscillators"])
+    _run(slave, 0, 50)
+    state = slave.getFMUstate()
+    early = slave.serializeFMUstate(state)  # caches the pickle of the early state
+    _run(slave, 50, 50)
+    slave.fmi2GetFMUstate(slave.component, ctypes.byref(state))  # FMI allows reusing the object
+    late = slave.serializeFMUstate(state)
+    assert late != early
+    expected = _run(slave, 100, 30)
+    restored = slave.deSerializeFMUstate(late)
+    slave.setFMUstate(restored)
+    assert _run(slave, 100, 30) == expected
+    for saved in (state, restored):
+        slave.freeFMUstate(saved)
+    slave.terminate()
+    slave.freeInstance()
