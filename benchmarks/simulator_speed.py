@@ -18,6 +18,8 @@ import statistics
 import time
 import timeit
 
+import numpy as np
+
 from quav_ftc.core.laws import FixedTimeFeedback
 from quav_ftc.core.observers import FixedTimeESO
 from quav_ftc.core.params import FixedTimeFeedbackGains
@@ -37,6 +39,29 @@ def time_run(scenario, preset: str, controller: str, repeats: int) -> list[float
     return walls
 
 
+def numpy_rk4_step(plant: Plant):
+    """The same paper-coupling RK4 step written on small numpy arrays (the alternative not taken)."""
+    p = plant.params
+    kv = np.array([p.KF / p.M] * 3 + [p.KF / p.J2, p.KF / p.J1, p.KF / p.J3])
+    gy = np.array([(p.J3 - p.J1) / p.J2, (p.J2 - p.J3) / p.J1, (p.J1 - p.J2) / p.J3])
+    gravity = np.array([0.0, 0.0, -p.G, 0.0, 0.0, 0.0])
+
+    def accel(x, drive):
+        w = x[9:12]
+        gyro = gy * np.array([w[1] * w[2], w[0] * w[2], w[0] * w[1]])
+        return drive - kv * x[6:] + np.concatenate([np.zeros(3), gyro])
+
+    def step(x, u, rho, F, h):
+        drive = rho * u[1:] + F + gravity
+        k1 = np.concatenate([x[6:], accel(x, drive)])
+        k2 = np.concatenate([x[6:] + 0.5 * h * k1[6:], accel(x + 0.5 * h * k1, drive)])
+        k3 = np.concatenate([x[6:] + 0.5 * h * k2[6:], accel(x + 0.5 * h * k2, drive)])
+        k4 = np.concatenate([x[6:] + h * k3[6:], accel(x + h * k3, drive)])
+        return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    return step
+
+
 def per_sample_breakdown(number: int = 20000) -> dict:
     plant = Plant()
     x = (0.1, 0.2, 2.0, 0.01, -0.02, 1.0, 0.1, 0.2, 0.1, 0.01, 0.02, 0.0)
@@ -51,8 +76,12 @@ def per_sample_breakdown(number: int = 20000) -> dict:
         state["xi2"] *= 0.999
         implicit.control(2e-4, state["xi2"], 1e-3)
 
+    step_np = numpy_rk4_step(plant)
+    x_np, u_np, rho_np, F_np = np.array(x), np.array(u), np.array(rho), np.array(F)
+    assert np.allclose(step_np(x_np, u_np, rho_np, F_np, 1e-3), plant.advance_fast(x, u, rho, F, 1e-3, 1), rtol=1e-13)
     cases = {
         "plant RK4 step (1 substep)": lambda: plant.advance_fast(x, u, rho, F, 1e-3, 1),
+        "same RK4 step on numpy arrays": lambda: step_np(x_np, u_np, rho_np, F_np, 1e-3),
         "fixed-time ESO update": lambda: eso.update(0.01, 0.2, 1e-3),
         "eq. (15) implicit (warm start)": implicit_step,
         "eq. (15) explicit": lambda: explicit.control(2e-4, 1e-3, 1e-3),
