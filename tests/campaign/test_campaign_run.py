@@ -162,3 +162,35 @@ def test_the_fmu_backend_flies_the_same_runs_as_the_core(tmp_path):
             core = by_key[("core", controller, profile)]
             assert {c: row[c] for c in metric_columns} == pytest.approx(
                 {c: core[c] for c in metric_columns}, rel=1e-9, abs=1e-12, nan_ok=True)
+
+
+def test_ctrl_c_mid_campaign_keeps_every_finished_run(tmp_path):
+    # A real interruption: SIGINT to `quav-ftc campaign` while runs are in flight.
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path = tmp_path / "long.json"
+    path.write_text(json.dumps({**CAMPAIGN, "samples": 20}))      # 120 runs: far from done when interrupted
+    out = tmp_path / "out"
+    table = out / "results.csv"
+    process = subprocess.Popen([sys.executable, "-m", "quav_ftc.cli", "campaign", str(path), "--out", str(out),
+                                "--quiet", "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and (not table.exists() or table.read_text().count("\n") < 5):
+            time.sleep(0.2)
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, err.decode()[-500:]
+    kept = read_table(table)
+    assert 4 <= len(kept) < 120 and len({row["run_id"] for row in kept}) == len(kept)
+    before = table.read_text()
+    assert main(["campaign", str(path), "--out", str(out), "--resume", "--limit", "4", "--quiet", "--no-plots"]) == 0
+    assert table.read_text().startswith(before)
+    rows = read_table(table)
+    assert len(rows) == len(kept) + 4 and len({row["run_id"] for row in rows}) == len(rows)
