@@ -116,3 +116,13 @@ def test_cli_builds_and_reports_errors(tmp_path, capsys):
     assert (tmp_path / "Lag.fmu").is_file()
     assert cli_main([str(tmp_path / "missing.py"), "--out", str(tmp_path)]) == 2
     assert "missing.py: not a Python file" in capsys.readouterr().err
+
+
+def test_sources_rebuild_the_binary(unzipped, tmp_path):
+    sources = tmp_path / "sources"
+    shutil.copytree(unzipped["Lag"] / "sources", sources)
+    command = (sources / "BUILD.txt").read_text().strip().splitlines()[-1]
+    result = subprocess.run(command, shell=True, cwd=sources, capture_output=True, text=True)
+    assert result.returncode == 0 and not result.stderr, result.stderr
+    rebuilt = (sources / "Lag.so").read_bytes()
+    assert rebuilt == (unzipped["Lag"] / "binaries" / "linux64" / "Lag.so").read_bytes()
