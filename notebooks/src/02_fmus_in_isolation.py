@@ -169,19 +169,19 @@ def fmu_test(fmu, inputs_csv, reference_csv, *options):
 
 
 m = next(m for m in manifest if m["fmu"] == "FaultTolerantController")
-parameters = [f"--parameter={k}={v}" for k, v in m["parameters"].items()]
-assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], trace_dir / m["reference"], *parameters) == 0
+options = [f"--rtol={m['rtol']!r}", f"--atol={m['atol']!r}", *(f"--parameter={k}={v}" for k, v in m["parameters"].items())]
+assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], trace_dir / m["reference"], *options) == 0
 
 # %% [markdown]
 # A regression shows as exit status 1 with the worst channel. Here the reference of one output is moved by a
-# relative 1e-6 from t = 0.25 s on, far above the default tolerance `rtol = 1e-9`:
+# relative 1e-6 from t = 0.25 s on, far above the trace's tolerance:
 
 # %%
 tampered = read_trace(trace_dir / m["reference"])
 moved = tampered.names[0]
 tampered.columns[moved] = np.where(tampered.time >= 0.25, tampered.columns[moved] * (1 + 1e-6), tampered.columns[moved])
 tampered_csv = write_csv(out / "tampered_reference.csv", tampered.time, tampered.columns)
-assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], tampered_csv, *parameters) == 1
+assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], tampered_csv, *options) == 1
 
 # %% [markdown]
 # ## 6. A refused input
@@ -218,6 +218,7 @@ comparison = assert_fmu_matches_reference(fmus[plant["fmu"]], trace_dir / plant[
                                           rtol=plant["rtol"], atol=plant["atol"], parameters=plant["parameters"])
 print(comparison.summary())
 try:
-    assert_fmu_matches_reference(fmus[m["fmu"]], trace_dir / m["inputs"], tampered_csv, parameters=m["parameters"])
+    assert_fmu_matches_reference(fmus[m["fmu"]], trace_dir / m["inputs"], tampered_csv, rtol=m["rtol"], atol=m["atol"],
+                                 parameters=m["parameters"])
 except AssertionError as failure:
     print("AssertionError:", failure)

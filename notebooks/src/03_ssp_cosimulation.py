@@ -57,8 +57,8 @@ with zipfile.ZipFile(ssp) as archive:
 # %% [markdown]
 # `read_system` parses and schema-checks it (the SSP 1.0 XSDs FMPy ships): the components, which one is sampled
 # (the controller: its outputs after `doStep(t, h)` hold over `[t, t + h)`), the connections, the default
-# experiment and the parameter sets the archive offers. The SSD binds `table1`, `cc2` and `constant`; any other
-# set is applied on top by name.
+# experiment and the parameter sets the archive offers. The SSD binds one set per component (the paper preset,
+# `cc2`, the constant fault: what any SSP engine runs); any other set is applied on top by name.
 
 # %%
 system = read_system(ssp)
