@@ -3,8 +3,8 @@
 For each FMU (plant, cc2 and adrc controller, scenario) and in one run: the core library's own
 per-sample call, the slave's ``step`` called in Python (the adapter's overhead), and
 ``fmi2DoStep`` of the built FMU through FMPy's ``FMU2Slave`` (adds the C wrapper's entry into
-Python and its value copies). Prints the median over several repeats of the mean time per step
-and the ratios to the core call.
+Python and its value copies). The three take turns in every repeat; prints the median over the
+repeats of the mean time per step and the ratios to the core call.
 
     python3 benchmarks/fmus/step_cost.py [--steps N] [--repeats R]
 """
@@ -33,15 +33,21 @@ HOVER = (0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 HOVER_REFERENCE = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 0.0, 0.0])
 
 
-def _per_step(call, steps: int, repeats: int) -> float:
-    """Median over ``repeats`` of the mean wall time [us] of ``call(k)`` over ``steps`` calls."""
-    samples = []
+def _per_step(calls, steps: int, repeats: int) -> list:
+    """Median over ``repeats`` of the mean wall time [us] per call of each of ``calls`` over ``steps`` calls.
+
+    The calls take turns within every repeat, so a change of the machine's load hits all of them.
+    """
+    samples = [[] for _ in calls]
+    offset = 0
     for _ in range(repeats):
-        started = time.perf_counter()
-        for k in range(steps):
-            call(k)
-        samples.append((time.perf_counter() - started) / steps * 1e6)
-    return statistics.median(samples)
+        for call, times in zip(calls, samples):
+            started = time.perf_counter()
+            for k in range(offset, offset + steps):
+                call(k)
+            times.append((time.perf_counter() - started) / steps * 1e6)
+        offset += steps
+    return [statistics.median(times) for times in samples]
 
 
 def _core_calls():
@@ -105,9 +111,7 @@ def main(argv=None) -> int:
         for name, strings in (("QuadrotorPlant", {}), ("FaultTolerantController cc2", {"controller": "cc2"}),
                               ("FaultTolerantController adrc", {"controller": "adrc"}), ("Scenario", {})):
             slave_call, fmu_call, fmu = _fmu_and_slave(name, fmus, strings, Path(scratch))
-            c = _per_step(core[name], args.steps, args.repeats)
-            s = _per_step(slave_call, args.steps, args.repeats)
-            f = _per_step(fmu_call, args.steps, args.repeats)
+            c, s, f = _per_step((core[name], slave_call, fmu_call), args.steps, args.repeats)
             fmu.terminate()
             fmu.freeInstance()
             print(f"{name:32s} {c:8.1f} {s:11.1f} {f:11.1f} {s / c:11.2f} {f / c:9.2f}")
