@@ -45,7 +45,8 @@ Life cycle (what the C wrapper calls)
   value (zero/False/"" when ``initial='calculated'``).
 - ``fmi2Set*`` before and during initialisation change parameters and inputs (FMI rules apply).
 - ``setup(start_time)``: called at ``fmi2ExitInitializationMode`` and, during initialisation mode,
-  before a ``fmi2Get*`` that follows a ``fmi2Set*`` (so the host sees consistent initial outputs).
+  before the first ``fmi2Get*`` and before any ``fmi2Get*`` that follows a ``fmi2Set*`` (so the
+  host sees consistent initial outputs); a repeated setup is preceded by ``teardown()``.
   It may therefore run more than once per simulation: compute everything from the parameters and
   inputs, do not accumulate.
 - ``step(time, step_size)``: one call per ``fmi2DoStep``; advance from ``time`` to
