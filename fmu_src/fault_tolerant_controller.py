@@ -93,16 +93,16 @@ class FaultTolerantController(Slave):
         except ValueError as exc:
             raise ValueError(f"parameters of controller {self.controller!r}: {exc}") from None
         self._reset_pending = True
-        inputs = self._checked_inputs(start_time)
+        inputs = self._checked_inputs(start_time, "the initial outputs cannot be computed")
         probe = copy.deepcopy(self._core)
         self._publish(probe, inputs, preset.sample_time)
 
-    def _checked_inputs(self, time) -> list:
+    def _checked_inputs(self, time, consequence="the step is refused") -> tuple:
         inputs = _INPUTS.read(self)
         bad = _INPUTS.first_non_finite(inputs)
         if bad is not None:
             raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
-                             "the step is refused")
+                             f"{consequence}")
         return inputs
 
     def _publish(self, core, inputs, step_size) -> None:
