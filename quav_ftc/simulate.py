@@ -134,11 +134,11 @@ def simulate_ssp_file(ssp, parameter_sets=(), *, stop_time=None, step_size=None,
 def _paper_scenario_if_exact(fault_case, applied: dict, starts: dict):
     """The paper scenario whose parameter set equals the Scenario's effective parameters, else None."""
     from .core.scenario import FAULT_CASES, paper_scenario
-    from .cosim.quadrotor import _scenario_parameters
+    from .cosim.quadrotor import scenario_parameters
 
     if fault_case not in FAULT_CASES:
         return None
-    for name, value in _scenario_parameters(fault_case).items():
+    for name, value in scenario_parameters(fault_case).items():
         if not _same_value(applied.get(name, starts.get(name)), value):
             return None
     return paper_scenario(fault_case)

@@ -135,7 +135,8 @@ def _controller_parameters(preset) -> dict:
     return values
 
 
-def _scenario_parameters(case: str) -> dict:
+def scenario_parameters(case: str) -> dict:
+    """``{parameter: value}`` of the Scenario FMU that make it the paper scenario of fault case ``case``."""
     # Every fault-case set gives every fault parameter (the step values of the constant case, the
     # sine of the time-varying one), so that a later set replaces an earlier one completely.
     s = paper_scenario(case)
@@ -176,7 +177,7 @@ def parameter_sets() -> dict:
     for controller in GROUPS["controller"][0]:
         sets[controller] = {"Controller": {"controller": controller}}
     for case in FAULT_CASES:
-        sets[case] = {"Scenario": _scenario_parameters(case)}
+        sets[case] = {"Scenario": scenario_parameters(case)}
     default: dict = {}
     for name in DEFAULT_SETS:
         for component, values in sets[name].items():
