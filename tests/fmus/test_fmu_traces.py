@@ -11,7 +11,7 @@ import pytest
 
 from quav_ftc import cli
 from quav_ftc.fmu_test import assert_fmu_matches_reference, read_trace
-from quav_ftc.reference_traces import DATA_DIR, MANIFEST, write_csv
+from quav_ftc.reference_traces import DATA_DIR, MANIFEST, TRACES as TRACE_SPECS, trace_columns, write_csv
 
 TRACES = json.loads((DATA_DIR / MANIFEST).read_text())
 REGENERATE = "if the core changed on purpose, regenerate with: python3 -m quav_ftc.reference_traces"
@@ -119,3 +119,17 @@ def test_cli_parameters_are_applied(quadrotor_fmus, capsys):
 def test_reference_trace_times_are_the_simulator_grid():
     trace = read_trace(DATA_DIR / "controller_cc2_paper_reference.csv")
     np.testing.assert_array_equal(trace.time, np.arange(trace.time.size) * 1e-3)
+
+
+@pytest.mark.parametrize("spec", TRACE_SPECS, ids=[spec.name for spec in TRACE_SPECS])
+def test_committed_traces_are_what_the_core_produces_now(spec):
+    # Tells a changed core (regenerate the traces) apart from a broken FMU (the test above alone fails).
+    t, inputs, reference = trace_columns(spec)
+    entry = next(trace for trace in TRACES if trace["name"] == spec.name)
+    for path, columns in ((DATA_DIR / entry["inputs"], inputs), (DATA_DIR / entry["reference"], reference)):
+        committed = read_trace(path)
+        np.testing.assert_array_equal(committed.time, t)
+        assert committed.names == list(columns)
+        for name, column in columns.items():
+            np.testing.assert_allclose(committed.columns[name], column, rtol=entry["rtol"], atol=entry["atol"],
+                                       err_msg=f"{path.name}: {name} ({REGENERATE})")
