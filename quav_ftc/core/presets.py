@@ -174,7 +174,9 @@ def _rigid_body() -> Preset:
     # (fixed-time ESO, eq. 15, linear ESO, ADRC law and TD) are the paper's time-scaled 4x
     # slower, and the theta/phi loops 4x faster, a 16x separation; the attitude loops then look
     # nearly instantaneous to the X/Y loops whose virtual controls they realise. Z (thrust acts
-    # directly) and psi keep the paper tuning.
+    # directly) and psi keep the paper tuning. The position ESOs are fed the commanded virtual
+    # controls, so the attitude's lag is part of their total disturbance and is compensated
+    # (feeding the realised ones made cc2 diverge when rho_phi reaches 0, docs/core.md).
     paper = _paper()
     scale = (RIGID_BODY_POSITION_SLOWDOWN,) * 2 + (1.0,) + (1.0 / RIGID_BODY_ATTITUDE_SPEEDUP,) * 2 + (1.0,)
     return dataclasses.replace(
@@ -182,7 +184,7 @@ def _rigid_body() -> Preset:
         name="rigid_body",
         description="thrust-vector coupling, X/Y loops 4x slower and theta/phi loops 4x faster than the paper tuning, 1 ms",
         coupling="rigid_body",
-        position_eso_input="realised",
+        position_eso_input="commanded",
         attitude_reference="zero",
         max_tilt=1.0,
         eso=tuple(g.time_scaled(k) for g, k in zip(paper.eso, scale)),

@@ -45,7 +45,7 @@ def test_literal_variants_differ_only_where_their_names_say():
 
 def test_rigid_body_is_the_paper_tuning_time_scaled():
     paper, rb = get_preset("paper"), get_preset("rigid_body")
-    assert rb.coupling == "rigid_body" and rb.position_eso_input == "realised"
+    assert rb.coupling == "rigid_body" and rb.position_eso_input == "commanded"
     assert rb.eso[0] == paper.eso[0].time_scaled(4.0) and rb.eso[1].M3 == pytest.approx(1728 / 64)
     assert rb.eso[3] == paper.eso[3].time_scaled(0.25) and rb.eso[2] == paper.eso[2]
     assert rb.linear_eso[0].wo == 3.0 and rb.adrc_law[4].wc == 16.0

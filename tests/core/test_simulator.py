@@ -26,13 +26,11 @@ MEASURED_RMSE = {
     ("paper", "adrc"): (1.59e-2, 2.45e-2, 2.28e-1, 1.73e-2),
     ("paper", "cc1"): (1.30e-2, 9.99e-3, 1.00e-1, 5.90e-3),
     ("paper", "cc2"): (5.61e-3, 1.52e-3, 2.31e-2, 1.05e-3),
-    ("rigid_body", "adrc"): (1.98e-1, 2.95e-1, 2.28e-1, 1.73e-2),
-    ("rigid_body", "cc1"): (1.51e-1, 2.02e-1, 1.01e-1, 5.90e-3),
-    ("rigid_body", "cc2"): (1.02e-1, 7.69e-2, 1.00e-2, 1.05e-3),
+    ("rigid_body", "adrc"): (2.00e-1, 2.94e-1, 2.28e-1, 1.73e-2),
+    ("rigid_body", "cc1"): (1.57e-1, 2.02e-1, 1.00e-1, 5.89e-3),
+    ("rigid_body", "cc2"): (9.89e-2, 9.93e-2, 2.31e-2, 1.05e-3),
 }
-# Known limitation (docs/core.md): rigid_body cc2 diverges when rho_phi reaches 0 (time-varying case).
-SMOKE = [(p, c, f) for (p, c) in MEASURED_RMSE for f in ("constant", "time_varying")
-         if (p, c, f) != ("rigid_body", "cc2", "time_varying")]
+SMOKE = [(p, c, f) for (p, c) in MEASURED_RMSE for f in ("constant", "time_varying")]
 
 
 @pytest.mark.parametrize("preset, controller, fault_case", SMOKE)
@@ -47,8 +45,11 @@ def test_every_controller_stays_bounded_and_tracks(preset, controller, fault_cas
     assert np.all(np.isfinite(result.eso)) and np.all(np.isfinite(result.total_disturbance))
 
 
-def test_rigid_body_cc2_time_varying_diverges_without_raising():
-    result = simulate(short("time_varying"), "rigid_body", "cc2")
+def test_rigid_body_cc2_with_realised_position_eso_input_diverges_without_raising():
+    # The alternative the rigid_body preset does not take (docs/core.md): feeding the position ESOs
+    # the realised virtual control, cc2 diverges once rho_phi reaches 0 (t = 4.71 s in this scenario).
+    preset = dataclasses.replace(get_preset("rigid_body"), position_eso_input="realised")
+    result = simulate(short("time_varying"), preset, "cc2")
     assert result.status == "diverged" and "at t=" in result.message
     assert 3.0 < result.t[-1] < 5.0
     assert np.all(np.isfinite(result.state)) and result.state.shape[0] == result.t.size == result.control.shape[0]
@@ -103,7 +104,7 @@ def test_bad_scenarios_are_clear_errors():
 def test_plant_integration_error_against_solve_ivp(preset, bound):
     # Same zero-order-held inputs through DOP853 (rtol 1e-11; 1e-13 changes it by < 2e-15): measured
     # max state error over the first 0.5 s of cc2 (RK4, one step per 1 ms sample): paper 4.7e-13,
-    # rigid_body 7.6e-9 (Z rate, during the fast initial attitude transient).
+    # rigid_body 4.6e-9 (Z rate, during the fast initial attitude transient).
     result = simulate(dataclasses.replace(short("none"), duration=0.5), preset, "cc2")
     truth = simulate_continuous_plant(result, preset)
     assert np.max(np.abs(truth - result.state)) < bound
