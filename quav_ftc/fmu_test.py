@@ -353,8 +353,11 @@ def _parameter(text: str) -> tuple:
 
 
 def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser("fmu-test", help="regression-test one FMU in isolation against a reference trace",
-                                   description=__doc__.split("\n\n")[0])
+    parser = subparsers.add_parser(
+        "fmu-test", help="regression-test one FMU in isolation against a reference trace",
+        description="Run one FMU alone in FMPy on recorded inputs and compare its outputs with a reference trace "
+                    "(CSV files: a 'time' column, then FMI variable names). Exit 0: every sample within "
+                    "atol + rtol |reference|; 1: a mismatch (the worst channel is printed); 2: a bad file or FMU.")
     parser.add_argument("fmu", metavar="FMU", help="the .fmu to test")
     parser.add_argument("--inputs", required=True, metavar="CSV", help="input trace: time + input variable columns")
     parser.add_argument("--reference", required=True, metavar="CSV",
