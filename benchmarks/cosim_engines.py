@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     print("| engine | rows | last time label | vs our Gauss-Seidel | vs our Jacobi |")
     print("|---|---|---|---|---|")
     gs_vs_jacobi = [engines.difference(_as_engine(engines, ours["jacobi"]), ours["gauss-seidel"], w) for w in windows]
-    print(f"| our Jacobi master | {ours['jacobi'].t.size} | {ours['jacobi'].t[-1]!r} | "
+    print(f"| our Jacobi master | {ours['jacobi'].t.size} | {float(ours['jacobi'].t[-1])!r} | "
           + " / ".join(f"{d:.3g}" for d in gs_vs_jacobi) + " | 0 |")
     for name, runner in runners.items():
         try:
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
             continue
         cells = [" / ".join(f"{engines.difference(result, ours[a], w):.3g}" for w in windows)
                  for a in ("gauss-seidel", "jacobi")]
-        print(f"| {name} | {result.t.size} | {result.labels[-1]!r} | {cells[0]} | {cells[1]} |")
+        print(f"| {name} | {result.t.size} | {float(result.labels[-1])!r} | {cells[0]} | {cells[1]} |")
     return 0
 
 
