@@ -2,6 +2,7 @@
 
     python3 benchmarks/core_measurements.py discretisation   # cc2 at 1 ms, literal vs implicit, side by side
     python3 benchmarks/core_measurements.py presets          # adrc/cc1/cc2 x fault cases on paper and rigid_body
+    python3 benchmarks/core_measurements.py attitude         # cc2: TD vs zero attitude-reference derivatives
 
 Both run the full paper scenarios (50 s, 1 ms; ``--duration`` shortens them) and print markdown
 tables. Metrics, per channel, over t >= ``--skip`` s (default 2 s, after the initial transient):
@@ -16,6 +17,7 @@ import dataclasses
 
 import numpy as np
 
+from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
 
@@ -63,6 +65,17 @@ def discretisation(args) -> None:
         print_table(rows, ("X", "Z", "theta", "psi"))
 
 
+def attitude(args) -> None:
+    paper = get_preset("paper")
+    variants = [("paper cc2 (TD attitude reference)", paper),
+                ("paper cc2 (zero derivatives)", dataclasses.replace(paper, attitude_reference="zero"))]
+    for case in args.cases:
+        scenario = dataclasses.replace(paper_scenario(case), duration=args.duration)
+        rows = [(label, summarise(simulate(scenario, preset, "cc2"), args.skip)) for label, preset in variants]
+        print(f"\n### attitude reference derivatives, fault case {case}, {args.duration:g} s, t >= {args.skip:g} s\n")
+        print_table(rows, ("X", "theta", "phi"))
+
+
 def presets(args) -> None:
     for preset in ("paper", "rigid_body"):
         rows = []
@@ -76,14 +89,14 @@ def presets(args) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("discretisation", "presets"))
+    parser.add_argument("what", choices=("discretisation", "presets", "attitude"))
     parser.add_argument("--duration", type=float, default=50.0)
     parser.add_argument("--skip", type=float, default=2.0)
     parser.add_argument("--cases", nargs="+", default=None)
     args = parser.parse_args()
     if args.cases is None:
-        args.cases = ["time_varying"] if args.what == "discretisation" else ["constant", "time_varying"]
-    {"discretisation": discretisation, "presets": presets}[args.what](args)
+        args.cases = ["constant", "time_varying"] if args.what == "presets" else ["time_varying"]
+    {"discretisation": discretisation, "presets": presets, "attitude": attitude}[args.what](args)
 
 
 if __name__ == "__main__":
