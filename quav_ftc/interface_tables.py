@@ -49,9 +49,15 @@ class Row:
     description: str
 
 
-def _cell(text: str) -> str:
-    """A markdown table cell: pipes escaped, line breaks flattened."""
+def _code_cell(text: str) -> str:
+    """Text for a code span in a table cell: line breaks flattened, pipes escaped (GFM tables need it)."""
     return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def _cell(text: str) -> str:
+    """A markdown table cell of plain text: as :func:`_code_cell`, and ``<``/``>`` as entities so that
+    a placeholder such as ``<ch>`` is not taken for an HTML tag."""
+    return _code_cell(text).replace("<", "&lt;").replace(">", "&gt;")
 
 
 def _variable_row(variable) -> Row:
@@ -155,7 +161,7 @@ def interface_table(fmu, fold: bool = True, heading_level: int = 3) -> str:
     lines.append("| " + " | ".join(COLUMNS) + " |")
     lines.append("|" + "---|" * len(COLUMNS))
     for row in rows:
-        start = f"`{_cell(row.start)}`" if row.start else ""
+        start = f"`{_code_cell(row.start)}`" if row.start else ""
         lines.append(f"| `{row.variable}` | {row.causality} | {row.variability} | {row.type} | {_cell(row.unit)} | "
                      f"{start} | {_cell(row.description)} |")
     return "\n".join(lines) + "\n"

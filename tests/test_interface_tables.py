@@ -107,6 +107,9 @@ def test_table_rows_carry_the_model_description_values(fmu_dir):
         in markdown
     for name in FMU_SLAVES:
         assert f"### {name}.fmu" in markdown
+    # in plain text <ch> would render as an (invisible) HTML tag; in code spans it must stay literal
+    assert "of channel &lt;ch&gt;" in markdown and "of channel <ch>" not in markdown
+    assert f"| `rho_{CHANNEL_PLACEHOLDER}` |" in markdown
 
 
 def test_a_missing_fmu_is_named():
