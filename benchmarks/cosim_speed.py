@@ -116,7 +116,6 @@ def time_inside_fmus(ssp, sets, duration: float) -> dict:
                 return status
 
             component.do_step = timed
-        cosim._wire()  # the plan holds the components; the loop reads component.do_step at the start of run
         run = cosim.run(stop_time=duration)
     steps = run.meta["steps"]
     return {**{name: 1e6 * value / steps for name, value in spent.items()},
