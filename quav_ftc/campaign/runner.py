@@ -235,8 +235,10 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
 
     cluster = None
     if scheduler is None:
+        # ":0": the scheduler's HTTP endpoint on a free port, so that clusters of other programs
+        # on the default port 8787 neither clash nor warn.
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
     try:
         client = Client(cluster) if cluster is not None else Client(scheduler, timeout="20s")
     except OSError as exc:
