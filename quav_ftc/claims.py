@@ -21,6 +21,8 @@ NOTICEABLE_OVERSHOOT = 0.02
 #: "Not sensitive": max |e| under the disturbance / after the fault below this fraction of the band.
 INSENSITIVE_FRACTION = 0.1
 RECOVERY_LIMIT_S = 2.0
+#: "Large chattering" of ADRC next to cc2: its chattering index at least this many times cc2's.
+LARGE_CHATTERING_RATIO = 2.0
 
 
 def _in_units(channel: str, value):
@@ -84,11 +86,12 @@ def _adrc_chatters(metrics):
         if None in (a, c):
             passed.append(False)
             continue
-        passed.append(a > c)
+        passed.append(a >= LARGE_CHATTERING_RATIO * c)
         lines.append(f"{channel}: total variation of U per second after the fault, adrc {format_metric(a)} "
                      f"(constant fault: {format_metric(a_const)}), cc1 "
                      f"{format_metric(tv['cc1'][channel]['chattering_index_post_fault'])}, cc2 {format_metric(c)}")
-    criterion = "time-varying fault: ADRC's chattering index after the fault exceeds cc2's"
+    criterion = (f"time-varying fault: ADRC's chattering index after the fault is at least {LARGE_CHATTERING_RATIO:g} "
+                 "times cc2's in each channel")
     return criterion, passed, lines
 
 
