@@ -1,8 +1,8 @@
 """Wall time of the reference simulator: one full paper scenario (default 50 s at 1 ms).
 
 Runs ``simulate`` for each controller (and, with ``--presets``, each preset) several times and
-prints the median wall time, simulated seconds per wall second and the ratio to the fastest
-configuration, plus a breakdown of one cc2 sample (plant RK4 step, one ESO update, one implicit
+prints the median wall time, simulated seconds per wall second, the ratio to the fastest
+configuration and the median process CPU time (closer to the unloaded wall time on a shared machine), plus a breakdown of one cc2 sample (plant RK4 step, one ESO update, one implicit
 and one explicit eq. (15) evaluation) measured with timeit. The machine is shared: read medians,
 not single runs.
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import statistics
 import time
 import timeit
@@ -28,15 +29,17 @@ from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
 
 
-def time_run(scenario, preset: str, controller: str, repeats: int) -> list[float]:
-    walls = []
+def time_run(scenario, preset: str, controller: str, repeats: int) -> tuple[list[float], list[float]]:
+    """Wall and process-CPU seconds of each repeat (CPU time is less sensitive to a shared machine)."""
+    walls, cpus = [], []
     for _ in range(repeats):
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         result = simulate(scenario, preset, controller)
         walls.append(time.perf_counter() - started)
+        cpus.append(time.process_time() - cpu_started)
         if result.status != "ok":
             print(f"  note: {preset}/{controller} {result.status}: {result.message}")
-    return walls
+    return walls, cpus
 
 
 def numpy_rk4_step(plant: Plant):
@@ -103,12 +106,15 @@ def main() -> None:
     rows = []
     for preset in args.presets:
         for controller in args.controllers:
-            walls = time_run(scenario, preset, controller, args.repeats)
-            rows.append((preset, controller, statistics.median(walls), min(walls), max(walls)))
+            walls, cpus = time_run(scenario, preset, controller, args.repeats)
+            rows.append((preset, controller, statistics.median(walls), min(walls), max(walls), statistics.median(cpus)))
     fastest = min(r[2] for r in rows)
-    print(f"{'preset':<24} {'controller':<6} {'median s':>9} {'min':>7} {'max':>7} {'sim s/wall s':>13} {'ratio':>6}")
-    for preset, controller, med, lo, hi in rows:
-        print(f"{preset:<24} {controller:<6} {med:9.2f} {lo:7.2f} {hi:7.2f} {args.duration / med:13.1f} {med / fastest:6.2f}")
+    print(f"{'preset':<24} {'controller':<6} {'median s':>9} {'min':>7} {'max':>7} {'sim s/wall s':>13} {'ratio':>6} "
+          f"{'median CPU s':>13}")
+    for preset, controller, med, lo, hi, cpu in rows:
+        print(f"{preset:<24} {controller:<6} {med:9.2f} {lo:7.2f} {hi:7.2f} {args.duration / med:13.1f} "
+              f"{med / fastest:6.2f} {cpu:13.2f}")
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print("per-sample costs (best of 3 timeit repeats, microseconds):")
     for name, micro in per_sample_breakdown().items():
         print(f"  {name:<34} {micro:7.2f}")

@@ -8,9 +8,9 @@ import math
 
 from .params import FixedTimeFeedbackGains
 
-#: Absolute tolerance on the implicit solution xi2+ [units of xi2]: 1e-16 keeps U exact to
-#: 1e-13 at 1 ms and stops bisecting rounding noise once a channel has converged.
-_V_ABS_TOL = 1e-16
+#: Absolute tolerance on the implicit solution xi2+ [units of xi2]: 1e-14 keeps U exact to
+#: 1e-11 at 1 ms and stops bisecting rounding noise once a channel has converged.
+_V_ABS_TOL = 1e-14
 #: Discretisations of eq. (15) at a sample time dt.
 FEEDBACK_DISCRETISATIONS = ("explicit", "implicit")
 
@@ -88,6 +88,7 @@ def implicit_fixed_time_feedback(
     xi1, xi2 = float(xi1), float(xi2)
     if not dt > 0.0:
         raise ValueError(f"implicit feedback needs dt > 0, got {dt!r}")
+    start = None
     if guess is not None:
         v = xi2 + dt * guess
         for iterations in range(1, 4):
@@ -99,13 +100,15 @@ def implicit_fixed_time_feedback(
             v -= step
             if abs(step) <= 1e-9 * (abs(v) + abs(xi2)) + _V_ABS_TOL:
                 return (v - xi2) / dt, iterations
+        start = v
     g0 = dt * _phi_and_slopes(xi1 + dt * xi2, xi2, k)[0]
     if g0 == 0.0:
         return 0.0, 0
     explicit = xi2 - g0
     # g(xi2) = g0 and g(explicit) has the opposite sign: [lo, hi] brackets the root.
     lo, hi = (explicit, xi2) if g0 > 0.0 else (xi2, explicit)
-    v = explicit
+    # Continue from where the plain Newton steps got to when that lies inside the bracket.
+    v = start if start is not None and lo < start < hi else explicit
     iterations = 0
     for iterations in range(1, 200):
         phi, sa, sb = _phi_and_slopes(xi1 + dt * v, v, k)
