@@ -113,6 +113,8 @@ class LoopAnalysis:
     disk_phase_margin_deg: float
     crossover_rad_s: float
     peak_sensitivity: float
+    peak_complementary_sensitivity: float
+    disturbance_peak_gain: float
     bandwidth_rad_s: float
     step: dict
     sampled_spectral_radius: float
@@ -130,6 +132,8 @@ class LoopAnalysis:
             "disk_phase_margin_deg": _finite_or_none(self.disk_phase_margin_deg),
             "crossover_rad_s": _finite_or_none(self.crossover_rad_s),
             "peak_sensitivity": _finite_or_none(self.peak_sensitivity),
+            "peak_complementary_sensitivity": _finite_or_none(self.peak_complementary_sensitivity),
+            "disturbance_peak_gain": _finite_or_none(self.disturbance_peak_gain),
             "bandwidth_rad_s": _finite_or_none(self.bandwidth_rad_s),
             "step": {k: _finite_or_none(v) for k, v in self.step.items()},
             "sampled_spectral_radius": _finite_or_none(self.sampled_spectral_radius),
@@ -189,8 +193,10 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
     if stable:
         gm, pm, _, _, wgc, _ = control.stability_margins(loop)
         dm, dgm, dpm = control.disk_margins(loop, omega)
-        s_mag = np.abs(sensitivity(1j * omega))
-        ms = float(np.max(s_mag))
+        ms = float(np.max(np.abs(sensitivity(1j * omega))))
+        mt = float(np.max(np.abs(complementary(1j * omega))))
+        # Peak |Y/F(jw)| [m per m/s^2]: the worst-case amplification of a sinusoidal disturbance.
+        dist_peak = float(np.max(np.abs(control.ss2tf(dist_to_y)(1j * omega))))
         bw = float(control.bandwidth(control.ss2tf(ref_to_y)))
         step = {"disturbance_dc_gain": float(np.real(dist_to_y(1e-9j)))}
         if with_step:
@@ -198,7 +204,7 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
             step.update({"rise_time_s": info["RiseTime"], "settling_time_s": info["SettlingTime"],
                          "overshoot_pct": info["Overshoot"], "peak": info["Peak"]})
     else:
-        gm = pm = wgc = dm = dgm = dpm = ms = bw = nan
+        gm = pm = wgc = dm = dgm = dpm = ms = mt = dist_peak = bw = nan
         step = {"rise_time_s": nan, "settling_time_s": nan, "overshoot_pct": nan, "peak": nan,
                 "disturbance_dc_gain": nan}
     return LoopAnalysis(loop=loop, sensitivity=sensitivity, complementary=complementary,
@@ -206,7 +212,9 @@ def analyse_loop(plant: ChannelPlant, controller: control.StateSpace | LinearADR
                         poles=poles, stable=stable, gain_margin=float(gm),
                         phase_margin_deg=float(pm), disk_margin=float(dm),
                         disk_gain_margin=float(dgm), disk_phase_margin_deg=float(dpm),
-                        crossover_rad_s=float(wgc), peak_sensitivity=ms, bandwidth_rad_s=bw,
+                        crossover_rad_s=float(wgc), peak_sensitivity=ms,
+                        peak_complementary_sensitivity=mt, disturbance_peak_gain=dist_peak,
+                        bandwidth_rad_s=bw,
                         step=step,
                         sampled_spectral_radius=sampled_spectral_radius(plant, controller, sample_time))
 

@@ -103,3 +103,16 @@ def test_sampled_loop_tends_to_the_continuous_one_and_fails_for_fast_observers()
     assert sampled_spectral_radius(plant, fast.state_space(), 1e-3) > 1.0
     with pytest.raises(ValueError, match="sample time"):
         sampled_spectral_radius(plant, design.state_space(), 0.0)
+
+
+def test_peak_gains_of_a_known_design():
+    # The reported peaks against a direct evaluation on the same frequency grid.
+    design = LinearADRC.from_bandwidths(30.0, 10.0, 1.0)
+    analysis = analyse_loop(ChannelPlant(b=1.0), design)
+    w = np.logspace(-3, 5, 2000)
+    y_from_f = control.ss2tf(analysis.disturbance_to_output)
+    assert analysis.disturbance_peak_gain == pytest.approx(np.max(np.abs(y_from_f(1j * w))))
+    assert analysis.peak_complementary_sensitivity == pytest.approx(
+        np.max(np.abs(analysis.complementary(1j * w))))
+    # |S - T| <= |S| + |T| and S + T = 1: the peaks bound each other.
+    assert abs(analysis.peak_sensitivity - analysis.peak_complementary_sensitivity) <= 1.0 + 1e-9
