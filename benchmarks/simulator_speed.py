@@ -21,6 +21,7 @@ import timeit
 
 import numpy as np
 
+from quav_ftc.core import laws
 from quav_ftc.core.laws import FixedTimeFeedback
 from quav_ftc.core.observers import FixedTimeESO
 from quav_ftc.core.params import FixedTimeFeedbackGains
@@ -92,6 +93,24 @@ def per_sample_breakdown(number: int = 20000) -> dict:
     return {name: min(timeit.repeat(fn, number=number, repeat=3)) / number * 1e6 for name, fn in cases.items()}
 
 
+def implicit_solve_statistics(duration: float = 10.0) -> tuple[float, int, int]:
+    """Mean and max iterations of the implicit eq. (15) solve over a cc2 paper run, and the number of solves."""
+    counts = []
+    original = laws.implicit_fixed_time_feedback
+
+    def counting(*args, **kwargs):
+        u, iterations = original(*args, **kwargs)
+        counts.append(iterations)
+        return u, iterations
+
+    laws.implicit_fixed_time_feedback = counting
+    try:
+        simulate(dataclasses.replace(paper_scenario("time_varying"), duration=duration), "paper", "cc2")
+    finally:
+        laws.implicit_fixed_time_feedback = original
+    return statistics.fmean(counts), max(counts), len(counts)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=50.0)
@@ -115,6 +134,9 @@ def main() -> None:
         print(f"{preset:<24} {controller:<6} {med:9.2f} {lo:7.2f} {hi:7.2f} {args.duration / med:13.1f} "
               f"{med / fastest:6.2f} {cpu:13.2f}")
     print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    mean_it, max_it, solves = implicit_solve_statistics()
+    print(f"implicit eq. (15) solve, cc2 paper time_varying 10 s: {mean_it:.2f} iterations on average, "
+          f"max {max_it}, {solves} solves")
     print("per-sample costs (best of 3 timeit repeats, microseconds):")
     for name, micro in per_sample_breakdown().items():
         print(f"  {name:<34} {micro:7.2f}")

@@ -105,7 +105,7 @@ class Preset:
     eso_substeps: int = 1
     feedback: tuple = _six(FixedTimeFeedbackGains())
     feedback_discretisation: str = "implicit"
-    closure: str = "input_gain"
+    closure: str = "law_gain"
     linear_eso: tuple = _six(LinearESOGains())
     adrc_law: tuple = _six(ADRCLawGains())
     adrc_rate_reference: str = "td"

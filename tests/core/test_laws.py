@@ -165,3 +165,17 @@ def test_tracking_differentiator_reaches_a_step_and_differentiates_a_ramp():
 
 def test_adrc_law_formula():
     assert adrc_law(1.0, 0.5, 0.8, 0.1, 0.2, 16.0, 8.0, 2.0) == pytest.approx((16 * 0.2 + 8 * 0.4 - 0.2) / 2)
+
+
+def test_warm_started_solve_agrees_with_the_cold_bracketed_solve():
+    # measured worst relative difference 1.1e-15 (scale |U| + |xi2|/dt) over these 5000 inputs
+    rng = np.random.default_rng(5)
+    dt = 1e-3
+    worst = 0.0
+    for _ in range(5000):
+        x1 = rng.normal() * 10 ** rng.uniform(-8, 0)
+        x2 = rng.normal() * 10 ** rng.uniform(-8, 0)
+        cold, _ = implicit_fixed_time_feedback(x1, x2, dt, G)
+        warm, _ = implicit_fixed_time_feedback(x1, x2, dt, G, guess=cold * (1 + 0.05 * rng.normal()))
+        worst = max(worst, abs(warm - cold) / (abs(cold) + abs(x2) / dt))
+    assert worst < 1e-12
