@@ -168,7 +168,8 @@ show("time_varying_eso_error.png")
 #
 # `run_metrics(result, scenario)` gives every metric per channel (definitions and windows: docs/reproduce.md),
 # assembled into the `metrics.json` shape `{fault_case: {controller: {channel: {metric: value}}}}`.
-# The summary table (positions in mm, yaw in deg):
+# The summary table (positions in mm, yaw in deg; its column headers name the paper's windows, 10-20 s and
+# t >= 5 s: with other parameters the windows are those of the parameters cell):
 
 # %%
 metrics = {case: {c: run_metrics(results[f"{case}/{c}"], scenarios[case], settings) for c in CONTROLLERS}

@@ -35,6 +35,7 @@ import numpy as np
 from IPython.display import Image, Markdown, display
 
 from quav_ftc.analysis.designs import DEFAULT_READINGS, DesignSettings
+from quav_ftc.analysis.loop import analyse_loop, channel_plant
 from quav_ftc.analysis.plots import write_plots
 from quav_ftc.analysis.report import AMPLITUDES, EPS_VALUES, analyse, markdown_report, markdown_table, table_rows
 
@@ -76,9 +77,8 @@ display(Markdown(markdown_table(rows, channels=("Y", "Z", "theta", "phi", "psi")
 baseline = result["channels"]["X"]["designs"]["ladrc_baseline"]
 print("equivalent bandwidths:", baseline["equivalent_bandwidths"])
 print("closed-loop poles (with drag):", sorted((round(re, 3), round(im, 3)) for re, im in baseline["poles"]))
-drag_free = analyse(settings, with_drag=False, amplitudes=amplitudes[:1], eps_values=eps_values[:1], time_domain=False)
-print("closed-loop poles (no drag):  ",
-      sorted((round(re, 3), round(im, 3)) for re, im in drag_free["channels"]["X"]["designs"]["ladrc_baseline"]["poles"]))
+drag_free = analyse_loop(channel_plant("X", with_drag=False), settings.baseline_design("X"), with_step=False)
+print("closed-loop poles (no drag):  ", sorted((round(float(p.real), 3), round(float(p.imag), 3) + 0.0) for p in drag_free.poles))
 
 # %% [markdown]
 # ## 3. Plots: Bode and Nyquist of the loop gains, equivalent bandwidths and margins against the error amplitude
