@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from .core.params import ATTITUDE_CHANNELS, CHANNELS
 from .core.result import CONTROL_NAMES, SimulationResult
@@ -274,6 +275,7 @@ def plot_discretisation(
                           **style)
             _fit_y_to(axes, shown)
             axes.grid(True, alpha=0.3)
+            axes.xaxis.set_major_locator(MaxNLocator(5))
             if side == 0:
                 axes.set_ylabel(f"U_{channel}")
             if row == 0:
