@@ -48,8 +48,13 @@ def plot_recovery_vs_effectiveness(rows: list[dict], path: Path) -> Path | None:
     if not channels:
         return None
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(channels), figsize=(4 * len(channels), 3.6), squeeze=False)
-    for ax, channel in zip(axes[0], channels):
+    columns = min(3, len(channels))
+    rows_of_panels = math.ceil(len(channels) / columns)
+    fig, axes = plt.subplots(rows_of_panels, columns, figsize=(4.4 * columns, 3.4 * rows_of_panels),
+                             squeeze=False)
+    for ax in axes.flat[len(channels):]:
+        ax.set_visible(False)
+    for ax, channel in zip(axes.flat, channels):
         column = metric_column("recovery_time_s", channel)
         finite = [row[column] for row in rows if math.isfinite(row[column])]
         top = max(finite, default=1.0) * 1.1 or 1.0
