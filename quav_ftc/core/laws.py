@@ -24,7 +24,9 @@ def _phi_and_slopes(a, b, k):
     l1, l1p, l1pp, h1, h1p, l2, l2p, l2pp, h2, h2p = k
     aa, ab = abs(a), abs(b)
     if aa > 0.0:
-        pa, ppa = aa**h1, aa**h1p
+        # h1 + h1' = 2 for every eta (eq. 15), so |a|^h1' = a^2 / |a|^h1: one power fewer.
+        pa = aa**h1
+        ppa = aa / pa * aa
         phi_a = math.copysign(l1 * pa + l1pp * ppa, a) + l1p * a
         slope_a = l1 * h1 * pa / aa + l1p + l1pp * h1p * ppa / aa
     else:
