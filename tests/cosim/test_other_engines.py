@@ -1,9 +1,9 @@
 """The same .ssp in FMPy's simulate_ssp, ecos (ecospy) and libcosim (libcosimpy), compared with our master.
 
 - ecos is a Jacobi master with an initialisation pass: it equals our Jacobi run bit for bit.
-- libcosim is Jacobi too; its clock counts integer nanoseconds and converts them to seconds,
-  so its t and h differ from ``k * 1e-3`` in the last digit; the controller integrates with that h:
-  equal to our Jacobi run to 1e-9 (about 1e-10 measured over 0.3 s).
+- libcosim is Jacobi too; its clock counts integer nanoseconds and hands the FMUs times and steps
+  converted to seconds, which agree with ours only up to the last digits: equal to our Jacobi run
+  to 1e-9 (about 1e-10 measured over 0.3 s, 2e-10 over 50 s).
 - FMPy's simulate_ssp is Jacobi without an initialisation pass: every connector starts at 0, so its
   first plant step sees U = 0 and rho = 0 and its first controller sample sees x = 0, r = 0.
 """
