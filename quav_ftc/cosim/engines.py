@@ -89,6 +89,43 @@ def run_ecospy(ssp, stop_time: float, step_size: float) -> EngineStates:
     return EngineStates("ecos", np.arange(steps + 1) * step_size, np.array(rows), np.array(labels))
 
 
+def ecos_cli():
+    """Path of the ``ecos`` program ecospy ships, made executable (the wheel installs it without the bit)."""
+    import os
+    import stat
+    from pathlib import Path
+
+    import ecospy
+
+    binary = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not binary.is_file():
+        raise FileNotFoundError(f"{binary}: ecospy ships no ecos program for this platform")
+    if not os.access(binary, os.X_OK):
+        binary.chmod(binary.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    return binary
+
+
+def run_ecos_cli(ssp, stop_time: float, step_size: float, workdir) -> EngineStates:
+    """The ``ecos simulate`` program, a host without Python (every ``PYTHON*`` variable removed from its
+    environment), on the bound set; its CSV (6 decimals) read back."""
+    import csv
+    import os
+    import subprocess
+    from pathlib import Path
+
+    environment = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON") and k != "LD_PRELOAD"}
+    command = [str(ecos_cli()), "simulate", "--path", str(Path(ssp).resolve()), "--stepSize", repr(step_size),
+               "--stopTime", repr(stop_time), "--parameterSet", BOUND_SET, "--noParallel"]
+    done = subprocess.run(command, cwd=workdir, env=environment, capture_output=True, text=True, timeout=600)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed ({done.returncode}): {done.stdout[-2000:]}{done.stderr[-2000:]}")
+    with open(Path(workdir) / f"{Path(ssp).stem}.csv") as handle:
+        rows = list(csv.DictReader(handle, skipinitialspace=True))
+    states = np.array([[float(row[f"Plant::{name}[REAL]"]) for name in STATE_NAMES] for row in rows])
+    k = np.array([int(row["iterations"]) for row in rows])
+    return EngineStates("ecos CLI", k * step_size, states, np.array([float(row["time"]) for row in rows]))
+
+
 def run_libcosim(ssp, stop_time: float, step_size: float) -> EngineStates:
     """libcosim through libcosimpy: integer-nanosecond clock, the SSD's bindings applied on load."""
     from libcosimpy.CosimExecution import CosimExecution

@@ -39,6 +39,14 @@ def test_ecos_equals_our_jacobi_master(quadrotor_ssp, ours):
     assert engines.difference(ecos, ours["gauss-seidel"]) > 1e-3
 
 
+def test_ecos_program_without_python_matches_to_its_csv_precision(quadrotor_ssp, ours, tmp_path):
+    pytest.importorskip("ecospy")
+    ecos = engines.run_ecos_cli(quadrotor_ssp, STOP, STEP, tmp_path)
+    assert ecos.states.shape[0] >= 300
+    # the CSV keeps 6 decimals: half a unit of the last one
+    assert engines.difference(ecos, ours["jacobi"]) <= 5e-7 + 1e-12
+
+
 def test_libcosim_equals_our_jacobi_master_up_to_its_nanosecond_clock(quadrotor_ssp, ours):
     pytest.importorskip("libcosimpy")
     libcosim = engines.run_libcosim(quadrotor_ssp, STOP, STEP)
