@@ -121,6 +121,12 @@ def test_reference_trace_times_are_the_simulator_grid():
     np.testing.assert_array_equal(trace.time, np.arange(trace.time.size) * 1e-3)
 
 
+#: A change of the core's behaviour, as opposed to rounding: the closed-loop traces feed 500 samples
+#: back, so a re-ordered floating-point expression in the core moves them by up to ~1e-7 relative
+#: where the controls cross zero (measured after the h1 + h1' = 2 rewrite of eq. 15).
+CORE_CHANGE_RTOL, CORE_CHANGE_ATOL = 1e-6, 1e-8
+
+
 @pytest.mark.parametrize("spec", TRACE_SPECS, ids=[spec.name for spec in TRACE_SPECS])
 def test_committed_traces_are_what_the_core_produces_now(spec):
     # Tells a changed core (regenerate the traces) apart from a broken FMU (the test above alone fails).
@@ -131,5 +137,5 @@ def test_committed_traces_are_what_the_core_produces_now(spec):
         np.testing.assert_array_equal(committed.time, t)
         assert committed.names == list(columns)
         for name, column in columns.items():
-            np.testing.assert_allclose(committed.columns[name], column, rtol=entry["rtol"], atol=entry["atol"],
-                                       err_msg=f"{path.name}: {name} ({REGENERATE})")
+            np.testing.assert_allclose(committed.columns[name], column, rtol=CORE_CHANGE_RTOL,
+                                       atol=CORE_CHANGE_ATOL, err_msg=f"{path.name}: {name} ({REGENERATE})")
