@@ -15,6 +15,8 @@ import math
 from .core.metrics import MetricSettings, format_metric
 
 TRACKED = ("X", "Y", "Z", "psi")
+#: The channels that start off their references (X 0 vs 0.5 m, psi 59 vs 60 deg).
+OFFSET_CHANNELS = ("X", "psi")
 FAULTY_CASES = ("constant", "time_varying")
 #: Overshoot that counts as "a little overshoot": this fraction of the initial offset.
 NOTICEABLE_OVERSHOOT = 0.02
@@ -95,11 +97,11 @@ def _adrc_chatters(metrics):
     return criterion, passed, lines
 
 
-def _cc2_lowest(metrics, metric: str, what: str, show):
+def _cc2_lowest(metrics, metric: str, what: str, show, channels=TRACKED):
     """Is cc2's ``metric`` the lowest (or tied) of the controllers, per fault case and channel?"""
     lines, passed = [], []
     for case, per_controller in metrics.items():
-        for channel in TRACKED:
+        for channel in channels:
             values = {c: per_controller[c][channel][metric] for c in per_controller}
             known = {c: v for c, v in values.items() if v is not None}
             passed.append("cc2" in known and known["cc2"] <= min(known.values()))
@@ -113,9 +115,11 @@ def _most_accurate(metrics):
 
 
 def _fastest(metrics):
-    passed, lines = _cc2_lowest(metrics, "settling_time_s", "settling time", lambda _, v: f"{format_metric(v)} s")
-    return ("cc2 settles into the band first (settling_time_s lowest or tied; a controller that never settles "
-            "counts as slower) in every fault case and channel", passed, lines)
+    passed, lines = _cc2_lowest(metrics, "settling_time_s", "5 % settling time",
+                                lambda _, v: f"{format_metric(v)} s", channels=OFFSET_CHANNELS)
+    return ("cc2 has the shortest 5 % settling time of the initial offset (settling_time_s; a controller that "
+            "never settles counts as slower) in every fault case, in X and psi (Y and Z start on their references)",
+            passed, lines)
 
 
 def _recovers_in_two_seconds(metrics):

@@ -38,9 +38,10 @@ Definitions:
     long the fault costs a controller relative to how well it tracked before, where the fixed band
     only tells whether the fault pushed it out of an absolute tolerance.
 ``settling_time_s``
-    time from t = 0 until |e| enters the fixed band and stays in it to the end of the quiet start
-    (how fast the initial offset is removed, before any disturbance or fault); ``None`` if it is
-    outside the band at the end of the quiet start.
+    the classic 5 % settling time of the initial offset: time from t = 0 until |e| enters
+    ``settling_fraction`` (5 %) of |e(0)| and stays there to the end of the quiet start; ``None``
+    if it is outside at the end of the quiet start, or when |e(0)| is below ``relative_band_floor``
+    times the fixed band (no initial offset to settle: Y and Z start on their references).
 ``overshoot``
     how far the error crosses zero to the side opposite its initial value during the initial
     transient, max(0, max(-sgn(e(0)) e)); ``None`` when |e(0)| is below ``relative_band_floor``
@@ -99,16 +100,18 @@ class MetricSettings:
     transient_end : float
         End of the initial transient [s]; the evaluation window starts here.
     position_band_m : float
-        |e| band of X, Y, Z for recovery and settling [m].
+        |e| band of X, Y, Z for recovery [m].
     attitude_band_deg : float
-        |e| band of theta, phi, psi for recovery and settling [deg].
+        |e| band of theta, phi, psi for recovery [deg].
     pre_fault_window : float
         Length [s] of the window before the onset whose max |e| sets the relative band.
     relative_band_factor : float
         Relative band = this times that max |e| ...
     relative_band_floor : float
         ... but at least this fraction of the fixed band; also the smallest initial error that
-        has an overshoot.
+        has an overshoot and a settling time.
+    settling_fraction : float
+        Settling band as a fraction of the initial offset |e(0)|.
     """
 
     transient_end: float = 5.0
@@ -117,6 +120,7 @@ class MetricSettings:
     pre_fault_window: float = 5.0
     relative_band_factor: float = 2.0
     relative_band_floor: float = 1e-3
+    settling_fraction: float = 0.05
 
     def band(self, channel: str) -> float:
         """The band of ``channel`` in SI units (m or rad)."""
@@ -241,7 +245,7 @@ def channel_metrics(
         "max_abs_error_post_fault": None,
         "recovery_time_s": None,
         "recovery_time_relative_s": None,
-        "settling_time_s": time_to_stay_within(t[quiet], error[quiet], band, 0.0),
+        "settling_time_s": None,
         "overshoot": overshoot(error[transient], settings.relative_band_floor * band),
         "control_effort": rms(ue),
         "max_abs_control": max_abs(ue),
@@ -249,6 +253,10 @@ def channel_metrics(
         "chattering_index_post_fault": None,
         "eso_estimation_error": rms(result.eso[evaluation, index, 2] - result.total_disturbance[evaluation, index]),
     }
+    if abs(error[0]) >= settings.relative_band_floor * band:
+        metrics["settling_time_s"] = time_to_stay_within(
+            t[quiet], error[quiet], settings.settling_fraction * abs(error[0]), 0.0
+        )
     if disturbance_window is not None:
         disturbed = window_mask(t, *disturbance_window)
         metrics["rmse_disturbed"] = rms(error[disturbed])

@@ -112,10 +112,13 @@ def test_channel_metrics_on_a_synthetic_run():
     assert m["max_abs_error"] == pytest.approx(0.2)
     assert m["max_abs_error_post_fault"] == pytest.approx(0.2)
     assert m["recovery_time_s"] == pytest.approx(tau * math.log(0.2 / 0.05), abs=DT)
-    # settling is judged before the first event (the disturbance at 10 s): 0.5 exp(-t/0.2) = 0.05
-    assert m["settling_time_s"] == pytest.approx(0.2 * math.log(0.5 / 0.05), abs=DT)
+    # 5 % settling of e(0) = 0.5, judged before the first event (the disturbance at 10 s):
+    # 0.5 exp(-t/0.2) = 0.025
+    assert m["settling_time_s"] == pytest.approx(0.2 * math.log(1 / 0.05), abs=DT)
     without_events = channel_metrics(result, "X")  # no fault, no disturbance: the whole run counts
-    assert without_events["settling_time_s"] == pytest.approx(onset + tau * math.log(0.2 / 0.05), abs=DT)
+    assert without_events["settling_time_s"] == pytest.approx(onset + tau * math.log(0.2 / 0.025), abs=DT)
+    # a channel that starts on its reference has no initial offset to settle
+    assert channel_metrics(result, "Y")["settling_time_s"] is None
     assert m["overshoot"] == 0.0
     assert m["rmse_disturbed"] == 0.0
     assert m["max_abs_error_disturbed"] == 0.0
