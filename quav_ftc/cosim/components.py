@@ -12,13 +12,55 @@ import ctypes
 from collections import deque
 
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
-from fmpy.fmi2 import defaultCallbacks
+from fmpy.fmi1 import printLogMessage
+from fmpy.fmi2 import (
+    FMU2Slave,
+    defaultCallbacks,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
 
 #: FMI 2.0 status codes by value.
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
 #: Log messages kept per component (the last ones explain a failure).
 LOG_LINES = 50
+
+
+#: Instance name -> its log. FMPy's C logger proxy (which formats the variadic message) keeps one
+#: Python logger for the whole process, whichever callback structure an FMU was given: so every
+#: instance shares one callback that routes by instance name, and passes the messages of instances
+#: that are not ours to FMPy's default printer, as they would have gone without us.
+_LOGS: dict = {}
+_CALLBACKS = []
+
+
+def _route_log_message(env, instance, status, category, message):
+    name = instance.decode("utf-8", "replace") if instance else ""
+    log = _LOGS.get(name)
+    if log is None:
+        printLogMessage(env, instance, status, category, message)
+        return
+    label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+    log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+
+
+def _callbacks() -> fmi2CallbackFunctions:
+    """The process-wide callback structure, (re)installed as the proxy's logger on every call."""
+    if not _CALLBACKS:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_route_log_message)
+        callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        callbacks.freeMemory = defaultCallbacks.freeMemory
+        _CALLBACKS.append(callbacks)
+    try:  # another FMPy user may have installed its own logger since
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(_CALLBACKS[0]))
+    except Exception:  # pragma: no cover - the proxy ships with FMPy's binary wheels
+        pass
+    return _CALLBACKS[0]
 
 
 def value_references(vrs) -> ctypes.Array:
@@ -47,19 +89,10 @@ class Component:
                              f"(fmiVersion {self.model.fmiVersion})")
         self.variables = {v.name: v for v in self.model.modelVariables}
         self.log = deque(maxlen=LOG_LINES)
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
-        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        try:  # the proxy formats the variadic message in C, as FMPy's default callbacks do
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(self._callbacks))
-        except Exception:  # pragma: no cover - the proxy ships with FMPy's binary wheels
-            pass
+        _LOGS[name] = self.log
         self.fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(unzip_dir),
                              modelIdentifier=self.model.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
         dll = self.fmu.dll
         self.component = self.fmu.component
         # The step loop's three calls go through PyDLL, which keeps the GIL: a Python-slave FMU
@@ -75,15 +108,12 @@ class Component:
         #: ``{variable: value text}`` of every parameter applied so far (a later set wins).
         self.applied = {}
 
-    def _log_message(self, _env, _instance, status, category, message):
-        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-        self.log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
-
     def last_log(self) -> str:
-        """The most recent error or warning log line (or the last line), for error messages."""
-        for line in reversed(self.log):
-            if not line.startswith("[fmi2OK]"):
-                return line
+        """The last line of the most recent error or warning message (for a traceback: the exception)."""
+        for entry in reversed(self.log):
+            if not entry.startswith("[fmi2OK]"):
+                lines = [line for line in entry.splitlines() if line.strip()]
+                return lines[-1].strip() if len(lines) > 1 else entry
         return self.log[-1] if self.log else "(the FMU logged nothing)"
 
     # ----------------------------------------------------------------------------------------
@@ -162,3 +192,5 @@ class Component:
                 self.fmu.freeInstance()
             except Exception:
                 pass
+            if _LOGS.get(self.name) is self.log:
+                del _LOGS[self.name]

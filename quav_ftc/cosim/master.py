@@ -222,7 +222,19 @@ class CoSimulation:
         return component.get_real(component.component, out_vrs, n_out, out_ptr) if n_out else 0
 
     def initialise(self) -> int:
-        """Initialisation with output propagation (module docstring); returns the sweeps it took."""
+        """Initialisation with output propagation (module docstring); returns the sweeps it took.
+
+        Raises
+        ------
+        ValueError
+            A component refused its parameters or initial inputs (its log line in the message).
+        """
+        try:
+            return self._initialise()
+        except RuntimeError as exc:
+            raise ValueError(f"{self.system.path}: initialisation failed: {exc}") from None
+
+    def _initialise(self) -> int:
         for component in self.components.values():
             component.check(component.fmu.fmi2EnterInitializationMode(component.component), "fmi2EnterInitializationMode")
         order = initialisation_order(self.system)

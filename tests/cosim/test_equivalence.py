@@ -64,3 +64,33 @@ def test_jacobi_differs_by_its_one_step_delay(quadrotor_ssp):
     np.testing.assert_array_equal(jacobi.control[0], exact.control[0])
     # ... then it applies the controller's previous sample
     assert np.abs(jacobi.state[2:] - exact.state[2:]).max() > 1e-6
+
+
+def test_a_parameter_the_fmu_refuses_is_reported_with_its_message(quadrotor_ssp):
+    with pytest.raises(ValueError, match=r"initialisation failed: Controller: .*fmi2Error: ValueError: parameter "
+                                         r"controller = 'cc9': choose one of \('adrc', 'cc1', 'cc2'\)"):
+        simulate_ssp_file(quadrotor_ssp, overrides={"Controller.controller": "cc9"}, stop_time=0.01)
+
+
+def test_other_fmpy_users_keep_their_log_messages(quadrotor_ssp, quadrotor_fmus, tmp_path, capsys):
+    # FMPy's logger proxy is process-wide: messages of instances that are not ours still reach FMPy's printer
+    import zipfile
+
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    with pytest.raises(ValueError):
+        simulate_ssp_file(quadrotor_ssp, overrides={"Controller.controller": "cc9"}, stop_time=0.01)
+    with zipfile.ZipFile(quadrotor_fmus["FaultTolerantController"]) as archive:
+        archive.extractall(tmp_path)
+    model = read_model_description(str(tmp_path))
+    fmu = FMU2Slave(guid=model.guid, unzipDirectory=str(tmp_path), modelIdentifier=model.coSimulation.modelIdentifier,
+                    instanceName="someone_else")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setString([next(v.valueReference for v in model.modelVariables if v.name == "controller")], ["cc8"])
+    fmu.enterInitializationMode()
+    with pytest.raises(Exception):
+        fmu.exitInitializationMode()
+    fmu.freeInstance()
+    assert "parameter controller = 'cc8'" in capsys.readouterr().out
