@@ -19,7 +19,6 @@ from .spec import DivergenceBounds, RunRow, SuccessCriterion
 from .table import METRICS, metric_column
 
 
-
 class BackendUnavailable(RuntimeError):
     """The requested simulation backend does not exist in this installation."""
 
@@ -140,17 +139,21 @@ def table_metrics(result, scenario, settings) -> dict:
 
     A recovery time the metrics leave undefined although the fault happened within the run (the
     error is still outside its band at the end) is recorded as ``inf``: never recovered. An empty
-    cell means "not defined" (no fault in the run, or no samples in the window).
+    cell means "not defined" (no fault in the run, no samples in the window, or, for the relative
+    recovery time, no samples before an onset at the start).
     """
     from ..core import metrics
 
     per_channel = metrics.run_metrics(result, scenario, settings)
     fault_in_run = scenario.fault_onset <= result.t[-1]
+    # The relative band needs samples before the onset; without them it is undefined, not "never".
+    defined = {"recovery_time_s": fault_in_run,
+               "recovery_time_relative_s": fault_in_run and scenario.fault_onset > result.t[0]}
     columns = {}
     for m in METRICS:
         for c in CHANNELS:
             value = per_channel[c][m]
-            if value is None and m.startswith("recovery_time") and fault_in_run:
+            if value is None and defined.get(m, False):
                 value = math.inf
             columns[metric_column(m, c)] = None if value is None else float(value)
     return columns

@@ -86,3 +86,10 @@ def test_backend_check():
 ])
 def test_success_criterion(record, expected):
     assert is_success(record, SuccessCriterion(max_recovery_time_s=0.5, channels=("Z",))) is expected
+
+
+def test_relative_recovery_is_undefined_not_never_for_a_fault_at_the_start():
+    record = execute_run(_task(controller="cc2", fault_onset_s=0.0, rho_X=0.5))
+    assert record["status"] == "ok"
+    assert all(record[f"recovery_time_relative_s_{c}"] is None for c in ("X", "Y", "Z", "theta", "phi", "psi"))
+    assert record["recovery_time_s_X"] is not None
