@@ -40,6 +40,10 @@ COLUMNS: tuple[str, ...] = (LEAD_COLUMNS + tuple(p.name for p in PARAMETERS) + R
 def _format(value) -> str:
     if value is None:
         return ""
+    if isinstance(value, str):
+        # One physical line per row keeps the kill-safe tail repair exact (a reason can be a
+        # multi-line exception message).
+        return " ".join(value.splitlines())
     if isinstance(value, float):
         # repr keeps every digit, so a row read back replays the exact run.
         return repr(value) if math.isfinite(value) else ("inf" if value > 0 else

@@ -58,6 +58,14 @@ def test_a_foreign_file_is_refused(tmp_path):
         read_table(tmp_path / "none.csv")
 
 
+def test_a_multi_line_reason_is_kept_on_one_line(tmp_path):
+    path = tmp_path / "r.csv"
+    with ResultsTable(path) as table:
+        table.append({**_record(0, "failed"), "reason": "ValueError: first\nsecond, \"quoted\""})
+    assert path.read_text().count("\n") == 2
+    assert read_table(path)[0]["reason"] == 'ValueError: first second, "quoted"'
+
+
 def test_unknown_columns_are_refused(tmp_path):
     with ResultsTable(tmp_path / "r.csv") as table:
         with pytest.raises(ValueError, match="unknown result columns"):
