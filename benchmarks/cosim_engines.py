@@ -57,6 +57,17 @@ def main(argv=None) -> int:
         cells = [" / ".join(f"{engines.difference(result, ours[a], w):.3g}" for w in windows)
                  for a in ("gauss-seidel", "jacobi")]
         print(f"| {name} | {result.t.size} | {float(result.labels[-1])!r} | {cells[0]} | {cells[1]} |")
+    # where the delay itself shows most: per state, after 5 s
+    import numpy as np
+
+    from quav_ftc.core.result import STATE_NAMES
+
+    delay = np.abs(engines.plant_states(ours["jacobi"]) - engines.plant_states(ours["gauss-seidel"]))
+    late = ours["jacobi"].t >= 5.0
+    worst = int(np.argmax(delay[late].max(axis=1)))
+    print("\nour Jacobi vs our Gauss-Seidel, max per state for t >= 5 s (largest at t = "
+          f"{ours['jacobi'].t[late][worst]:.3f} s): "
+          + ", ".join(f"{name} {value:.2g}" for name, value in zip(STATE_NAMES, delay[late].max(axis=0))))
     return 0
 
 
