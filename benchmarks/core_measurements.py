@@ -3,6 +3,7 @@
     python3 benchmarks/core_measurements.py discretisation   # cc2 at 1 ms, literal vs implicit, side by side
     python3 benchmarks/core_measurements.py presets          # adrc/cc1/cc2 x fault cases on paper and rigid_body
     python3 benchmarks/core_measurements.py attitude         # cc2: TD vs zero attitude-reference derivatives
+    python3 benchmarks/core_measurements.py tv-profile       # paper cc2: where in time the input varies
 
 Both run the full paper scenarios (50 s, 1 ms; ``--duration`` shortens them) and print markdown
 tables. Metrics, per channel, over t >= ``--skip`` s (default 2 s, after the initial transient):
@@ -76,6 +77,23 @@ def attitude(args) -> None:
         print_table(rows, ("X", "theta", "phi"))
 
 
+def tv_profile(args) -> None:
+    for case in args.cases:
+        scenario = dataclasses.replace(paper_scenario(case), duration=args.duration)
+        result = simulate(scenario, "paper", "cc2")
+        print(f"\n### paper cc2, fault case {case}: total variation of the applied input per second\n")
+        seconds = int(result.t[-1])
+        for channel in ("X", "theta"):
+            u = result.control[:, CHANNEL_COLUMNS[channel][1]]
+            steps = np.abs(np.diff(u))
+            per_second = [steps[int(round(k / result.meta["sample_time"])):int(round((k + 1) / result.meta["sample_time"]))].sum()
+                          for k in range(seconds)]
+            print(f"{channel}: " + " ".join(f"{v:.3g}" for v in per_second))
+            late = result.t >= args.skip
+            k = int(np.argmax(np.abs(u[late])))
+            print(f"{channel}: max |U| over t >= {args.skip:g} s is {abs(u[late][k]):.3g} at t = {result.t[late][k]:.3f} s")
+
+
 def presets(args) -> None:
     for preset in ("paper", "rigid_body"):
         rows = []
@@ -89,14 +107,14 @@ def presets(args) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("discretisation", "presets", "attitude"))
+    parser.add_argument("what", choices=("discretisation", "presets", "attitude", "tv-profile"))
     parser.add_argument("--duration", type=float, default=50.0)
     parser.add_argument("--skip", type=float, default=2.0)
     parser.add_argument("--cases", nargs="+", default=None)
     args = parser.parse_args()
     if args.cases is None:
         args.cases = ["constant", "time_varying"] if args.what == "presets" else ["time_varying"]
-    {"discretisation": discretisation, "presets": presets, "attitude": attitude}[args.what](args)
+    {"discretisation": discretisation, "presets": presets, "attitude": attitude, "tv-profile": tv_profile}[args.what](args)
 
 
 if __name__ == "__main__":
