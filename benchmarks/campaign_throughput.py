@@ -106,7 +106,10 @@ def main(argv=None) -> int:
     if 1 in medians:
         for config, rate in medians.items():
             if not isinstance(config, str) and config != 1:
-                print(f"speed-up {config} vs 1 worker: {rate / medians[1]:.2f}x")
+                # Best-of compares the repeats least disturbed by other processes on a shared machine.
+                best = max(rates[config]) / max(rates[1])
+                print(f"speed-up {config} vs 1 worker: {rate / medians[1]:.2f}x of the medians, "
+                      f"{best:.2f}x of the best repeats")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
