@@ -5,8 +5,8 @@
 # one `.ssp` archive; `quav-ftc simulate` runs it with the project's fixed-step master on FMPy (Gauss-Seidel by
 # default, Jacobi as an option; `quav_ftc.cosim.master`). This notebook reads the archive, runs it, checks it
 # against the core reference simulator, swaps parameter sets, compares Gauss-Seidel with Jacobi, and flies a
-# custom fault written as a data file - once as an `.ssv` parameter set for the Scenario FMU, once as a core
-# scenario file.
+# custom fault written as a data file: a core scenario file, handed whole to the Scenario FMU through an `.ssv`
+# parameter set, and a step fault as plain Scenario parameters.
 #
 # **Parameters**: `SSP` an archive from `quav-ftc build` (`None`: build one now), `STOP_TIME` [s] of the paper
 # runs, `CUSTOM_FAULT_ONSET` and `CUSTOM_STOP_TIME` [s] of the custom fault, `OUT` a scratch folder (`None`: a new
@@ -38,6 +38,7 @@ from quav_ftc.core.scenario import load_scenario, paper_scenario
 from quav_ftc.core.simulator import simulate
 from quav_ftc.cosim.ssp_files import ssv_text
 from quav_ftc.cosim.system import read_system
+from quav_ftc.fmu_parameters import scenario_json_parameters
 from quav_ftc.simulate import simulate_ssp_file
 
 out = Path(OUT) if OUT is not None else Path(tempfile.mkdtemp(prefix="quav-notebook03-"))
@@ -136,53 +137,76 @@ display(Markdown("| parameter sets | controller | preset | fault case | status |
 # %% [markdown]
 # ## 5. A custom fault, written as data
 #
-# The fault: channel X keeps 30 % of its effectiveness from `CUSTOM_FAULT_ONSET` on, every other channel stays
-# healthy; disturbances and reference as in the paper.
+# The fault: channel X loses effectiveness from `CUSTOM_FAULT_ONSET` on, every other channel stays healthy;
+# disturbances and reference as in the paper.
 #
-# **As an SSP parameter set.** The Scenario FMU's parameters (docs/fmus.md) describe it; an `.ssv` file named
-# `resources/<set>.Scenario.ssv` inside the archive makes it a parameter set `<set>`. `ssv_text` writes the XML;
-# any zip tool adds it to (a copy of) the archive.
-
-# %%
-custom = {"fault_case": "constant", "fault_onset": CUSTOM_FAULT_ONSET, "duration": CUSTOM_STOP_TIME,
-          **{f"fault_value_{c}": (0.3 if c == "X" else 1.0) for c in CHANNELS}}
-ssv = ssv_text("x_fault.Scenario", custom, description="rho_X = 0.3 from the onset, the other channels healthy")
-print(ssv)
-custom_ssp = out / "with_x_fault.ssp"
-shutil.copyfile(ssp, custom_ssp)
-with zipfile.ZipFile(custom_ssp, "a") as archive:
-    archive.writestr("resources/x_fault.Scenario.ssv", ssv)
-cosim = simulate_ssp_file(custom_ssp, ["x_fault"], stop_time=CUSTOM_STOP_TIME)
-print(cosim.run.status, cosim.fault_case, f"{cosim.run.meta['wall_time_s']:.2f} s wall")
-
-# %% [markdown]
-# **As a core scenario file.** The same fault in the scenario format of `quav_ftc.core.scenario` (JSON; one
-# profile for X, no profile means healthy), derived from the shipped paper scenario and run by the reference
-# simulator. Any command that takes scenarios reads it (`quav-ftc reproduce --scenario-dir`, campaigns' base
-# scenarios).
+# **As a scenario file.** The scenario format of `quav_ftc.core.scenario` (JSON) says it directly: one profile,
+# for X, a ramp from 1 to 0.3 over 1 s (a channel without a profile is healthy). The file is derived here from
+# the shipped paper scenario; the reference simulator runs it.
 
 # %%
 document = paper_scenario("constant").to_dict()
-document.update(name="x_fault", description="rho_X = 0.3 from the onset, the other channels healthy",
+document.update(name="x_ramp", description="rho_X ramps from 1 to 0.3 over 1 s from the onset, the other channels healthy",
                 duration=CUSTOM_STOP_TIME)
-document["faults"] = {"onset": CUSTOM_FAULT_ONSET, "profiles": {"X": {"type": "step", "value": 0.3}}}
-scenario_file = out / "x_fault.json"
+document["faults"] = {"onset": CUSTOM_FAULT_ONSET, "profiles": {"X": {"type": "ramp", "value": 0.3, "duration": 1.0}}}
+scenario_file = out / "x_ramp.json"
 scenario_file.write_text(json.dumps(document, indent=1))
 print(json.dumps(document["faults"]))
-x_fault = load_scenario(scenario_file)
-reference_run = simulate(x_fault, "paper", "cc2")
-print("max |co-simulation - core| of the states:", f"{np.max(np.abs(cosim.result.state - reference_run.state)):.3g}")
+x_ramp = load_scenario(scenario_file)
+core_ramp = simulate(x_ramp, "paper", "cc2")
+print(core_ramp.status, f"{core_ramp.meta['wall_time_s']:.2f} s wall")
+
+# %% [markdown]
+# **The same file in the co-simulation.** The Scenario FMU's String parameter `scenario_json` takes a whole
+# scenario document (docs/fmus.md). An `.ssv` file named `resources/<set>.Scenario.ssv` inside the archive makes
+# it a parameter set `<set>`: `ssv_text` writes the XML, `scenario_json_parameters` the parameter, and any zip
+# tool adds the file to (a copy of) the archive.
+
+# %%
+def with_parameter_set(archive, name, component, parameters, description=""):
+    """A copy of ``archive`` with the parameter set ``name`` for ``component`` added."""
+    copy = out / f"with_{name}.ssp"
+    shutil.copyfile(archive, copy)
+    with zipfile.ZipFile(copy, "a") as zipped:
+        zipped.writestr(f"resources/{name}.{component}.ssv", ssv_text(f"{name}.{component}", parameters, description))
+    return copy
+
+
+ramp_ssp = with_parameter_set(ssp, "x_ramp", "Scenario", scenario_json_parameters(x_ramp))
+cosim_ramp = simulate_ssp_file(ramp_ssp, ["x_ramp"], stop_time=CUSTOM_STOP_TIME)
+print(cosim_ramp.run.status, f"{cosim_ramp.run.meta['wall_time_s']:.2f} s wall")
+print("max |co-simulation - core| of the states:", f"{np.max(np.abs(cosim_ramp.result.state - core_ramp.state)):.3g}")
 
 # %%
 figure, axes = plt.subplots(2, 1, figsize=(8, 4.5), sharex=True)
-axes[0].plot(cosim.result.t, cosim.result.effectiveness[:, 0], label="rho_X (Scenario FMU)")
-axes[0].plot(reference_run.t, reference_run.effectiveness[:, 0], "k--", linewidth=0.8, label="rho_X (core)")
+axes[0].plot(cosim_ramp.result.t, cosim_ramp.result.effectiveness[:, 0], label="rho_X (Scenario FMU)")
+axes[0].plot(core_ramp.t, core_ramp.effectiveness[:, 0], "k--", linewidth=0.8, label="rho_X (core)")
 axes[0].legend(fontsize=8)
-axes[1].plot(cosim.result.t, cosim.result.channel_error("X") * 1e3, label="co-simulation")
-axes[1].plot(reference_run.t, reference_run.channel_error("X") * 1e3, "k--", linewidth=0.8, label="core")
+axes[1].plot(cosim_ramp.result.t, cosim_ramp.result.channel_error("X") * 1e3, label="co-simulation")
+axes[1].plot(core_ramp.t, core_ramp.channel_error("X") * 1e3, "k--", linewidth=0.8, label="core")
 axes[1].set_ylabel("e_X [mm]")
 axes[1].set_xlabel("t [s]")
 axes[1].legend(fontsize=8)
 plt.show()
-metrics = run_metrics(reference_run, x_fault, settings)
+metrics = run_metrics(cosim_ramp.result, x_ramp, settings)  # windows from the scenario file
 print({k: metrics["X"][k] for k in ("rmse_post_fault", "max_abs_error_post_fault", "recovery_time_relative_s")})
+
+# %% [markdown]
+# **As plain Scenario parameters.** Faults of the paper's family (a step or a sine per channel, one onset) are
+# also numeric Scenario parameters, which any SSP tool's parameter editor shows one by one: here a step of X to
+# 0.3, checked against the same step written as a scenario file.
+
+# %%
+step = {"fault_case": "constant", "fault_onset": CUSTOM_FAULT_ONSET, "duration": CUSTOM_STOP_TIME,
+        **{f"fault_value_{c}": (0.3 if c == "X" else 1.0) for c in CHANNELS}}
+step_ssp = with_parameter_set(ssp, "x_step", "Scenario", step, "rho_X = 0.3 from the onset, the other channels healthy")
+with zipfile.ZipFile(step_ssp) as zipped:
+    print(zipped.read("resources/x_step.Scenario.ssv").decode())
+cosim_step = simulate_ssp_file(step_ssp, ["x_step"], stop_time=CUSTOM_STOP_TIME)
+document["faults"] = {"onset": CUSTOM_FAULT_ONSET, "profiles": {"X": {"type": "step", "value": 0.3}}}
+step_file = out / "x_step.json"
+step_file.write_text(json.dumps(document, indent=1))
+x_step = load_scenario(step_file)
+core_step = simulate(x_step, "paper", "cc2")
+print(cosim_step.run.status, "max |co-simulation - core| of the states:",
+      f"{np.max(np.abs(cosim_step.result.state - core_step.state)):.3g}")
