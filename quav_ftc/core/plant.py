@@ -117,13 +117,17 @@ class Plant:
         return drive, (rho[0] * a, rho[1] * a, rho[2] * a)
 
     def _rk4(self, x, drive, thrust, dt, substeps):
+        """``(x_next, accelerations at x)``: RK4 over ``dt``; the second item is the first stage."""
         h = dt / substeps
         h2 = 0.5 * h
         h6 = h / 6.0
         acc = self.accelerations_fast
+        start = None
         for _ in range(substeps):
             p0, p1, p2, p3, p4, p5, v0, v1, v2, v3, v4, v5 = x
             a1 = acc(x, drive, thrust)
+            if start is None:
+                start = a1
             xa = (p0 + h2 * v0, p1 + h2 * v1, p2 + h2 * v2, p3 + h2 * v3, p4 + h2 * v4, p5 + h2 * v5,
                   v0 + h2 * a1[0], v1 + h2 * a1[1], v2 + h2 * a1[2], v3 + h2 * a1[3], v4 + h2 * a1[4], v5 + h2 * a1[5])
             a2 = acc(xa, drive, thrust)
@@ -147,13 +151,19 @@ class Plant:
                 v4 + h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4]),
                 v5 + h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5]),
             )
-        return x
+        return x, start
 
     def advance_fast(self, x, u, rho, F, dt: float, substeps: int = 1) -> tuple:
         """:meth:`advance` on sequences of floats without input validation (simulator path).
 
         The caller guarantees finite inputs and rho in [0, 1]; returns a 12-tuple of floats.
         """
+        drive, thrust = self.held_drive(u, rho, F)
+        return self._rk4(tuple(x), drive, thrust, dt, substeps)[0]
+
+    def advance_fast_with_accelerations(self, x, u, rho, F, dt: float, substeps: int = 1) -> tuple:
+        """:meth:`advance_fast` that also returns the six accelerations at ``x`` under the held inputs
+        (RK4's first stage, so the simulator records the true total disturbance at no extra cost)."""
         drive, thrust = self.held_drive(u, rho, F)
         return self._rk4(tuple(x), drive, thrust, dt, substeps)
 

@@ -127,7 +127,7 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     substeps = preset.plant_substeps
 
     ref_rows, rho_rows, dist_rows = ref.tolist(), rho.tolist(), dist.tolist()
-    states, controls, refs, esos, feds = [], [], [], [], []
+    states, controls, refs, esos, feds, accelerations = [], [], [], [], [], []
     x = tuple(x0.tolist())
     status, message = "ok", ""
     report_every = max(1, n // 100)
@@ -151,29 +151,37 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
         refs.append((r[0][0], r[1][0], r[2][0], theta_d, phi_d, r[3][0]))
         esos.append(eso)
         feds.append(fed)
+        try:
+            if k + 1 < n:
+                x_next, acc = plant.advance_fast_with_accelerations(x, u, rho_rows[k], dist_rows[k], dt, substeps)
+            else:
+                drive, thrust = plant.held_drive(u, rho_rows[k], dist_rows[k])
+                acc = plant.accelerations_fast(x, drive, thrust)
+        except ArithmeticError as exc:
+            status, message = "diverged", f"plant integration failed after t={t[k]:.6g} s: {exc}"
+            break
+        accelerations.append(acc)
         if k + 1 < n:
-            try:
-                x = plant.advance_fast(x, u, rho_rows[k], dist_rows[k], dt, substeps)
-            except ArithmeticError as exc:
-                status, message = "diverged", f"plant integration failed after t={t[k]:.6g} s: {exc}"
-                break
+            x = x_next
         if progress is not None and (k % report_every == 0 or k == n - 1):
             progress(k + 1, n)
     wall = time.perf_counter() - started
 
-    m = len(states)
-    state = np.array(states, dtype=float).reshape(m, 12)
-    control = np.array(controls, dtype=float).reshape(m, 7)
-    fed = np.array(feds, dtype=float).reshape(m, 6)
-    truth = _total_disturbance_series(plant, state, control, rho[:m], dist[:m], fed, controller.eso_gains)
+    # A failure inside the plant step leaves sample k without its acceleration: stop before it.
+    m = len(accelerations)
+    state = np.array(states[:m], dtype=float).reshape(m, 12)
+    control = np.array(controls[:m], dtype=float).reshape(m, 7)
+    fed = np.array(feds[:m], dtype=float).reshape(m, 6)
+    # The true total disturbance: actual acceleration at t_k minus B0 * (what the ESO was fed).
+    truth = np.array(accelerations[:m], dtype=float).reshape(m, 6) - controller.eso_gains * fed
     return SimulationResult(
         t=t[:m].copy(),
         state=state,
-        reference=np.array(refs, dtype=float).reshape(m, 6),
+        reference=np.array(refs[:m], dtype=float).reshape(m, 6),
         control=control,
         effectiveness=rho[:m].copy(),
         disturbance=dist[:m].copy(),
-        eso=np.array(esos, dtype=float).reshape(m, 6, 3),
+        eso=np.array(esos[:m], dtype=float).reshape(m, 6, 3),
         total_disturbance=truth,
         status=status,
         message=message,
@@ -190,15 +198,6 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
             "wall_time_s": wall,
         },
     )
-
-
-def _total_disturbance_series(plant, state, control, rho, dist, fed, gains) -> np.ndarray:
-    """The true Z3 per sample: actual acceleration minus ``B0 * fed`` (see plant.total_disturbance)."""
-    out = np.empty((state.shape[0], 6))
-    for k in range(state.shape[0]):
-        drive, thrust = plant.held_drive(control[k].tolist(), rho[k].tolist(), dist[k].tolist())
-        out[k] = plant.accelerations_fast(state[k].tolist(), drive, thrust)
-    return out - gains * fed
 
 
 def simulate_continuous_plant(result: SimulationResult, preset, *, rtol: float = 1e-11, atol: float = 1e-12,
