@@ -87,25 +87,6 @@ def build_tasks(spec: CampaignSpec, ssp: str | None = None) -> list[RunTask]:
             for row in spec.rows()]
 
 
-def check_fmu_rows(spec: CampaignSpec, tasks: list[RunTask]) -> None:
-    """Refuse a campaign with an ``fmu`` run the FMU system cannot represent (before anything runs).
-
-    Raises
-    ------
-    ValueError
-        Naming the campaign file, the first such run and what it needs.
-    """
-    from .fmu_backend import NotExpressible, scenario_parameters
-
-    for task in tasks:
-        if task.row["backend"] == "fmu":
-            try:
-                scenario_parameters(task.scenario)
-            except NotExpressible as exc:
-                raise ValueError(f"{spec.source}: run {task.row.run_id}: backend 'fmu': {exc}; run "
-                                 "such faults with backend 'core'") from None
-
-
 def fmu_archive(spec: CampaignSpec, out_dir: Path) -> str:
     """The .ssp archive for ``fmu`` runs: the campaign's ``ssp``, else one built (once) into
     ``out_dir/fmu`` with quav_ftc.build (kept for --resume and replays).
@@ -201,8 +182,6 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
     backends = {task.row["backend"] for task in tasks}
     for backend in sorted(backends):
         require_backend(backend)
-    if "fmu" in backends:
-        check_fmu_rows(spec, tasks)
     done = prepare_output(spec, out_dir, resume)
     ssp = fmu_archive(spec, out_dir) if "fmu" in backends else None
     if ssp is not None:

@@ -131,25 +131,18 @@ def test_replaying_a_row_reproduces_its_table_entry(campaign, tmp_path):
     assert main(["campaign", str(tmp_path / f"t_run{ok_id}.run.json"), "--out", str(tmp_path / "again")]) == 0
 
 
-def test_fmu_runs_the_fault_forms_the_scenario_fmu_lacks_are_refused_first(tmp_path, capsys):
-    path = tmp_path / "fmu.json"
-    path.write_text(json.dumps({**CAMPAIGN, "parameters": {"backend": "fmu", "rho_X": 0.5,
-                                                           "fault_profile": "ramp"}}))
-    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
-    err = capsys.readouterr().err
-    assert "fmu.json: run 0: backend 'fmu': " in err and "(ramp) are neither none, steps nor sines" in err
-    assert not (tmp_path / "out").exists()
-
-
 def test_the_fmu_backend_flies_the_same_runs_as_the_core(tmp_path):
-    # Paired on the grid: the same draws on both backends; the FMU system is built into the
-    # output folder. The co-simulation is the sampled-data loop of the reference simulator, so
-    # every metric must agree to the last digit.
+    # Paired on the grid: the same draws on both backends, with the fault forms only the core
+    # scenario format has (intermittent, total loss), handed to the Scenario FMU whole; the FMU
+    # system is built into the output folder. The co-simulation is the reference simulator's
+    # sampled-data loop, so every metric must agree.
     path = tmp_path / "pair.json"
     path.write_text(json.dumps({**CAMPAIGN, "samples": 1, "duration_s": 2.0, "parameters": {
         "backend": {"grid": ["core", "fmu"]}, "controller": {"grid": ["adrc", "cc2"]},
-        "fault_profile": {"grid": ["step", "sine"]}, "rho_Z": {"uniform": [0.4, 0.9]},
-        "rho_psi": 0.6, "fault_onset_s": 1.0, "disturbance_scale": 0.5, "b0_scale": 1.5}}))
+        "fault_profile": {"grid": ["sine", "intermittent"]}, "rho_Z": {"uniform": [0.4, 0.9]},
+        "rho_psi": 0.6, "fault_onset_s": 1.0, "intermittent_period_s": 0.4,
+        "loss_channel": "X", "loss_start_s": 1.5, "loss_duration_s": 0.2,
+        "disturbance_scale": 0.5, "initial_error_Z": 0.05, "b0_scale": 1.5}}))
     out = tmp_path / "out"
     progress = run_campaign(load_campaign(path), out, workers=2, progress=False)
     assert progress.ssp == str((out / "fmu" / "quav_ftc.ssp").resolve())
