@@ -28,6 +28,7 @@ import dataclasses
 import json
 import math
 import os
+import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -155,6 +156,12 @@ def _simulate_run(preset, controller: str, scenario: Scenario):
     return simulate(scenario, preset, controller)
 
 
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    # forkserver, not fork: a caller with threads (a Dask client, a test session) must not hand
+    # their held locks to the workers; the workers start from a clean single-threaded server
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("forkserver"))
+
+
 def run_simulations(tasks: dict, jobs: int, progress: bool) -> dict:
     """Run ``{key: (preset, controller, scenario)}`` over ``jobs`` processes; returns ``{key: result}``."""
     from tqdm import tqdm
@@ -167,7 +174,7 @@ def run_simulations(tasks: dict, jobs: int, progress: bool) -> dict:
                 results[key] = _simulate_run(*task)
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            with _pool(jobs) as pool:
                 futures = {pool.submit(_simulate_run, *task): key for key, task in tasks.items()}
                 for future in as_completed(futures):
                     results[futures[future]] = future.result()
@@ -384,7 +391,7 @@ def _write_figures(scenarios, results, compared, folder: Path, jobs: int, progre
             for batch in batches:
                 bar.update(len(plots.draw(batch)))
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            with _pool(jobs) as pool:
                 for done in as_completed([pool.submit(plots.draw, batch) for batch in batches]):
                     bar.update(len(done.result()))
     finally:
