@@ -55,13 +55,16 @@ def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "reproduce",
         help="run the paper's simulations and write figures and metrics",
-        description=__doc__.split("\n\n")[0],
+        description="Run the paper's simulations (section 4: adrc, cc1, cc2 x fault cases none, constant, "
+        "time_varying) and write figures 3-24, metrics.json/md and the claim-by-claim check.",
     )
-    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
+    parser.add_argument("--out", type=Path, default=Path("results"), metavar="DIR",
+                        help="output folder (default: results)")
     parser.add_argument("--quick", action="store_true", help=f"cut every run to {QUICK_DURATION:g} s (for tests)")
-    parser.add_argument("--preset", default="paper", help="controller/plant preset (default: paper)")
+    parser.add_argument("--preset", default="paper", metavar="NAME",
+                        help="controller/plant preset: paper (default), rigid_body or a literal variant (docs/core.md)")
     parser.add_argument(
-        "--scenario-dir", type=Path, default=None,
+        "--scenario-dir", type=Path, default=None, metavar="DIR",
         help="read paper_none.json, paper_constant.json, paper_time_varying.json from this folder "
         "instead of the shipped ones",
     )
@@ -70,7 +73,8 @@ def add_parser(subparsers) -> None:
         help="preset whose cc2 is run with both eq. (15) discretisations for the side-by-side "
         "(default: --preset; e.g. paper_unit_b0 shows the explicit sampling's period-2 chattering)",
     )
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel processes")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), metavar="N",
+                        help="parallel processes (default: 2, or 1 on a one-core machine)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures (metrics only)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--write-regression", type=Path, default=None, metavar="PATH",
