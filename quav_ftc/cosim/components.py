@@ -63,6 +63,10 @@ def _callbacks() -> fmi2CallbackFunctions:
     return _CALLBACKS[0]
 
 
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
 def value_references(vrs) -> ctypes.Array:
     """A ctypes array of value references."""
     return (fmi2ValueReference * len(vrs))(*vrs)
@@ -130,7 +134,8 @@ class Component:
         if variable is None:
             raise ValueError(f"{where}: {self.name} has no variable {name!r}")
         if variable.causality != causality:
-            raise ValueError(f"{where}: {self.name}.{name} is a {variable.causality}, not an {causality}")
+            raise ValueError(f"{where}: {self.name}.{name} is {_article(variable.causality)} {variable.causality}, "
+                             f"not {_article(causality)} {causality}")
         if variable.type != "Real":
             raise ValueError(f"{where}: {self.name}.{name} is {variable.type}; only Real connectors are supported")
         return variable

@@ -111,3 +111,19 @@ def test_initialisation_propagates_outputs_to_a_fixed_point(toy_ssp):
         values = dict(zip(cosim.names, cosim.buffer_np.tolist()))
     assert sweeps == 2  # one sweep sets every input, the second finds nothing changed
     assert values == {"Plant.x": 0.25, "Source.r": 0.5, "Ctl.u": KP * (0.5 - 0.25)}
+
+
+def test_a_connector_the_fmu_lacks_is_reported(toy_fmus, tmp_path):
+    spec = components()
+    spec[2].inputs = ["r", "yy"]
+    connections = [c if c[3] != "y" else ("Plant", "x", "Ctl", "yy") for c in CONNECTIONS]
+    ssp = make_toy_ssp(tmp_path / "c.ssp", toy_fmus, ssd=ssd_text("toy", spec, connections, stop_time=1.0,
+                                                                   step_size=0.1))
+    with pytest.raises(ValueError, match=r"c.ssp: connector of component Ctl: Ctl has no variable 'yy'"):
+        _run(ssp)
+    spec = components()
+    spec[1].outputs = ["r", "a"]  # a parameter of the FMU declared as an output connector
+    ssp = make_toy_ssp(tmp_path / "d.ssp", toy_fmus, ssd=ssd_text("toy", spec, CONNECTIONS, stop_time=1.0,
+                                                                   step_size=0.1))
+    with pytest.raises(ValueError, match=r"d.ssp: connector of component Source: Source.a is a parameter, not an output"):
+        _run(ssp)
