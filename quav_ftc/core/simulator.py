@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from array import array
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -127,10 +128,16 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     substeps = preset.plant_substeps
 
     ref_rows, rho_rows, dist_rows = ref.tolist(), rho.tolist(), dist.tolist()
-    states, controls, refs, esos, feds, accelerations = [], [], [], [], [], []
+    # Recorded into flat arrays of doubles, viewed as numpy arrays at the end without a copy:
+    # per-sample tuples/lists would each be a container the cyclic garbage collector keeps
+    # scanning as the run grows (about 15 % of a 50 s run), and converting Python lists to numpy
+    # took another 10 %.
+    states, controls, attitude_refs, esos, feds, accelerations = (array("d") for _ in range(6))
     x = tuple(x0.tolist())
     status, message = "ok", ""
     report_every = max(1, n // 100)
+    step = controller.step
+    advance = plant.advance_fast_with_accelerations
     started = time.perf_counter()
     for k in range(n):
         reason = _divergence_reason(x)
@@ -138,29 +145,28 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
             status, message = "diverged", f"{reason} at t={t[k]:.6g} s"
             break
         try:
-            u, theta_d, phi_d, eso, fed = controller.step(x, ref_rows[k])
+            u, theta_d, phi_d, eso, fed = step(x, ref_rows[k])
         except (ArithmeticError, ValueError) as exc:
             status, message = "diverged", f"controller failed at t={t[k]:.6g} s: {exc}"
             break
         if not math.isfinite(sum(u) + sum(eso)):
             status, message = "diverged", f"non-finite controller output at t={t[k]:.6g} s"
             break
-        r = ref_rows[k]
-        states.append(x)
-        controls.append(u)
-        refs.append((r[0][0], r[1][0], r[2][0], theta_d, phi_d, r[3][0]))
-        esos.append(eso)
-        feds.append(fed)
+        states.extend(x)
+        controls.extend(u)
+        attitude_refs.extend((theta_d, phi_d))
+        esos.extend(eso)
+        feds.extend(fed)
         try:
             if k + 1 < n:
-                x_next, acc = plant.advance_fast_with_accelerations(x, u, rho_rows[k], dist_rows[k], dt, substeps)
+                x_next, acc = advance(x, u, rho_rows[k], dist_rows[k], dt, substeps)
             else:
                 drive, thrust = plant.held_drive(u, rho_rows[k], dist_rows[k])
                 acc = plant.accelerations_fast(x, drive, thrust)
         except ArithmeticError as exc:
             status, message = "diverged", f"plant integration failed after t={t[k]:.6g} s: {exc}"
             break
-        accelerations.append(acc)
+        accelerations.extend(acc)
         if k + 1 < n:
             x = x_next
         if progress is not None and (k % report_every == 0 or k == n - 1):
@@ -168,20 +174,24 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     wall = time.perf_counter() - started
 
     # A failure inside the plant step leaves sample k without its acceleration: stop before it.
-    m = len(accelerations)
-    state = np.array(states[:m], dtype=float).reshape(m, 12)
-    control = np.array(controls[:m], dtype=float).reshape(m, 7)
-    fed = np.array(feds[:m], dtype=float).reshape(m, 6)
+    m = len(accelerations) // 6
+    state = np.frombuffer(states, count=12 * m).reshape(m, 12)
+    control = np.frombuffer(controls, count=7 * m).reshape(m, 7)
+    fed = np.frombuffer(feds, count=6 * m).reshape(m, 6)
+    # Desired values per channel: X_d, Y_d, Z_d and psi_d from the scenario, theta_d, phi_d from the AISC.
+    reference = np.empty((m, 6))
+    reference[:, [0, 1, 2, 5]] = ref[:m, :, 0]
+    reference[:, 3:5] = np.frombuffer(attitude_refs, count=2 * m).reshape(m, 2)
     # The true total disturbance: actual acceleration at t_k minus B0 * (what the ESO was fed).
-    truth = np.array(accelerations[:m], dtype=float).reshape(m, 6) - controller.eso_gains * fed
+    truth = np.frombuffer(accelerations).reshape(m, 6) - controller.eso_gains * fed
     return SimulationResult(
         t=t[:m].copy(),
         state=state,
-        reference=np.array(refs[:m], dtype=float).reshape(m, 6),
+        reference=reference,
         control=control,
         effectiveness=rho[:m].copy(),
         disturbance=dist[:m].copy(),
-        eso=np.array(esos[:m], dtype=float).reshape(m, 6, 3),
+        eso=np.frombuffer(esos, count=18 * m).reshape(m, 6, 3),
         total_disturbance=truth,
         status=status,
         message=message,
