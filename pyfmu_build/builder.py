@@ -157,6 +157,9 @@ def model_description(slave_class: type, guid: str, model_identifier: str) -> st
             stepSize=_number(experiment["step_size"]) if "step_size" in experiment else None) + "/>")
     lines.append("  <ModelVariables>")
     outputs, initial_unknowns = [], []
+    # ScalarVariable indices count from 1 in value-reference order
+    position_of = {variable.attribute: position for position, (variable, _) in enumerate(variables, start=1)}
+    dependencies = slave_class._pyfmu_output_dependencies
     for position, (variable, value_reference) in enumerate(variables, start=1):
         lines.append("    <ScalarVariable" + _attributes(
             name=variable.name, valueReference=value_reference,
@@ -166,15 +169,18 @@ def model_description(slave_class: type, guid: str, model_identifier: str) -> st
             start=_start_text(variable), unit=getattr(variable, "unit", None)) + "/>")
         lines.append("    </ScalarVariable>")
         if variable.causality == "output":
-            outputs.append(position)
+            declared = dependencies.get(variable.attribute)
+            outputs.append((position, None if declared is None
+                            else " ".join(str(position_of[name]) for name in declared)))
         if variable.causality in ("output", "calculatedParameter") and variable.initial in ("approx", "calculated"):
-            initial_unknowns.append(position)
+            # no dependencies here: in initialisation setup() computes them from inputs and parameters
+            initial_unknowns.append((position, None))
     lines.append("  </ModelVariables>")
     lines.append("  <ModelStructure>")
     for tag, indices in (("Outputs", outputs), ("InitialUnknowns", initial_unknowns)):
         if indices:
             lines.append(f"    <{tag}>")
-            lines += [f'      <Unknown index="{index}"/>' for index in indices]
+            lines += [f"      <Unknown{_attributes(index=index, dependencies=depends)}/>" for index, depends in indices]
             lines.append(f"    </{tag}>")
     lines.append("  </ModelStructure>")
     lines.append("</fmiModelDescription>")

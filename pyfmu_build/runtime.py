@@ -4,10 +4,12 @@ Protocol with the C side
 ------------------------
 - The C side reads, once, ``keys`` (attribute name per value reference), ``types`` (bytes: 0 Real,
   1 Integer, 2 Boolean, 3 String per value reference), ``settable`` (bytes: SET_* bits of
-  :mod:`pyfmu_build.variables`), ``names`` (FMI names, for messages) and
-  ``can_get_and_set_state``; and ``namespace``, the slave's ``__dict__`` (again after ``reset``).
-  It keeps the Real/Integer/Boolean values in C arrays, writes the ones the host set into
-  ``namespace`` before calling in, and reads all of them back afterwards.
+  :mod:`pyfmu_build.variables`), ``step_written`` (bytes: 1 where a step may change the
+  variable, :attr:`~pyfmu_build.variables.Variable.changes_in_step`), ``names`` (FMI names, for
+  messages) and ``can_get_and_set_state``; and ``namespace``, the slave's ``__dict__`` (again
+  after ``reset``). It keeps the Real/Integer/Boolean values in C arrays and writes the ones the
+  host set into ``namespace`` before calling in. After ``step`` it reads back only the
+  ``step_written`` variables; after every other method (setup, terminate, reset, set_state) all.
 - Every method returns ``None`` when the call succeeded with nothing to log, otherwise a list of
   ``(fmi2Status, category, message)``; methods producing a value return ``(messages, value)``.
   No exception leaves these methods: a slave's exception becomes an fmi2Error (fmi2Fatal when the
@@ -42,6 +44,7 @@ class Instance:
         self.keys = tuple(variable.attribute for variable, _ in variables)
         self.types = bytes(TYPE_ORDER.index(type(variable)) for variable, _ in variables)
         self.settable = bytes(variable.settable_in for variable, _ in variables)
+        self.step_written = bytes(variable.changes_in_step for variable, _ in variables)
         self.names = "\0".join(variable.name for variable, _ in variables).encode()
         self.can_get_and_set_state = bool(slave_class.can_get_and_set_state)
         self.set_up = False

@@ -96,6 +96,13 @@ class Slave:
         FMU, so two FMUs bundling different versions of a module do not collide.
     can_get_and_set_state : bool
         Whether the FMU offers fmi2Get/SetFMUstate and serialisation (default True).
+    output_dependencies : dict
+        Output attribute -> the input attributes its value depends on at a communication point
+        (written as ``dependencies`` of the output in ModelStructure/Outputs). ``()`` declares
+        that the output depends on no input: no direct feedthrough. An output left out declares
+        nothing, which FMI reads as "depends on every input". The wrapper recomputes outputs only
+        in ``fmi2DoStep`` (and in ``setup`` during initialisation), so setting an input never
+        changes an output before the next step: ``()`` is true of every output of such a slave.
 
     A subclass rarely needs ``__init__`` (create state in ``setup``); one that defines it must
     accept ``**kwargs`` and call ``super().__init__(**kwargs)`` first.
@@ -113,11 +120,14 @@ class Slave:
     default_experiment: dict = {}
     bundle: tuple = ()
     can_get_and_set_state: bool = True
+    output_dependencies: dict = {}
 
     #: Filled per subclass: [(variable, value_reference)] in value-reference order.
     _pyfmu_variables: list = []
     _pyfmu_counts: tuple = (0, 0, 0, 0)
     _pyfmu_attributes: frozenset = frozenset()
+    #: output_dependencies checked: {output attribute: input attributes in value-reference order}
+    _pyfmu_output_dependencies: dict = {}
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -150,6 +160,7 @@ class Slave:
         cls._pyfmu_attributes = frozenset(variable.attribute for variable, _ in table)
         if cls.model_identifier and not is_identifier(cls.model_identifier):
             raise ValueError(f"{cls.__name__}.model_identifier {cls.model_identifier!r} is not a C identifier")
+        cls._pyfmu_output_dependencies = _checked_dependencies(cls, declared)
         unknown = set(cls.default_experiment) - {"start_time", "stop_time", "step_size", "tolerance"}
         if unknown:
             raise ValueError(f"{cls.__name__}.default_experiment: unknown keys {sorted(unknown)} "
@@ -206,6 +217,34 @@ class Slave:
         """Give every variable its start value (zero/False/"" when calculated)."""
         for variable, _ in type(self)._pyfmu_variables:
             self.__dict__[variable.attribute] = variable.initial_value
+
+
+def _checked_dependencies(cls, declared: dict) -> dict:
+    """``cls.output_dependencies`` validated, each list ordered by value reference; ValueError names the entry."""
+    mapping = cls.output_dependencies
+    if not isinstance(mapping, dict):
+        raise ValueError(f"{cls.__name__}.output_dependencies must be a dict (output -> inputs), "
+                         f"not {type(mapping).__name__}")
+    by_attribute = {variable.attribute: (variable, reference) for variable, reference in cls._pyfmu_variables}
+    checked = {}
+    for output, inputs in mapping.items():
+        variable = declared.get(output)
+        if variable is None or variable.causality != "output":
+            what = "not a declared variable" if variable is None else f"causality {variable.causality!r}"
+            raise ValueError(f"{cls.__name__}.output_dependencies: key {output!r} must be an output attribute "
+                             f"({what})")
+        if isinstance(inputs, str) or not hasattr(inputs, "__iter__"):
+            raise ValueError(f"{cls.__name__}.output_dependencies[{output!r}] must be a tuple of input "
+                             f"attribute names, not {inputs!r}")
+        for name in inputs:
+            source = by_attribute.get(name) if isinstance(name, str) else None
+            if source is None or source[0].causality != "input":
+                what = ("not a declared variable" if source is None
+                        else f"causality {source[0].causality!r}")
+                raise ValueError(f"{cls.__name__}.output_dependencies[{output!r}]: {name!r} must be an input "
+                                 f"attribute ({what}); FMI 2.0 lists only inputs as what an output depends on")
+        checked[output] = tuple(sorted(set(inputs), key=lambda name: by_attribute[name][1]))
+    return checked
 
 
 __all__ = ["Slave", "Real", "Integer", "Boolean", "String"]

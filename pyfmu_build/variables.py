@@ -165,6 +165,15 @@ class Variable:
         return mask
 
     @property
+    def changes_in_step(self) -> bool:
+        """Whether ``step`` may change this variable, so the wrapper reads it back after every step.
+
+        Outputs, locals and calculated parameters (which follow tunable parameters) may change;
+        parameters and inputs belong to the host during stepping, and constants never change.
+        """
+        return self.variability != "constant" and self.causality in ("output", "local", "calculatedParameter")
+
+    @property
     def initial_value(self):
         """The buffer's value at instantiation: the start value, or zero when calculated."""
         return self._zero if self.start is None else self.start

@@ -4,7 +4,10 @@ The model (euler_slave.py / euler_pythonfmu.py / native_euler.c): 6 real inputs,
 one Euler step. Each FMU runs STEPS steps of 1 ms, each step setReal(6 inputs), doStep,
 getReal(12 outputs), driven
 
-- by FMPy's ``FMU2Slave`` in this Python process, and
+- by FMPy's ``FMU2Slave`` in this Python process,
+- by the same FMU2Slave's lower-level calls (``fmi2SetReal(component, vr_array, n, value_array)``
+  etc.) with ctypes arrays built once before the loop, which removes FMPy's per-call array
+  building, so that what remains is FMPy's thin status-checking wrapper and the FMU itself, and
 - by the C host tests/pyfmu_build/c_host.c (no Python in the process; pythonfmu needs
   LD_PRELOAD/PYTHONHOME/PYTHONPATH there, set here for it only).
 
@@ -29,6 +32,7 @@ import zipfile
 from pathlib import Path
 
 from fmpy import read_model_description
+from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 from fmpy_driver import close, open_initialised
 
 HERE = Path(__file__).resolve().parent
@@ -41,6 +45,12 @@ from pyfmu_build.builder import fmi2_header_dir, load_slave_class, model_descrip
 INPUTS = [f"u{i}" for i in range(1, 7)]
 OUTPUTS = [f"y{i}" for i in range(1, 13)]
 STEP = 1e-3
+HOSTS = ("FMPy", "FMPy low-level", "C host")
+
+
+def input_values(step: int) -> list:
+    """The inputs of step ``step``; they repeat every 5 steps."""
+    return [((step + k) % 5) * 0.5 for k in range(6)]
 
 
 def build_native(out_dir: Path) -> Path:
@@ -79,9 +89,28 @@ def fmpy_seconds_per_step(unzipped: Path, steps: int) -> float:
     vr_in, vr_out = [vr[n] for n in INPUTS], [vr[n] for n in OUTPUTS]
     start = time.perf_counter()
     for step in range(steps):
-        slave.setReal(vr_in, [((step + k) % 5) * 0.5 for k in range(6)])
+        slave.setReal(vr_in, input_values(step))
         slave.doStep(step * STEP, STEP)
         slave.getReal(vr_out)
+    elapsed = time.perf_counter() - start
+    close(slave)
+    return elapsed / steps
+
+
+def fmpy_low_level_seconds_per_step(unzipped: Path, steps: int) -> float:
+    """The same loop through FMU2Slave.fmi2SetReal/fmi2DoStep/fmi2GetReal on preallocated ctypes arrays."""
+    slave, vr = open_initialised(unzipped, "bench")
+    vr_in = (fmi2ValueReference * len(INPUTS))(*[vr[n] for n in INPUTS])
+    vr_out = (fmi2ValueReference * len(OUTPUTS))(*[vr[n] for n in OUTPUTS])
+    inputs = [(fmi2Real * len(INPUTS))(*input_values(step)) for step in range(5)]
+    outputs = (fmi2Real * len(OUTPUTS))()
+    component, set_real, do_step, get_real = slave.component, slave.fmi2SetReal, slave.fmi2DoStep, slave.fmi2GetReal
+    n_in, n_out = len(INPUTS), len(OUTPUTS)
+    start = time.perf_counter()
+    for step in range(steps):
+        set_real(component, vr_in, n_in, inputs[step % 5])
+        do_step(component, step * STEP, STEP, fmi2True)
+        get_real(component, vr_out, n_out, outputs)
     elapsed = time.perf_counter() - start
     close(slave)
     return elapsed / steps
@@ -123,21 +152,23 @@ def main(argv=None) -> int:
                              PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
         envs = {"pyfmu_build": clean_env, "pythonfmu": pythonfmu_env, "native C": clean_env}
 
-        samples = {(name, host): [] for name in fmus for host in ("FMPy", "C host")}
+        samples = {(name, host): [] for name in fmus for host in HOSTS}
         for _ in range(args.repeats):
             for name in fmus:
                 samples[(name, "FMPy")].append(fmpy_seconds_per_step(unzipped[name], args.steps))
+                samples[(name, "FMPy low-level")].append(fmpy_low_level_seconds_per_step(unzipped[name], args.steps))
                 samples[(name, "C host")].append(
                     c_host_seconds_per_step(c_host, unzipped[name], args.steps, envs[name]))
 
     medians = {key: statistics.median(values) for key, values in samples.items()}
     print(f"{args.steps} steps of 1 ms, median of {args.repeats} runs, microseconds per step "
           "(setReal x6 + doStep + getReal x12)")
-    print(f"{'FMU':<14}{'FMPy FMU2Slave':>16}{'C host':>10}")
+    print(f"{'FMU':<14}{'FMPy FMU2Slave':>16}{'FMPy low-level':>16}{'C host':>10}")
     for name in fmus:
-        print(f"{name:<14}{medians[(name, 'FMPy')] * 1e6:>16.2f}{medians[(name, 'C host')] * 1e6:>10.2f}")
+        print(f"{name:<14}{medians[(name, 'FMPy')] * 1e6:>16.2f}{medians[(name, 'FMPy low-level')] * 1e6:>16.2f}"
+              f"{medians[(name, 'C host')] * 1e6:>10.2f}")
     ratios = {}
-    for host in ("FMPy", "C host"):
+    for host in HOSTS:
         ours = medians[("pyfmu_build", host)]
         ratios[f"pyfmu_build / pythonfmu ({host})"] = ours / medians[("pythonfmu", host)]
         ratios[f"pyfmu_build / native C ({host})"] = ours / medians[("native C", host)]
@@ -146,7 +177,7 @@ def main(argv=None) -> int:
         ratios[f"wrapper cost above native: pyfmu_build / pythonfmu ({host})"] = (
             (ours - floor) / (medians[("pythonfmu", host)] - floor))
     for label, value in ratios.items():
-        print(f"{label:<62}{value:>8.2f}")
+        print(f"{label:<72}{value:>8.2f}")
     print("targets: pyfmu_build / pythonfmu (FMPy) <= 0.5; pyfmu_build / native C (FMPy) <= 2")
     if args.out:
         args.out.write_text(json.dumps({

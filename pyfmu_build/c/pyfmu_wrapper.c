@@ -16,8 +16,11 @@
  *   holding the GIL or not.
  * - Real, Integer and Boolean values live in C arrays here: fmi2Get/Set of these types never enter
  *   Python. The slave sees its variables as plain attributes: before each call into Python the
- *   values the host changed are written into the slave's __dict__, afterwards all are read back.
- *   fmi2DoStep is thus one Python call plus a few dictionary operations.
+ *   values the host changed are written into the slave's __dict__, afterwards they are read back:
+ *   after fmi2DoStep only those a step may change (outputs, locals, calculated parameters; the
+ *   runtime's step_written table), after any other call all of them (setup, reset and state
+ *   restore may change parameters too). fmi2DoStep is thus one Python call plus a few dictionary
+ *   operations.
  *
  * Build: cc -std=c11 -O2 -fPIC -shared -fvisibility=hidden -Wall -Wextra
  *           -I<fmi2 headers> -I<Python include dir> pyfmu_wrapper.c -o <modelIdentifier>.so -ldl
@@ -120,6 +123,9 @@ typedef struct {
     size_t n_changed;
     unsigned char *is_changed;
     unsigned char *settable; /* per value reference */
+    fmi2ValueReference *step_pull; /* Real/Integer/Boolean value references a step may change */
+    size_t n_step_pull;
+    unsigned char *step_written;   /* per value reference: 1 when in step_pull */
     char **string_cache;     /* last fmi2GetString results, owned here */
     char **names;            /* per value reference, for messages; one block */
     size_t n_names;
@@ -254,8 +260,9 @@ static int check_version(const Record *rec, char *error, size_t error_size) {
     const char *running = py.Py_GetVersion();
     size_t n = strlen(rec->python_version);
     if (strncmp(running, rec->python_version, n) != 0 || (running[n] != '.' && running[n] != ' ' && running[n] != '+')) {
-        snprintf(error, error_size, "this FMU was built for Python %s but the process runs Python %.20s",
-                 rec->python_version, running);
+        /* Py_GetVersion() is "3.11.7 (main, May  9 2024, ...) [GCC ...]": name the release only */
+        snprintf(error, error_size, "this FMU was built for Python %s but the process runs Python %.*s",
+                 rec->python_version, (int)strcspn(running, " "), running);
         return -1;
     }
     return 0;
@@ -389,11 +396,13 @@ static fmi2Status consume_messages(Instance *inst, PyObject *result, const char 
 }
 
 static fmi2Status push_values(Instance *inst);
-static fmi2Status pull_values(Instance *inst);
+static fmi2Status pull_values(Instance *inst, const char *checking);
+static const char *variable_name(const Instance *inst, fmi2ValueReference vr);
+static fmi2Status pull_step_values(Instance *inst);
 
-/* Calls runtime.<method>(*arguments) between pushing the host's values and pulling the slave's;
- * steals the arguments tuple (NULL means "building it failed"). With the GIL. */
-static fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments) {
+/* Calls runtime.<method>(*arguments) between pushing the host's values and pulling the slave's
+ * (checking: see pull_values); steals the arguments tuple (NULL means "building it failed"). With the GIL. */
+static fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments, const char *checking) {
     fmi2Status status = push_values(inst);
     if (status > fmi2Warning) {
         decref(arguments);
@@ -403,7 +412,7 @@ static fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arg
     PyObject *result = callable ? py.PyObject_CallObject(callable, arguments) : NULL;
     decref(arguments), decref(callable);
     status = consume_messages(inst, result, method);
-    fmi2Status pulled = pull_values(inst);
+    fmi2Status pulled = pull_values(inst, checking);
     return pulled > status ? pulled : status;
 }
 
@@ -570,6 +579,7 @@ static void free_instance_memory(Instance *inst) {
         free(inst->string_cache);
     }
     free(inst->settable);
+    free(inst->step_pull), free(inst->step_written);
     free(inst->reals), free(inst->integers), free(inst->booleans), free(inst->changed), free(inst->is_changed);
     if (inst->names) free(inst->names[0]);
     free(inst->names);
@@ -642,27 +652,60 @@ static fmi2Status bad_value(Instance *inst, fmi2ValueReference vr, PyObject *val
     return fmi2Error;
 }
 
-/* Read every Real, Integer and Boolean variable back from the slave's __dict__. With the GIL. */
-static fmi2Status pull_values(Instance *inst) {
-    size_t vr = 0;
-    for (size_t i = 0; i < inst->n_reals; ++i, ++vr) {
-        PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+/* Read the Real, Integer or Boolean variable vr back from the slave's __dict__; *differs tells
+ * whether that changed the buffered value. With the GIL. */
+static fmi2Status pull_value(Instance *inst, size_t vr, int *differs) {
+    PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+    if (vr < inst->n_reals) {
         double number = value ? py.PyFloat_AsDouble(value) : -1.0;
         if (!value || (number == -1.0 && py.PyErr_Occurred())) return bad_value(inst, (fmi2ValueReference)vr, value, "a number");
-        inst->reals[i] = number;
-    }
-    for (size_t i = 0; i < inst->n_integers; ++i, ++vr) {
-        PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+        *differs = memcmp(&inst->reals[vr], &number, sizeof number) != 0;
+        inst->reals[vr] = number;
+    } else if (vr < inst->n_reals + inst->n_integers) {
         long number = value ? py.PyLong_AsLong(value) : -1;
         if (!value || (number == -1 && py.PyErr_Occurred()) || number < INT32_MIN || number > INT32_MAX)
             return bad_value(inst, (fmi2ValueReference)vr, value, "a 32-bit integer");
-        inst->integers[i] = (int)number;
-    }
-    for (size_t i = 0; i < inst->n_booleans; ++i, ++vr) {
-        PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+        *differs = inst->integers[vr - inst->n_reals] != (int)number;
+        inst->integers[vr - inst->n_reals] = (int)number;
+    } else {
         int truth = value ? py.PyObject_IsTrue(value) : -1;
         if (truth < 0) return bad_value(inst, (fmi2ValueReference)vr, value, "a truth value");
-        inst->booleans[i] = truth;
+        *differs = inst->booleans[vr - inst->n_reals - inst->n_integers] != truth;
+        inst->booleans[vr - inst->n_reals - inst->n_integers] = truth;
+    }
+    return fmi2OK;
+}
+
+/* Read every Real, Integer and Boolean variable back. With the GIL.
+ * checking (the FMI function's name, or NULL): the call ends a stretch of steps, so a parameter or
+ * input whose value differs from the host's was assigned by step(), which FMI forbids and the
+ * host did not see (pull_step_values skips them); say so with a warning. */
+static fmi2Status pull_values(Instance *inst, const char *checking) {
+    size_t count = inst->n_reals + inst->n_integers + inst->n_booleans;
+    fmi2Status worst = fmi2OK;
+    for (size_t vr = 0; vr < count; ++vr) {
+        int differs = 0;
+        fmi2Status status = pull_value(inst, vr, &differs);
+        if (status != fmi2OK) return status;
+        if (checking && differs && !inst->step_written[vr]) {
+            log_message(inst, fmi2Warning, "logStatusWarning",
+                        "%s: the slave assigned '%s' (value reference %zu), a parameter or input, while stepping; "
+                        "those belong to the host then (FMI 2.0), and fmi2DoStep reads back only outputs, locals "
+                        "and calculated parameters, so the host saw the value it had set until now",
+                        checking, variable_name(inst, (fmi2ValueReference)vr), vr);
+            worst = fmi2Warning;
+        }
+    }
+    return worst;
+}
+
+/* Read back what a step may have changed: parameters and inputs are the host's while stepping,
+ * and skipping them is most of a step's copying for a slave with many parameters. With the GIL. */
+static fmi2Status pull_step_values(Instance *inst) {
+    int differs;
+    for (size_t i = 0; i < inst->n_step_pull; ++i) {
+        fmi2Status status = pull_value(inst, inst->step_pull[i], &differs);
+        if (status != fmi2OK) return status;
     }
     return fmi2OK;
 }
@@ -691,13 +734,15 @@ static int create_python_side(Instance *inst, const char *resources) {
     PyObject *keys = py.PyObject_GetAttrString(inst->runtime, "keys");
     PyObject *types = py.PyObject_GetAttrString(inst->runtime, "types");
     PyObject *settable = py.PyObject_GetAttrString(inst->runtime, "settable");
-    int failed = !inst->step || !inst->setup || !inst->namespace || !keys || !types || !settable;
-    char *type_bytes = NULL, *settable_bytes = NULL;
-    Py_ssize_t total = 0, settable_length = 0;
+    PyObject *step_written = py.PyObject_GetAttrString(inst->runtime, "step_written");
+    int failed = !inst->step || !inst->setup || !inst->namespace || !keys || !types || !settable || !step_written;
+    char *type_bytes = NULL, *settable_bytes = NULL, *step_written_bytes = NULL;
+    Py_ssize_t total = 0, settable_length = 0, step_written_length = 0;
     if (!failed) failed = py.PyBytes_AsStringAndSize(types, &type_bytes, &total) ||
-                          py.PyBytes_AsStringAndSize(settable, &settable_bytes, &settable_length);
-    if (!failed && (settable_length != total || py.PyTuple_Size(keys) != total)) {
-        LOG_ERROR(inst, "the runtime's keys, types and settable tables differ in length");
+                          py.PyBytes_AsStringAndSize(settable, &settable_bytes, &settable_length) ||
+                          py.PyBytes_AsStringAndSize(step_written, &step_written_bytes, &step_written_length);
+    if (!failed && (settable_length != total || step_written_length != total || py.PyTuple_Size(keys) != total)) {
+        LOG_ERROR(inst, "the runtime's keys, types, settable and step_written tables differ in length");
         failed = 1;
     }
     size_t *counts[] = {&inst->n_reals, &inst->n_integers, &inst->n_booleans, &inst->n_strings};
@@ -717,11 +762,13 @@ static int create_python_side(Instance *inst, const char *resources) {
         inst->settable = malloc(n);
         inst->is_changed = calloc(n, 1);
         inst->changed = calloc(n, sizeof(fmi2ValueReference));
+        inst->step_pull = calloc(n, sizeof(fmi2ValueReference));
+        inst->step_written = calloc(n, 1);
         inst->reals = calloc(inst->n_reals + 1, sizeof(double));
         inst->integers = calloc(inst->n_integers + 1, sizeof(int));
         inst->booleans = calloc(inst->n_booleans + 1, sizeof(int));
         inst->string_cache = calloc(inst->n_strings + 1, sizeof(char *));
-        failed = !inst->keys || !inst->settable || !inst->is_changed || !inst->changed || !inst->reals ||
+        failed = !inst->keys || !inst->settable || !inst->is_changed || !inst->changed || !inst->step_pull || !inst->step_written || !inst->reals ||
                  !inst->integers || !inst->booleans || !inst->string_cache;
         if (failed) LOG_ERROR(inst, "fmi2Instantiate: out of memory");
     }
@@ -730,8 +777,13 @@ static int create_python_side(Instance *inst, const char *resources) {
         if (inst->keys[i]) py.Py_IncRef(inst->keys[i]);
         else failed = 1;
     }
-    if (!failed) memcpy(inst->settable, settable_bytes, (size_t)total);
-    decref(keys), decref(types), decref(settable);
+    if (!failed) {
+        memcpy(inst->settable, settable_bytes, (size_t)total);
+        size_t buffered = inst->n_reals + inst->n_integers + inst->n_booleans; /* Strings stay in the __dict__ */
+        for (size_t vr = 0; vr < buffered; ++vr)
+            if ((inst->step_written[vr] = step_written_bytes[vr] != 0)) inst->step_pull[inst->n_step_pull++] = (fmi2ValueReference)vr;
+    }
+    decref(keys), decref(types), decref(settable), decref(step_written);
     if (!failed) failed = load_names(inst);
     if (!failed) {
         PyObject *capable = py.PyObject_GetAttrString(inst->runtime, "can_get_and_set_state");
@@ -743,7 +795,7 @@ static int create_python_side(Instance *inst, const char *resources) {
         if (py.PyErr_Occurred()) log_python_exception(inst, fmi2Error, "attaching the slave");
         return -1;
     }
-    return pull_values(inst) <= fmi2Warning ? 0 : -1;
+    return pull_values(inst, NULL) <= fmi2Warning ? 0 : -1;
 }
 
 FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -817,7 +869,7 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     if (!inst) return;
     if (inst->runtime && python_usable()) {
         PyGILState_STATE gil = py.PyGILState_Ensure();
-        if (inst->state != S_FATAL) call_runtime(inst, "terminate", py.PyTuple_New(0));
+        if (inst->state != S_FATAL) call_runtime(inst, "terminate", py.PyTuple_New(0), "fmi2FreeInstance");
         release_python_side(inst);
         py.PyGILState_Release(gil);
     }
@@ -851,7 +903,7 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 static fmi2Status refresh_initial_values(Instance *inst) {
     if (inst->state != S_INITIALIZATION || !inst->dirty) return fmi2OK;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_runtime(inst, "setup", py.Py_BuildValue("(d)", inst->start_time));
+    fmi2Status status = call_runtime(inst, "setup", py.Py_BuildValue("(d)", inst->start_time), NULL);
     py.PyGILState_Release(gil);
     if (status <= fmi2Warning) inst->dirty = 0;
     return settle(inst, status);
@@ -872,7 +924,7 @@ FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *inst = checked(c, "fmi2Terminate", S_STEP_COMPLETE | S_STEP_FAILED | S_ERROR);
     if (!inst) return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_runtime(inst, "terminate", py.PyTuple_New(0));
+    fmi2Status status = call_runtime(inst, "terminate", py.PyTuple_New(0), "fmi2Terminate");
     py.PyGILState_Release(gil);
     if (status <= fmi2Warning) inst->state = S_TERMINATED;
     return settle(inst, status);
@@ -891,7 +943,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
         /* a fresh slave object: a fresh __dict__ */
         decref(inst->namespace);
         inst->namespace = py.PyObject_GetAttrString(inst->runtime, "namespace");
-        fmi2Status pulled = inst->namespace ? pull_values(inst) : consume_messages(inst, NULL, "reset");
+        fmi2Status pulled = inst->namespace ? pull_values(inst, NULL) : consume_messages(inst, NULL, "reset");
         if (pulled > fmi2Warning) status = fmi2Fatal;
     }
     py.PyGILState_Release(gil);
@@ -1095,7 +1147,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
         PyObject *result = arguments ? py.PyObject_CallObject(inst->step, arguments) : NULL;
         decref(arguments);
         status = consume_messages(inst, result, "step");
-        fmi2Status pulled = pull_values(inst);
+        fmi2Status pulled = pull_step_values(inst);
         if (pulled > status) status = pulled;
     }
     py.PyGILState_Release(gil);
@@ -1228,6 +1280,11 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) 
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *python_state = NULL;
     fmi2Status status = call_runtime_value(inst, "get_state", NULL, &python_state);
+    if (status <= fmi2Warning) {
+        /* the state holds the slave's values: the host's view must match them from here on */
+        fmi2Status pulled = pull_values(inst, "fmi2GetFMUstate");
+        if (pulled > status) status = pulled;
+    }
     if (python_state && status <= fmi2Warning) {
         if (!saved && !(saved = calloc(1, sizeof *saved))) {
             LOG_ERROR(inst, "fmi2GetFMUstate: out of memory");
@@ -1258,7 +1315,7 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     SavedState *saved = checked_state(inst, "fmi2SetFMUstate", FMUstate);
     if (!saved) return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_runtime(inst, "set_state", py.Py_BuildValue("(O)", saved->python_state));
+    fmi2Status status = call_runtime(inst, "set_state", py.Py_BuildValue("(O)", saved->python_state), NULL);
     py.PyGILState_Release(gil);
     if (status <= fmi2Warning) {
         inst->state = saved->state;

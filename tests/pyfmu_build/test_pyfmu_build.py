@@ -47,9 +47,41 @@ def test_model_description_declares_capabilities_and_structure(fmus):
     assert [by_name[n].type for n in ("k", "steps", "frozen", "label")] == ["Real", "Integer", "Boolean", "String"]
     assert [u.variable.name for u in lag.outputs] == ["y", "steps", "echo"]
     assert [u.variable.name for u in lag.initialUnknowns] == ["y"]  # the only calculated output
+    # Lag.output_dependencies: y and steps depend on no input, echo declares nothing (= on all)
+    assert [u.dependencies for u in lag.outputs] == [[], [], None]
+    assert lag.initialUnknowns[0].dependencies is None
     assert by_name["tau"].unit == "s" and by_name["k"].start == "1.0"
     faulty = read_model_description(str(fmus["Faulty"]))
     assert not faulty.coSimulation.canGetAndSetFMUstate and not faulty.coSimulation.canSerializeFMUstate
+
+
+def test_declared_output_dependencies_reach_model_structure_and_pass_validation(tmp_path):
+    slave = _write_slave(tmp_path, """
+        from pyfmu_build import Slave, Real
+        class Mixer(Slave):
+            gain = Real(1.0, causality="parameter")
+            a = Real(causality="input")
+            b = Real(causality="input")
+            fed = Real(causality="output")
+            held = Real(causality="output")
+            free = Real(causality="output")
+            output_dependencies = {"fed": ("b", "a", "b"), "held": ()}
+            def step(self, time, step_size):
+                self.fed = self.held = self.free = self.gain * (self.a + self.b)
+        """)
+    fmu = build_fmu(slave, tmp_path / "out")
+    with zipfile.ZipFile(fmu) as archive:
+        xml = archive.read("modelDescription.xml").decode()
+    # ScalarVariable indices count from 1: a is 2, b is 3; ascending and without repeats
+    assert '<Unknown index="4" dependencies="2 3"/>' in xml
+    assert '<Unknown index="5" dependencies=""/>' in xml
+    assert '<Unknown index="6"/>' in xml
+    description = read_model_description(str(fmu))
+    assert [[v.name for v in u.dependencies] if u.dependencies is not None else None
+            for u in description.outputs] == [["a", "b"], [], None]
+    assert validate_fmu(str(fmu)) == []
+    result = subprocess.run(["fmpy", "validate", str(fmu)], capture_output=True, text=True)
+    assert "No problems found" in result.stdout, result.stdout
 
 
 def test_guid_is_stable_and_follows_the_source(tmp_path):
@@ -105,6 +137,27 @@ def _write_slave(tmp_path, body: str):
          y = Real(causality="output")
      """, "bundle entry 'no_such_module_anywhere'"),
     ("import no_such_module_anywhere\n", "importing the slave failed"),
+    ("""
+     from pyfmu_build import Slave, Real
+     class A(Slave):
+         u = Real(causality="input")
+         y = Real(causality="output")
+         output_dependencies = {"u": ()}
+     """, r"output_dependencies: key 'u' must be an output attribute \(causality 'input'\)"),
+    ("""
+     from pyfmu_build import Slave, Real
+     class A(Slave):
+         k = Real(1.0, causality="parameter")
+         y = Real(causality="output")
+         output_dependencies = {"y": ("k",)}
+     """, r"output_dependencies\['y'\]: 'k' must be an input attribute \(causality 'parameter'\)"),
+    ("""
+     from pyfmu_build import Slave, Real
+     class A(Slave):
+         u = Real(causality="input")
+         y = Real(causality="output")
+         output_dependencies = {"y": "u"}
+     """, r"output_dependencies\['y'\] must be a tuple of input attribute names"),
 ])
 def test_bad_slaves_are_rejected_with_the_reason(tmp_path, body, message):
     with pytest.raises(BuildError, match=message):

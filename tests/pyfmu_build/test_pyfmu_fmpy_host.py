@@ -168,7 +168,9 @@ def test_python_host_of_another_version_is_refused(unzipped, tmp_path):
     with pytest.raises(Exception, match="Failed to instantiate"):
         slave.instantiate(callbacks=recorder.callbacks)
     running = ".".join(map(str, sys.version_info[:3]))
-    assert f"this FMU was built for Python 3.99 but the process runs Python {running}" in recorder.text()
+    # the release number and nothing after it (not the build date of sys.version)
+    expected = f"this FMU was built for Python 3.99 but the process runs Python {running}"
+    assert re.search(re.escape(expected) + r"$", recorder.text(), re.MULTILINE), recorder.text()
     slave.freeLibrary()
 
 

@@ -16,6 +16,8 @@ class Lag(Slave):
     frozen = Boolean(False, causality="input", variability="discrete")
     label = String("lag", causality="parameter")
     echo = String(causality="output", initial="exact", start="")
+    # outputs change only in step(): none depends on an input at a communication point (echo declares nothing)
+    output_dependencies = {"y": (), "steps": ()}
 
     def setup(self, start_time):
         self.y = 0.0
