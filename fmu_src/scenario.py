@@ -12,13 +12,16 @@ A master must therefore hand the scenario's outputs at ``t_k`` to the controller
 for the step from ``t_k`` (a sampled-data loop holds ``r(t_k)``, ``rho(t_k)``, ``F(t_k)`` over
 ``[t_k, t_k+1)``, as the reference simulator does): in a Gauss-Seidel sweep the scenario is
 stepped after its consumers (docs/fmus.md). Times within 1e-9 s of the grid ``k * sample_time``
-are served from the table the core fills once on that grid, which is also what the reference
-simulator reads, so both see bit-identical values.
+are served by index from one table of every output, filled once at set-up with the core's
+vectorised traces on that grid (what the reference simulator reads, so both see bit-identical
+values); other times are evaluated by the core directly.
 """
 
 from __future__ import annotations
 
 import warnings
+
+import numpy as np
 
 from pyfmu_build import Real, Slave, String
 from quav_ftc.core.params import CHANNELS
@@ -26,8 +29,10 @@ from quav_ftc.core.scenario import ScenarioWarning, scenario_from_dict
 from quav_ftc.fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, RealBlock, channel_unit
 from quav_ftc.fmu_parameters import DISTURBANCE_SLOTS, SCENARIO_START, scenario_document
 
-#: Largest precomputed table (samples) a parameter set may ask for (about 200 MB).
+#: Largest precomputed table (samples) a parameter set may ask for (30 outputs: about 240 MB).
 MAX_TABLE_SAMPLES = 1_000_000
+#: A time this close to ``k * sample_time`` is read from row k of the table (the core's own tolerance).
+GRID_MATCH_S = 1e-9
 #: Start values: the paper's constant-fault scenario (the time-varying fault's sine from its own case).
 _START = SCENARIO_START
 _REFERENCE_TEXT = {"radius": ("m", "helix radius"), "angular_rate": ("rad/s", "helix angular rate"),
@@ -107,12 +112,26 @@ class Scenario(Slave):
         if self._scenario.sample_count > MAX_TABLE_SAMPLES:
             raise ValueError(f"duration = {self._scenario.duration!r} and sample_time = {self._scenario.sample_time!r} "
                              f"ask for a table of {self._scenario.sample_count} samples (at most {MAX_TABLE_SAMPLES})")
+        self._fill_table()
         self._publish(start_time)
 
-    def _publish(self, time: float) -> None:
+    def _fill_table(self) -> None:
+        """Every output on the grid ``k * sample_time``, one row per sample (outputs in block order)."""
         s = self._scenario
-        _OUTPUTS.write(self, s.reference(time).ravel().tolist() + s.effectiveness(time).tolist()
-                       + s.disturbance(time).tolist())
+        grid = s.times()
+        self._table = np.concatenate([s.reference_trace(grid).reshape(grid.size, -1), s.effectiveness_trace(grid),
+                                      s.disturbance_trace(grid)], axis=1)
+        self._sample_time = s.sample_time
+
+    def _values_at(self, time: float) -> list:
+        k = round(time / self._sample_time)
+        if 0 <= k < self._table.shape[0] and abs(k * self._sample_time - time) <= GRID_MATCH_S:
+            return self._table[k].tolist()
+        s = self._scenario
+        return s.reference(time).ravel().tolist() + s.effectiveness(time).tolist() + s.disturbance(time).tolist()
+
+    def _publish(self, time: float) -> None:
+        _OUTPUTS.write(self, self._values_at(time))
 
     def step(self, time, step_size):
         self._publish(time + step_size)
@@ -124,5 +143,7 @@ class Scenario(Slave):
     def restore(self, snapshot) -> None:
         if "document" in snapshot:
             self._scenario = scenario_from_dict(snapshot["document"], "restored Scenario FMU state")
-        elif hasattr(self, "_scenario"):
-            del self._scenario
+            self._fill_table()
+        else:
+            for name in ("_scenario", "_table", "_sample_time"):
+                self.__dict__.pop(name, None)

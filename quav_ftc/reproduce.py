@@ -15,6 +15,12 @@ Runs the three controllers (``adrc``, ``cc1``, ``cc2``) on the three paper scena
 - ``scenarios/``: the scenario files used (load them with ``quav_ftc.core.scenario.load_scenario``);
 - ``figures/``: PNG figures named after the paper's Figures 3-24 (:mod:`quav_ftc.plots`).
 
+``--scenario FILE`` runs one scenario file instead (or a campaign run file, ``*.run.json``: its
+scenario with its preset, ``b0_scale`` and metric settings), for the three controllers or those
+given with ``--controller``; it writes ``metrics.json``, ``metrics.md``, ``runs.json``,
+``scenarios/`` and ``figures/`` (no claims, no discretisation comparison: those need the paper's
+three cases). The reader is quav_ftc.campaign.replay's, the one ``quav-ftc campaign --replay`` uses.
+
 ``--discretisation-preset NAME`` picks the preset whose cc2 is compared under both eq. (15)
 discretisations (default: ``--preset``).
 ``--quick`` cuts every scenario to :data:`QUICK_DURATION` s (the fault at 25 s stays in) for tests;
@@ -34,10 +40,11 @@ from pathlib import Path
 
 from .cli import UserError
 from .claims import claims_markdown, evaluate_claims
-from .core.metrics import format_metric, run_metrics
+from .core.metrics import MetricSettings, format_metric, run_metrics
 from .core.params import CHANNELS
 from .core.presets import get_preset
 from .core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
+from .metrics_json import finite_or_none
 
 CONTROLLERS = ("adrc", "cc1", "cc2")
 #: Duration [s] of every run under ``--quick``: the 25 s fault onset plus 5 s of recovery.
@@ -69,6 +76,13 @@ def add_parser(subparsers) -> None:
         "instead of the shipped ones",
     )
     parser.add_argument(
+        "--scenario", type=Path, default=None, metavar="FILE",
+        help="run this one scenario file, or campaign run file (*.run.json: its preset, b0_scale and metric "
+        "settings too), instead of the paper's three cases",
+    )
+    parser.add_argument("--controller", action="append", choices=CONTROLLERS, default=None,
+                        help="with --scenario: run only this controller (repeatable; default: all three)")
+    parser.add_argument(
         "--discretisation-preset", default=None, metavar="NAME",
         help="preset whose cc2 is run with both eq. (15) discretisations for the side-by-side "
         "(default: --preset; e.g. paper_unit_b0 shows the explicit sampling's period-2 chattering)",
@@ -83,6 +97,10 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    if args.scenario is not None:
+        return _run_scenario(args)
+    if args.controller is not None:
+        raise UserError("--controller needs --scenario (the paper's runs are always all three controllers)")
     summary = reproduce(
         args.out,
         preset=args.preset,
@@ -98,6 +116,21 @@ def run(args) -> int:
     failed = [key for key, info in summary["runs"].items() if info["status"] != "ok"]
     written = "metrics.json, metrics.md, claims.md, discretisation.json, runs.json, scenarios/"
     print(f"wrote {args.out}/: {written}" + (", figures/" if not args.no_figures else ""))
+    if failed:
+        print(f"{len(failed)} run(s) did not finish: {', '.join(failed)} (see runs.json)")
+    return 0
+
+
+def _run_scenario(args) -> int:
+    for option, given in (("--scenario-dir", args.scenario_dir), ("--discretisation-preset", args.discretisation_preset),
+                          ("--write-regression", args.write_regression)):
+        if given is not None:
+            raise UserError(f"{option} does not go with --scenario")
+    summary = reproduce_scenario(args.out, args.scenario, preset=args.preset, controllers=args.controller or CONTROLLERS,
+                                 quick=args.quick, jobs=args.jobs, figures=not args.no_figures,
+                                 progress=not args.no_progress)
+    failed = [key for key, info in summary["runs"].items() if info["status"] != "ok"]
+    print(f"wrote {args.out}/: metrics.json, metrics.md, runs.json, scenarios/" + (", figures/" if not args.no_figures else ""))
     if failed:
         print(f"{len(failed)} run(s) did not finish: {', '.join(failed)} (see runs.json)")
     return 0
@@ -206,35 +239,53 @@ def discretisation_variants(preset) -> dict:
 # Outputs
 
 
-#: Columns of the summary table: (metric, channel, scale, header).
-SUMMARY_COLUMNS = (
-    ("rmse", "X", 1e3, "RMSE X [mm]"), ("rmse", "Y", 1e3, "RMSE Y [mm]"), ("rmse", "Z", 1e3, "RMSE Z [mm]"),
-    ("rmse", "psi", math.degrees(1.0), "RMSE psi [deg]"),
-    ("max_abs_error_disturbed", "Z", 1e3, "max err Z 10-20 s [mm]"),
-    ("max_abs_error_post_fault", "Z", 1e3, "max err Z after fault [mm]"),
-    ("recovery_time_relative_s", "Z", 1.0, "recovery Z (relative band) [s]"),
-    ("chattering_index_post_fault", "Z", 1.0, "chattering U_Z after fault [1/s]"),
-    ("max_abs_control", "Z", 1.0, "max abs U_Z (t >= 5 s)"),
-)
+def summary_columns(settings: MetricSettings = MetricSettings(), disturbance_window=None) -> tuple:
+    """Columns of the summary table, ``(metric, channel, scale, header)``, headed with the windows in use.
+
+    Parameters
+    ----------
+    settings : MetricSettings
+        The metrics' settings (the evaluation window starts at ``transient_end``).
+    disturbance_window : (float, float), optional
+        The scenarios' disturbance window, when they share one.
+    """
+    window = "disturbed" if disturbance_window is None else f"{disturbance_window[0]:g}-{disturbance_window[1]:g} s"
+    return (
+        ("rmse", "X", 1e3, "RMSE X [mm]"), ("rmse", "Y", 1e3, "RMSE Y [mm]"), ("rmse", "Z", 1e3, "RMSE Z [mm]"),
+        ("rmse", "psi", math.degrees(1.0), "RMSE psi [deg]"),
+        ("max_abs_error_disturbed", "Z", 1e3, f"max err Z {window} [mm]"),
+        ("max_abs_error_post_fault", "Z", 1e3, "max err Z after fault [mm]"),
+        ("recovery_time_relative_s", "Z", 1.0, "recovery Z (relative band) [s]"),
+        ("chattering_index_post_fault", "Z", 1.0, "chattering U_Z after fault [1/s]"),
+        ("max_abs_control", "Z", 1.0, f"max abs U_Z (t >= {settings.transient_end:g} s)"),
+    )
 
 
-def summary_markdown(metrics: dict) -> str:
-    """A compact table, one row per fault case and controller, in mm and deg."""
+def disturbance_window_of(scenarios) -> tuple | None:
+    """``(start, end)`` of the disturbance window the scenarios share, else None."""
+    windows = {(float(s.disturbances.start), float(s.disturbances.end)) for s in scenarios}
+    return windows.pop() if len(windows) == 1 else None
+
+
+def summary_markdown(metrics: dict, settings: MetricSettings = MetricSettings(), disturbance_window=None) -> str:
+    """A compact table, one row per fault case and controller, in mm and deg (:func:`summary_columns`)."""
+    columns = summary_columns(settings, disturbance_window)
     lines = [
-        "| fault case | controller | " + " | ".join(header for *_, header in SUMMARY_COLUMNS) + " |",
-        "|---|---|" + "---|" * len(SUMMARY_COLUMNS),
+        "| fault case | controller | " + " | ".join(header for *_, header in columns) + " |",
+        "|---|---|" + "---|" * len(columns),
     ]
     for case, per_controller in metrics.items():
         for controller, per_channel in per_controller.items():
             cells = []
-            for metric, channel, scale, _ in SUMMARY_COLUMNS:
+            for metric, channel, scale, _ in columns:
                 value = per_channel[channel][metric]
                 cells.append(format_metric(None if value is None else value * scale))
             lines.append(f"| {case} | {controller} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str:
+def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool, settings: MetricSettings = MetricSettings(),
+                     disturbance_window=None) -> str:
     """A summary table, then the metrics as one markdown table per fault case (rows: channel x controller)."""
     lines = [
         f"# Metrics, preset `{preset}`{' (--quick)' if quick else ''}",
@@ -243,7 +294,7 @@ def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool) -> str
         "",
         "## Summary",
         "",
-        summary_markdown(metrics).rstrip("\n"),
+        summary_markdown(metrics, settings, disturbance_window).rstrip("\n"),
         "",
         "## All metrics",
         "",
@@ -278,18 +329,6 @@ def discretisation_markdown(discretisation: dict, preset: str) -> str:
         for label, per_channel in discretisation.items():
             lines.append(f"| {channel} | {label} | " + " | ".join(format_metric(per_channel[channel][m]) for m in columns) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _finite_or_none(metrics: dict) -> dict:
-    """JSON has no inf/nan: those become null."""
-    def clean(value):
-        if isinstance(value, dict):
-            return {k: clean(v) for k, v in value.items()}
-        if isinstance(value, float) and not math.isfinite(value):
-            return None
-        return value
-
-    return clean(metrics)
 
 
 def reproduce(
@@ -333,11 +372,11 @@ def reproduce(
         label: results[same_as_preset.get(label, f"discretisation/{label}")] for label in DISCRETISATION_LABELS.values()
     }
 
-    metrics = _finite_or_none({
+    metrics = finite_or_none({
         case: {controller: run_metrics(results[f"{case}/{controller}"], scenarios[case]) for controller in CONTROLLERS}
         for case in FAULT_CASES
     })
-    discretisation = _finite_or_none(
+    discretisation = finite_or_none(
         {label: run_metrics(result, scenarios[COMPARISON_CASE]) for label, result in compared.items()}
     )
     runs = {key: _run_record(tasks[key], result) for key, result in results.items()}
@@ -351,12 +390,58 @@ def reproduce(
     (out / "claims.json").write_text(json.dumps(claims, indent=1) + "\n")
     (out / "claims.md").write_text(claims_markdown(claims, preset, quick))
     (out / "metrics.md").write_text(
-        metrics_markdown(metrics, runs, preset, quick) + discretisation_markdown(discretisation, compared_preset.name)
+        metrics_markdown(metrics, runs, preset, quick, disturbance_window=disturbance_window_of(scenarios.values()))
+        + discretisation_markdown(discretisation, compared_preset.name)
     )
     if figures:
         _write_figures(scenarios, results, compared, out / "figures", jobs, progress)
     return {"preset": preset, "quick": quick, "metrics": metrics, "discretisation": discretisation, "runs": runs,
             "claims": claims}
+
+
+def reproduce_scenario(out, scenario_file, *, preset: str = "paper", controllers=CONTROLLERS, quick: bool = False,
+                       jobs: int = 2, figures: bool = True, progress: bool = True) -> dict:
+    """Run one scenario file or campaign run file for ``controllers`` and write its outputs (module docstring).
+
+    A run file's preset (with its ``b0_scale``) replaces ``preset``, and its metric settings are
+    used; the backend is always the core simulator (``quav-ftc simulate --scenario`` runs the FMUs).
+
+    Returns
+    -------
+    dict
+        ``{"preset", "quick", "scenario", "metrics", "runs"}`` as written to metrics.json and runs.json.
+    """
+    from .campaign.replay import read_scenario_run
+
+    if jobs < 1:
+        raise UserError(f"--jobs must be at least 1, got {jobs}")
+    try:
+        replay = read_scenario_run(scenario_file)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    chosen = replay.preset if replay.preset is not None else _check_preset(preset)
+    scenario = replay.scenario
+    if quick:
+        scenario = dataclasses.replace(scenario, duration=min(scenario.duration, QUICK_DURATION),
+                                       description=f"{scenario.description} [--quick: cut to {QUICK_DURATION:g} s]")
+    out = _prepare_out_dir(out)
+    case = scenario.name
+    tasks = {f"{case}/{controller}": (chosen, controller, scenario) for controller in dict.fromkeys(controllers)}
+    results = run_simulations(tasks, jobs, progress)
+    metrics = finite_or_none({case: {key.split("/", 1)[1]: run_metrics(result, scenario, replay.settings)
+                                     for key, result in results.items()}})
+    runs = {key: _run_record(tasks[key], result) for key, result in results.items()}
+    window = disturbance_window_of([scenario])
+    save_scenario(scenario, out / "scenarios" / f"{case}.json")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    (out / "runs.json").write_text(json.dumps(runs, indent=1) + "\n")
+    (out / "metrics.md").write_text(metrics_markdown(metrics, runs, chosen.name, quick, replay.settings, window))
+    if figures:
+        from . import plots
+
+        runs_by_case = {case: {key.split("/", 1)[1]: result for key, result in results.items()}}
+        _draw_batches(plots.figure_batches({case: scenario}, runs_by_case, out / "figures"), jobs, progress)
+    return {"preset": chosen.name, "quick": quick, "scenario": str(scenario_file), "metrics": metrics, "runs": runs}
 
 
 def initial_tracking_errors(scenario: Scenario) -> dict:
@@ -382,13 +467,20 @@ def _run_record(task, result) -> dict:
 
 def _write_figures(scenarios, results, compared, folder: Path, jobs: int, progress: bool) -> None:
     """Draw every figure, one batch per fault case per worker (a batch pickles its runs once)."""
-    from tqdm import tqdm
-
     from . import plots
 
     runs = {case: {c: results[f"{case}/{c}"] for c in CONTROLLERS} for case in FAULT_CASES}
     batches = plots.figure_batches(scenarios, runs, folder)
     batches.append([(plots.plot_discretisation, (compared, "cc2", folder / "discretisation_cc2_U.png"))])
+    _draw_batches(batches, jobs, progress)
+
+
+def _draw_batches(batches: list, jobs: int, progress: bool) -> None:
+    """Draw figure batches (quav_ftc.plots.figure_batches) over ``jobs`` processes, with a progress bar."""
+    from tqdm import tqdm
+
+    from . import plots
+
     bar = tqdm(total=sum(len(b) for b in batches), unit="figure", desc="plotting", disable=not progress)
     try:
         if jobs <= 1:

@@ -10,15 +10,25 @@ Runs the archive of ``quav-ftc build`` with :class:`quav_ftc.cosim.master.CoSimu
 - ``run.json``: status, parameter sets, effective controller/preset/fault case, order, timing;
 - ``figures/``: the figures ``reproduce`` draws for one fault case (:mod:`quav_ftc.plots`).
 
-The metrics windows and the scenario figures need the scenario: when the Scenario component's
-effective parameters are exactly a paper scenario's (the ``none``/``constant``/``time_varying``
-sets) that scenario is used; otherwise the windows come from the parameters ``fault_onset``,
-``disturbance_start``, ``disturbance_end`` and the scenario-only figures are skipped.
-``eso_estimation_error`` is undefined (``null``): the Controller FMU does not output its ESOs' inputs.
+The metrics and the figures use the scenario the Scenario FMU ran: the core scenario document of
+its effective parameters (:func:`quav_ftc.fmu_parameters.scenario_document`, the function the
+slave itself reads them with), so a ``scenario_json`` run is measured on its own windows. The run
+is filed under the paper's fault case whose scenario that is (``none``/``constant``/
+``time_varying``), else under the scenario's name. The true total disturbance (for
+``eso_estimation_error`` and the ESO-error figure) comes from the Controller's ``eso_input_*``
+outputs through :func:`quav_ftc.core.plant.total_disturbance`, with the Plant's effective
+parameters and the Controller's effective preset.
+
+``--scenario FILE`` runs a scenario file, or a campaign run file (``*.run.json``), on the archive:
+the scenario goes whole into the Scenario FMU's ``scenario_json`` and its initial state into the
+Plant's ``initial_*``; a run file also sets every Controller and Plant parameter from its preset,
+controller and ``b0_scale`` (quav_ftc.campaign.fmu_backend, the campaign's ``fmu`` backend) and its
+metric settings are used. Stop time and step default to the scenario's duration and sample time.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -27,6 +37,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .cli import UserError
+from .metrics_json import finite_or_none
 
 
 def add_parser(subparsers) -> None:
@@ -38,8 +49,14 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                         help="apply resources/NAME.<Component>.ssv after the SSD's bindings (repeatable, in order), "
                              "e.g. rigid_body, adrc, time_varying")
-    parser.add_argument("--stop-time", type=float, default=None, help="stop time [s] (default: the SSD's)")
-    parser.add_argument("--step", type=float, default=None, help="communication step [s] (default: the SSD's)")
+    parser.add_argument("--scenario", type=Path, default=None, metavar="FILE",
+                        help="a scenario file or a campaign run file (*.run.json): the scenario goes whole into "
+                             "Scenario.scenario_json (a run file also sets the preset and the controller)")
+    parser.add_argument("--stop-time", type=float, default=None,
+                        help="stop time [s] (default: the scenario's duration with --scenario, else the SSD's)")
+    parser.add_argument("--step", type=float, default=None,
+                        help="communication step [s] (default: the scenario's sample time with --scenario, "
+                             "else the SSD's)")
     parser.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel", help="master algorithm")
     parser.add_argument("--out", type=Path, default=Path("results/simulate"), help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -56,8 +73,9 @@ def run(args) -> int:
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: exists and is not a folder")
     try:
-        outcome = simulate_ssp_file(args.ssp, args.parameter_set, stop_time=args.stop_time, step_size=args.step,
-                                    algorithm=args.algorithm, progress=not args.no_progress)
+        outcome = simulate_ssp_file(args.ssp, args.parameter_set, scenario_file=args.scenario,
+                                    stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
+                                    progress=not args.no_progress)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     write_outputs(out, outcome, figures=not args.no_figures)
@@ -69,8 +87,8 @@ def run(args) -> int:
     return 0 if run_.status == "ok" else 1
 
 
-def simulate_ssp_file(ssp, parameter_sets=(), *, stop_time=None, step_size=None, algorithm="gauss-seidel",
-                      overrides=None, progress=False) -> SimpleNamespace:
+def simulate_ssp_file(ssp, parameter_sets=(), *, scenario_file=None, stop_time=None, step_size=None,
+                      algorithm="gauss-seidel", overrides=None, progress=False) -> SimpleNamespace:
     """Run the quadrotor .ssp; the Python API of ``quav-ftc simulate``.
 
     Parameters
@@ -78,8 +96,10 @@ def simulate_ssp_file(ssp, parameter_sets=(), *, stop_time=None, step_size=None,
     ssp : path-like
     parameter_sets : sequence of str
         Extra parameter sets, applied in order after the SSD's bindings.
+    scenario_file : path-like, optional
+        A scenario file or a campaign run file, applied after the sets (module docstring).
     stop_time, step_size : float, optional
-        Default: the SSD's.
+        Default: the scenario file's duration and sample time, else the SSD's.
     algorithm : {"gauss-seidel", "jacobi"}
     overrides : dict, optional
         ``{"Component.variable": value}`` applied last.
@@ -90,16 +110,31 @@ def simulate_ssp_file(ssp, parameter_sets=(), *, stop_time=None, step_size=None,
     -------
     types.SimpleNamespace
         ``run`` (:class:`~quav_ftc.cosim.master.CoSimulationRun`), ``result``
-        (:class:`~quav_ftc.core.result.SimulationResult`), ``controller``, ``preset``,
-        ``fault_case``, ``scenario`` (a core Scenario, or None when the Scenario parameters are not
-        a paper scenario's) and ``windows`` (what the metrics use).
+        (:class:`~quav_ftc.core.result.SimulationResult`, with the true total disturbance),
+        ``controller``, ``preset`` (name), ``fault_case`` (the label the run is filed under),
+        ``scenario`` (the core Scenario the Scenario FMU ran), ``settings`` (the MetricSettings),
+        ``parameter_sets`` and ``scenario_file``.
+
+    Raises
+    ------
+    ValueError
+        A bad archive, set, scenario or run file, or parameters an FMU refuses.
     """
     from tqdm import tqdm
 
+    from .core.metrics import MetricSettings
     from .cosim.master import CoSimulation
     from .cosim.quadrotor import to_simulation_result
 
-    with CoSimulation(ssp, parameter_sets, overrides=overrides, algorithm=algorithm) as cosim:
+    settings, chosen = MetricSettings(), dict(overrides or {})
+    if scenario_file is not None:
+        replay = _scenario_file_run(scenario_file)
+        settings = replay.settings
+        chosen = {**_scenario_overrides(replay), **chosen}
+        stop_time = replay.scenario.duration if stop_time is None else stop_time
+        step_size = replay.scenario.sample_time if step_size is None else step_size
+
+    with CoSimulation(ssp, parameter_sets, overrides=chosen, algorithm=algorithm) as cosim:
         bar = tqdm(total=1, unit="step", desc="co-simulating", disable=not progress, unit_scale=True)
 
         def report(done, total):
@@ -111,55 +146,97 @@ def simulate_ssp_file(ssp, parameter_sets=(), *, stop_time=None, step_size=None,
             run_ = cosim.run(stop_time=stop_time, step_size=step_size, progress=report)
         finally:
             bar.close()
-        applied = {name: dict(c.applied) for name, c in cosim.components.items()}
-        starts = {name: {v.name: v.start for v in c.model.modelVariables} for name, c in cosim.components.items()}
+        value_of = {name: _effective_values(c) for name, c in cosim.components.items()}
 
-    def effective(component, name):
-        return applied.get(component, {}).get(name, starts.get(component, {}).get(name))
-
-    controller, preset = effective("Controller", "controller"), effective("Controller", "preset")
-    fault_case = effective("Scenario", "fault_case")
-    scenario = _paper_scenario_if_exact(fault_case, applied.get("Scenario", {}), starts.get("Scenario", {}))
-    result = to_simulation_result(run_, preset or "", controller or "", scenario.name if scenario else "")
-    if scenario is not None:
-        windows = scenario
-    else:
-        onset = float(effective("Scenario", "fault_onset")) if fault_case != "none" else math.inf
-        windows = SimpleNamespace(fault_onset=onset, disturbances=SimpleNamespace(
-            start=float(effective("Scenario", "disturbance_start")), end=float(effective("Scenario", "disturbance_end"))))
-    return SimpleNamespace(run=run_, result=result, controller=controller, preset=preset, fault_case=fault_case,
-                           scenario=scenario, windows=windows, parameter_sets=list(parameter_sets))
+    scenario, preset, plant, controller = _what_ran(value_of, ssp)
+    result = to_simulation_result(run_, preset.name, controller, scenario.name, plant=plant,
+                                  eso_gains=_eso_gains(controller, preset))
+    return SimpleNamespace(run=run_, result=result, controller=controller, preset=preset.name,
+                           fault_case=paper_case_of(scenario) or scenario.name, scenario=scenario, settings=settings,
+                           parameter_sets=list(parameter_sets),
+                           scenario_file=None if scenario_file is None else str(scenario_file))
 
 
-def _paper_scenario_if_exact(fault_case, applied: dict, starts: dict):
-    """The paper scenario whose parameter set equals the Scenario's effective parameters, else None."""
+def _scenario_file_run(path):
+    from .campaign.replay import read_scenario_run
+
+    return read_scenario_run(path)
+
+
+def _scenario_overrides(replay) -> dict:
+    """The overrides that run a :class:`~quav_ftc.campaign.replay.ScenarioRun` on the archive's FMUs."""
+    from .campaign.fmu_backend import fmu_overrides
+    from .fmu_interface import STATE_NAMES
+    from .fmu_parameters import scenario_json_parameters
+
+    if replay.preset is not None:  # a run file: the campaign's fmu backend, every parameter set
+        return fmu_overrides(replay.scenario, replay.preset, replay.controller)
+    values = {f"Scenario.{name}": value for name, value in scenario_json_parameters(replay.scenario).items()}
+    values.update({f"Plant.initial_{name}": float(v) for name, v in zip(STATE_NAMES, replay.scenario.initial_state)})
+    return values
+
+
+def _effective_values(component):
+    """``name -> value`` (typed) of a component's parameters: the last applied, else the FMU's start."""
+    variables = component.variables
+    applied = dict(component.applied)
+
+    def value_of(name):
+        variable = variables[name]
+        text = applied.get(name, variable.start)
+        if variable.type == "Real":
+            return float(text)
+        if variable.type in ("Integer", "Enumeration"):
+            return int(text)
+        if variable.type == "Boolean":
+            return text in ("true", "1", True)
+        return "" if text is None else str(text)
+
+    return value_of
+
+
+def _what_ran(value_of: dict, ssp):
+    """(scenario, controller preset, plant, controller name) from the components' effective parameters."""
+    from .core.params import PlantParameters
+    from .core.plant import Plant
+    from .core.scenario import scenario_from_dict
+    from .fmu_parameters import PLANT_TABLE1, resolve_preset, scenario_document
+
+    missing = sorted({"Scenario", "Controller", "Plant"} - set(value_of))
+    if missing:
+        raise ValueError(f"{ssp}: not the quadrotor system (no component {missing[0]!r})")
+    scenario_of, controller_of, plant_of = value_of["Scenario"], value_of["Controller"], value_of["Plant"]
+    scenario = scenario_from_dict(scenario_document(scenario_of), "the Scenario component's parameters")
+    preset = resolve_preset(controller_of("preset"), controller_of)
+    plant = Plant(PlantParameters(**{name: plant_of(name) for name in PLANT_TABLE1}), plant_of("coupling"))
+    return scenario, preset, plant, controller_of("controller")
+
+
+def _eso_gains(controller: str, preset):
+    from .core.controllers import make_controller
+
+    return make_controller(controller, preset).eso_gains
+
+
+def paper_case_of(scenario) -> str | None:
+    """The paper fault case (``none``, ``constant``, ``time_varying``) whose scenario ``scenario`` is, else None.
+
+    Names, descriptions and the initial state (which the Plant's parameters give) are not compared.
+    """
     from .core.scenario import FAULT_CASES, paper_scenario
-    from .cosim.quadrotor import scenario_parameters
 
-    if fault_case not in FAULT_CASES:
-        return None
-    for name, value in scenario_parameters(fault_case).items():
-        if not _same_value(applied.get(name, starts.get(name)), value):
-            return None
-    return paper_scenario(fault_case)
-
-
-def _same_value(text, value) -> bool:
-    """Whether a parameter's value text (applied or the FMU's start) means ``value``."""
-    if text is None:
-        return False
-    if isinstance(value, str):
-        return text == value
-    try:
-        return float(text) == float(value)
-    except ValueError:
-        return False
+    for case in FAULT_CASES:
+        paper = paper_scenario(case)
+        if dataclasses.replace(paper, name=scenario.name, description=scenario.description,
+                               initial=scenario.initial) == scenario:
+            return case
+    return None
 
 
 def write_outputs(out, outcome, *, figures: bool = True) -> Path:
     """Write results.csv, metrics.json/md, run.json and figures/ (module docstring) into ``out``."""
     from .core.metrics import run_metrics
-    from .reproduce import _finite_or_none, metrics_markdown
+    from .reproduce import metrics_markdown
 
     out = Path(out)
     try:
@@ -168,15 +245,17 @@ def write_outputs(out, outcome, *, figures: bool = True) -> Path:
         raise UserError(f"--out {out}: cannot create folder ({exc.strerror or exc})") from None
     run_, result = outcome.run, outcome.result
     write_csv(out / "results.csv", run_)
-    case, controller = outcome.fault_case or "custom", outcome.controller or "controller"
-    metrics = _finite_or_none({case: {controller: run_metrics(result, outcome.windows)}})
+    case, controller = outcome.fault_case, outcome.controller
+    metrics = finite_or_none({case: {controller: run_metrics(result, outcome.scenario, outcome.settings)}})
     record = {
         "status": result.status, "message": result.message, "end_time": float(result.t[-1]) if result.t.size else 0.0,
-        "preset": outcome.preset, "controller": controller, "scenario": outcome.scenario.name if outcome.scenario else "",
-        "fault_case": case, "parameter_sets": outcome.parameter_sets, **run_.meta,
+        "preset": outcome.preset, "controller": controller, "scenario": outcome.scenario.name,
+        "fault_case": case, "parameter_sets": outcome.parameter_sets, "scenario_file": outcome.scenario_file,
+        **run_.meta,
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
-    (out / "metrics.md").write_text(metrics_markdown(metrics, {f"{case}/{controller}": record}, outcome.preset or "", False))
+    (out / "metrics.md").write_text(metrics_markdown(metrics, {f"{case}/{controller}": record}, outcome.preset, False,
+                                                     outcome.settings))
     (out / "run.json").write_text(json.dumps(record, indent=1) + "\n")
     if figures:
         _write_figures(out / "figures", outcome, case, controller)
@@ -194,14 +273,5 @@ def _write_figures(folder: Path, outcome, case: str, controller: str) -> None:
     from . import plots
 
     folder.mkdir(parents=True, exist_ok=True)
-    runs = {case: {controller: outcome.result}}
-    if outcome.scenario is not None:
-        batches = plots.figure_batches({case: outcome.scenario}, runs, folder)
-    else:  # no scenario object: the figures of the run itself
-        batches = [[(plots.plot_trajectory, (runs[case], case, folder / f"{case}_trajectory.png")),
-                    (plots.plot_controls, (runs[case], case, folder / f"{case}_control.png"))]
-                   + [(plots.plot_response, (runs[case], case, ch, folder / f"{case}_response_{ch}.png"))
-                      for ch in plots.TRACKED_CHANNELS]]
-    for batch in batches:
-        # the ESO error needs the true total disturbance, which the FMUs do not give
-        plots.draw([job for job in batch if job[0] is not plots.plot_eso_error])
+    for batch in plots.figure_batches({case: outcome.scenario}, {case: {controller: outcome.result}}, folder):
+        plots.draw(batch)

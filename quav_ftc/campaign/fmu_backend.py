@@ -30,9 +30,13 @@ def fmu_overrides(scenario, preset, controller: str) -> dict:
 
 def cosimulate(ssp, scenario, preset, controller: str):
     """Co-simulate one run on the FMU system in the archive ``ssp``; returns a SimulationResult."""
+    from ..core.controllers import make_controller
+    from ..core.plant import Plant
     from ..cosim.master import CoSimulation
     from ..cosim.quadrotor import to_simulation_result
 
     with CoSimulation(ssp, (), overrides=fmu_overrides(scenario, preset, controller)) as cosim:
         run = cosim.run(stop_time=scenario.duration, step_size=scenario.sample_time)
-    return to_simulation_result(run, preset.name, controller, scenario.name)
+    # the plant and ESO gains the FMUs were given, for the true total disturbance
+    return to_simulation_result(run, preset.name, controller, scenario.name, plant=Plant(preset.plant, preset.coupling),
+                                eso_gains=make_controller(controller, preset).eso_gains)

@@ -12,18 +12,22 @@ A run file is what :func:`quav_ftc.campaign.summary.export_run` writes::
 The scenario path (and ``ssp``, the FMU system archive of an ``fmu`` run) is relative to the run
 file unless absolute. The scenario file alone is an ordinary scenario
 (quav_ftc.core.scenario): with ``b0_scale`` 1 it is the whole run.
+
+:func:`read_scenario_run` reads either kind of file; it is the one reader behind
+``quav-ftc campaign --replay``, ``quav-ftc reproduce --scenario`` and ``quav-ftc simulate --scenario``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.params import CHANNELS
 from ..core.scenario import load_scenario
 from .execute import RunTask, run_task
 from .rows import scale_input_gains
-from .spec import PARAMETER_BY_NAME, RunRow, read_json, read_run_settings
+from .spec import PARAMETER_BY_NAME, DivergenceBounds, RunRow, SuccessCriterion, read_json, read_run_settings
 from .table import metric_column
 
 RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "ssp", "campaign", "run_id",
@@ -57,6 +61,77 @@ def load_run_file(path: str | Path) -> tuple[dict, object]:
     return data, load_scenario(path.parent / data["scenario"])
 
 
+@dataclass(frozen=True)
+class ScenarioRun:
+    """One run to replay, read from a scenario file or a run file (:func:`read_scenario_run`).
+
+    Attributes
+    ----------
+    path : Path
+        The file read.
+    scenario : quav_ftc.core.scenario.Scenario
+    preset : Preset or None
+        The run file's preset with its ``b0_scale`` applied; None for a plain scenario file.
+    controller, backend : str or None
+        The run file's (None for a scenario file).
+    ssp : str or None
+        The archive of an ``fmu`` run file, resolved against the run file's folder.
+    settings : quav_ftc.core.metrics.MetricSettings
+        The run file's metric windows and bands (the campaign's), else the defaults.
+    divergence, criterion :
+        The run file's envelope and success criterion, else the defaults.
+    run_file : dict or None
+        The run file's content.
+    """
+
+    path: Path
+    scenario: object
+    preset: object = None
+    controller: str | None = None
+    backend: str | None = None
+    ssp: str | None = None
+    settings: object = None
+    divergence: DivergenceBounds = DivergenceBounds()
+    criterion: SuccessCriterion = SuccessCriterion()
+    run_file: dict | None = None
+
+
+def is_run_file(data) -> bool:
+    """Whether a JSON document is a run file (it names its scenario file) rather than a scenario."""
+    return isinstance(data, dict) and isinstance(data.get("scenario"), str)
+
+
+def read_scenario_run(path: str | Path) -> ScenarioRun:
+    """Read a scenario file or a run file (module docstring) into a :class:`ScenarioRun`.
+
+    Raises
+    ------
+    ValueError
+        Unreadable file, bad scenario, or a bad key of a run file (the message names the file
+        and the element).
+    """
+    from ..core.metrics import MetricSettings
+    from ..core.presets import get_preset
+
+    path = Path(path)
+    if not is_run_file(read_json(path, "scenario or run file")):
+        return ScenarioRun(path=path, scenario=load_scenario(path), settings=MetricSettings())
+    data, scenario = load_run_file(path)
+
+    def fail(where: str, why: str) -> None:
+        raise ValueError(f"{path}: {where}: {why}")
+
+    settings, bounds, criterion = read_run_settings(data, fail)
+    try:
+        preset = scale_input_gains(get_preset(data["preset"]), data["b0_scale"])
+    except ValueError as exc:
+        raise ValueError(f"{path}: preset: {exc}") from None
+    ssp = str(path.parent / data["ssp"]) if isinstance(data.get("ssp"), str) else None
+    return ScenarioRun(path=path, scenario=scenario, preset=preset, controller=data["controller"],
+                       backend=data["backend"], ssp=ssp, settings=settings, divergence=bounds,
+                       criterion=criterion, run_file=data)
+
+
 def replay_run_file(path: str | Path) -> dict:
     """Simulate the run a run file describes.
 
@@ -69,26 +144,21 @@ def replay_run_file(path: str | Path) -> dict:
         the run did not finish).
     """
     from ..core.metrics import run_metrics
-    from ..core.presets import get_preset
 
-    data, scenario = load_run_file(path)
-
-    def fail(where: str, why: str) -> None:
-        raise ValueError(f"{path}: {where}: {why}")
-
-    settings, bounds, criterion = read_run_settings(data, fail)
-    preset = scale_input_gains(get_preset(data["preset"]), data["b0_scale"])
+    run = read_scenario_run(path)
+    if run.run_file is None:
+        raise ValueError(f"{path}: a run file names its scenario file (key 'scenario'); this is a scenario "
+                         "file: run it with quav-ftc reproduce --scenario")
     # The executor reads only controller and backend from the row: the scenario holds the rest.
     values = {p.name: p.default for p in PARAMETER_BY_NAME.values()}
-    values.update(controller=data["controller"], backend=data["backend"], b0_scale=data["b0_scale"])
-    row = RunRow(run_id=int(data.get("run_id", 0)), sample=0, seed=0, values=values)
-    ssp = str(Path(path).parent / data["ssp"]) if isinstance(data.get("ssp"), str) else None
-    record, result = run_task(RunTask(row=row, scenario=scenario, preset=preset,
-                                      criterion=criterion, metric_settings=settings,
-                                      divergence=bounds, ssp=ssp))
+    values.update(controller=run.controller, backend=run.backend, b0_scale=run.run_file["b0_scale"])
+    row = RunRow(run_id=int(run.run_file.get("run_id", 0)), sample=0, seed=0, values=values)
+    record, result = run_task(RunTask(row=row, scenario=run.scenario, preset=run.preset,
+                                      criterion=run.criterion, metric_settings=run.settings,
+                                      divergence=run.divergence, ssp=run.ssp))
     recovery = {c: record.get(metric_column("recovery_time_s", c)) for c in CHANNELS}
     return {"run_file": str(path), "status": record["status"], "reason": record["reason"],
             "success": record["success"], "wall_time_s": record["wall_time_s"],
             # As in the results table: "never" = not back in band by the end, null = no fault.
             "recovery_time_s": {c: "never" if v == math.inf else v for c, v in recovery.items()},
-            "metrics": run_metrics(result, scenario, settings) if record["status"] == "ok" else None}
+            "metrics": run_metrics(result, run.scenario, run.settings) if record["status"] == "ok" else None}
