@@ -72,6 +72,8 @@ class FaultTolerantController(Slave):
 
     locals().update(_INPUTS.declare())
     locals().update(_OUTPUTS.declare())
+    # sampled: the outputs change only at fmi2DoStep, so no input feeds through to them directly
+    output_dependencies = {name: () for name in _OUTPUTS.names}
     controller = String("cc2", causality="parameter",
                         description="controller: 'adrc' (linear ESO + ADRC law), 'cc1' (fixed-time ESO + ADRC law) "
                                     "or 'cc2' (fixed-time ESO + fixed-time feedback, the paper's)")
