@@ -91,7 +91,7 @@ def eso_unit(name: str) -> str:
 def eso_description(name: str) -> str:
     order, channel = int(name[1]), name[3:]
     what = {1: "output", 2: "rate", 3: "total disturbance"}[order]
-    return f"ESO estimate Z{order} of channel {channel} ({what}) used by the law at this sample"
+    return f"ESO estimate Z{order} of channel {channel} ({what}) used by the law"
 
 
 def unit_of(name: str) -> str:
@@ -132,8 +132,8 @@ def description_of(name: str) -> str:
     if name in ATTITUDE_REFERENCE_NAMES:
         return f"{'pitch' if name == 'theta_d' else 'roll'} reference from the attitude inverse solution (eq. 2-4)"
     if name in ESO_INPUT_NAMES:
-        return (f"input the ESO of channel {name[10:]} was fed (B0 times it is the input effect the ESO models; "
-                "the true total disturbance is the acceleration minus that)")
+        return (f"input u_eso fed to the ESO of channel {name[10:]} (the ESO models B0 u_eso as the input effect): "
+                "true total disturbance = acceleration - B0 u_eso")
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
