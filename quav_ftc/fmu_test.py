@@ -293,12 +293,16 @@ class Comparison:
     atol: float
 
     def summary(self) -> str:
+        """One line: what matched, and the worst sample with its numbers (or that every value is exact)."""
         where = (f"worst {self.channel} at t={self.time:.6g}: value {self.value!r}, reference {self.reference!r}, "
                  f"error {self.error:.3g}")
-        if self.passed:
-            return (f"{self.channels} outputs x {self.samples} samples match (rtol={self.rtol:g}, atol={self.atol:g}); "
-                    + where)
-        return f"MISMATCH (rtol={self.rtol:g}, atol={self.atol:g}): {where}"
+        if not self.passed:
+            return f"MISMATCH (rtol={self.rtol:g}, atol={self.atol:g}): {where}"
+        matched = f"{self.channels} outputs x {self.samples} samples match (rtol={self.rtol:g}, atol={self.atol:g}); "
+        if self.error == 0.0:
+            # no worst sample to name: every value equals its reference
+            return matched + f"all {self.channels} channels match exactly"
+        return matched + where
 
 
 def compare(outputs: np.ndarray, reference: Trace, rtol: float, atol: float) -> Comparison:
