@@ -16,25 +16,31 @@ FEEDBACK_DISCRETISATIONS = ("explicit", "implicit")
 
 
 def _feedback_terms(g: FixedTimeFeedbackGains):
-    return (g.l1, g.l1p, g.l1pp, g.h1, g.h1p, g.l2, g.l2p, g.l2pp, g.h2, g.h2p)
+    """The gains of eq. (15) and the products its slopes use, in the order of :func:`_phi_and_slopes`.
+
+    ``l1 h1`` etc. are formed here once; the slope formulas multiply left to right, so the
+    precomputed product is the one they would form first.
+    """
+    return (g.l1, g.l1p, g.l1pp, g.h1, g.l2, g.l2p, g.l2pp, g.h2, g.h2p,
+            g.l1 * g.h1, g.l1pp * g.h1p, g.l2 * g.h2, g.l2pp * g.h2p)
 
 
 def _phi_and_slopes(a, b, k):
     """``Phi(a, b)`` = the bracket sum of eq. (15) (so U = -Phi) and its partial derivatives."""
-    l1, l1p, l1pp, h1, h1p, l2, l2p, l2pp, h2, h2p = k
+    l1, l1p, l1pp, h1, l2, l2p, l2pp, h2, h2p, l1h1, l1pph1p, l2h2, l2pph2p = k
     aa, ab = abs(a), abs(b)
     if aa > 0.0:
         # h1 + h1' = 2 for every eta (eq. 15), so |a|^h1' = a^2 / |a|^h1: one power fewer.
         pa = aa**h1
         ppa = aa / pa * aa
         phi_a = math.copysign(l1 * pa + l1pp * ppa, a) + l1p * a
-        slope_a = l1 * h1 * pa / aa + l1p + l1pp * h1p * ppa / aa
+        slope_a = l1h1 * pa / aa + l1p + l1pph1p * ppa / aa
     else:
         phi_a, slope_a = 0.0, math.inf
     if ab > 0.0:
         pb, ppb = ab**h2, ab**h2p
         phi_b = math.copysign(l2 * pb + l2pp * ppb, b) + l2p * b
-        slope_b = l2 * h2 * pb / ab + l2p + l2pp * h2p * ppb / ab
+        slope_b = l2h2 * pb / ab + l2p + l2pph2p * ppb / ab
     else:
         phi_b, slope_b = 0.0, math.inf
     return phi_a + phi_b, slope_a, slope_b
@@ -92,10 +98,24 @@ def implicit_fixed_time_feedback(
         raise ValueError(f"implicit feedback needs dt > 0, got {dt!r}")
     start = None
     if guess is not None:
+        # The warm start converges in about two steps on almost every sample (six solves per cc2
+        # sample), so here _phi_and_slopes is written out with the same arithmetic: the call and
+        # its tuples were a third of the solve's cost. An exactly zero argument (infinite slope)
+        # leaves for the bracketed iteration below, as the generic form does.
+        l1, l1p, l1pp, h1, l2, l2p, l2pp, h2, h2p, l1h1, l1pph1p, l2h2, l2pph2p = k
+        copysign = math.copysign
         v = xi2 + dt * guess
         for iterations in range(1, 4):
-            phi, sa, sb = _phi_and_slopes(xi1 + dt * v, v, k)
-            slope = 1.0 + dt * (dt * sa + sb)
+            a = xi1 + dt * v
+            aa, ab = abs(a), abs(v)
+            if aa == 0.0 or ab == 0.0:
+                break
+            pa = aa**h1
+            ppa = aa / pa * aa
+            pb, ppb = ab**h2, ab**h2p
+            phi = (copysign(l1 * pa + l1pp * ppa, a) + l1p * a) + (copysign(l2 * pb + l2pp * ppb, v) + l2p * v)
+            slope = 1.0 + dt * (dt * (l1h1 * pa / aa + l1p + l1pph1p * ppa / aa)
+                                + (l2h2 * pb / ab + l2p + l2pph2p * ppb / ab))
             if slope == math.inf:
                 break
             step = (v - xi2 + dt * phi) / slope
@@ -180,10 +200,6 @@ def _sgn(x: float) -> float:
     return (x > 0.0) - (x < 0.0)
 
 
-def _fsg(x: float, d: float) -> float:
-    return 0.5 * (_sgn(x + d) - _sgn(x - d))
-
-
 def fhan(x1: float, x2: float, r: float, h: float) -> float:
     """Han's time-optimal synthesis function fhan (Han, IEEE TIE 56(3) 2009).
 
@@ -193,15 +209,25 @@ def fhan(x1: float, x2: float, r: float, h: float) -> float:
     """
     if not (r > 0.0 and h > 0.0):
         raise ValueError(f"fhan needs r > 0 and h > 0, got r={r!r}, h={h!r}")
+    # fsg(x, d) is 1 inside (-d, d), 0 outside [-d, d] and 1/2 on the boundary (or for a NaN), so
+    # the formula is evaluated branch by branch: it runs up to eight times per controller sample
+    # and the sgn/fsg calls were half its cost. Each branch is the formula's arithmetic with fsg
+    # substituted, equal to it except possibly for the sign of a zero.
     d = r * h * h
     a0 = h * x2
     y = x1 + a0
-    a1 = math.sqrt(d * (d + 8.0 * abs(y)))
-    a2 = a0 + _sgn(y) * (a1 - d) / 2.0
-    fy = _fsg(y, d)
-    a = (a0 + y) * fy + a2 * (1.0 - fy)
-    fa = _fsg(a, d)
-    return -r * (a / d) * fa - r * _sgn(a) * (1.0 - fa)
+    if -d < y < d:
+        a = a0 + y
+    else:
+        a2 = a0 + _sgn(y) * (math.sqrt(d * (d + 8.0 * abs(y))) - d) / 2.0
+        a = a2 if (y > d or y < -d) else (a0 + y) * 0.5 + a2 * 0.5
+    if -d < a < d:
+        return -r * (a / d)
+    if a > d:
+        return -r
+    if a < -d:
+        return r
+    return -r * (a / d) * 0.5 - r * _sgn(a) * 0.5
 
 
 class TrackingDifferentiator:
