@@ -72,13 +72,20 @@ class FixedTimeESO(_ExtendedStateEstimate):
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.gains = gains
         self.substeps = int(substeps)
+        self._terms = self.eq11_constants(gains)
+
+    @staticmethod
+    def eq11_constants(gains: FixedTimeESOGains) -> tuple:
+        """Every constant of eq. (11) in the order :meth:`derivative` unpacks them.
+
+        One tuple unpacked once per update: the update runs six times per controller sample and
+        attribute look-ups on the gains were a third of its cost. ``s K`` is formed as ``s * K``,
+        the product the formula evaluates first.
+        """
         a1, a2, a3 = gains.exponents_A
         b1, b2, b3 = gains.exponents_B
-        # Every constant of eq. (11) in one tuple, unpacked once per update: the update runs six
-        # times per controller sample and attribute look-ups on the gains were a third of its cost.
-        # s K is formed as (s * K), the same product the formula evaluates first.
-        self._terms = (gains.M1, gains.N1, gains.M2, gains.N2, gains.M3, gains.N3, a1, b1, a2, b2, a3, b3,
-                       gains.B0, gains.robust_sign * gains.K, gains.tanh_width)
+        return (gains.M1, gains.N1, gains.M2, gains.N2, gains.M3, gains.N3, a1, b1, a2, b2, a3, b3,
+                gains.B0, gains.robust_sign * gains.K, gains.tanh_width)
 
     def derivative(self, z1: float, z2: float, z3: float, y: float, u: float):
         """Right-hand side of eq. (11) at estimate ``(z1, z2, z3)``; returns a 3-tuple."""
