@@ -1,5 +1,9 @@
 """PNG plots of ``quav-ftc analyze``: Bode and Nyquist of the loop gains, equivalent bandwidths
 and margins against the error amplitude, and the finite-difference study of control.linearize.
+
+Every plot is drawn on its own :class:`matplotlib.figure.Figure` (python-control's plots on its
+axes), outside pyplot: importing this module selects no backend, so a notebook's inline plots stay
+on, and saving renders with Agg.
 """
 
 from __future__ import annotations
@@ -7,12 +11,9 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import control  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import control
+import numpy as np
+from matplotlib.figure import Figure
 
 
 BODE_OMEGA = np.logspace(-2, 4, 600)
@@ -27,12 +28,17 @@ def _plotted(loops: dict, result: dict) -> list[tuple[str, object]]:
             if name == "ladrc_baseline" or name.endswith(first)]
 
 
+def _figure(rows: int = 1, columns: int = 1, figsize=(7, 4.5), **subplot_options):
+    """A figure outside pyplot and its axes (one, or a grid)."""
+    figure = Figure(figsize=figsize)
+    return figure, figure.subplots(rows, columns, **subplot_options)
+
+
 def plot_bode(channel: str, loops: list, path: Path) -> Path:
-    plot = control.bode_plot([loop for _, loop in loops], BODE_OMEGA, label=[n for n, _ in loops],
-                             title=f"Loop gain L = P C, channel {channel}")
-    plot.figure.set_size_inches(8, 6)
-    plot.figure.savefig(path, dpi=90)
-    plt.close(plot.figure)
+    figure, axes = _figure(2, 1, figsize=(8, 6), squeeze=False)
+    control.bode_plot([loop for _, loop in loops], BODE_OMEGA, ax=axes, label=[n for n, _ in loops])
+    figure.suptitle(f"Loop gain L = P C, channel {channel}")  # python-control titles only figures it made
+    figure.savefig(path, dpi=90)
     return path
 
 
@@ -42,11 +48,10 @@ def plot_nyquist(channel: str, loops: list, path: Path) -> Path:
         # differences); python-control then warns that its encirclement count is off.
         warnings.simplefilter("ignore", UserWarning)
         response = control.nyquist_response([loop for _, loop in loops])
-    plot = control.nyquist_plot(response, label=[n for n, _ in loops],
-                                title=f"Nyquist of L = P C, channel {channel}")
-    plot.figure.set_size_inches(7, 6)
-    plot.figure.savefig(path, dpi=90)
-    plt.close(plot.figure)
+    figure, ax = _figure(figsize=(7, 6))
+    control.nyquist_plot(response, ax=ax, label=[n for n, _ in loops])
+    figure.suptitle(f"Nyquist of L = P C, channel {channel}")  # python-control titles only figures it made
+    figure.savefig(path, dpi=90)
     return path
 
 
@@ -54,7 +59,7 @@ def plot_equivalent_bandwidths(result: dict, path: Path) -> Path:
     """wo_eq, wc_eq and the closed loop's -3 dB bandwidth against the error amplitude (channel X)."""
     sweep = result["channels"]["X"]["equivalent_vs_amplitude"]
     x = np.array(sweep["amplitude"])
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = _figure(figsize=(7, 4.5))
     ax.loglog(x, sweep["wo_eq"], "o-", label="observer wo_eq = 3 l3/l2")
     ax.loglog(x, sweep["wc_eq"], "s-", label="controller wc_eq = 2 kp/kd")
     for name in result["settings"]["readings"]:
@@ -72,7 +77,6 @@ def plot_equivalent_bandwidths(result: dict, path: Path) -> Path:
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
@@ -80,7 +84,7 @@ def plot_margins(result: dict, path: Path) -> Path:
     """Phase and disk margins and the slowest pole against the amplitude, per reading (channel X)."""
     sweep = result["channels"]["X"]["equivalent_vs_amplitude"]
     x = np.array(sweep["amplitude"])
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, axes = _figure(3, 1, figsize=(7, 8), sharex=True)
     for name in result["settings"]["readings"]:
         s = sweep[name]
         axes[0].semilogx(x, [np.nan if v is None else v for v in s["phase_margin_deg"]], "o-", label=name)
@@ -97,14 +101,13 @@ def plot_margins(result: dict, path: Path) -> Path:
     axes[0].set_title("Describing-function loop of the fixed-time design, channel X")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
 def plot_eps_study(result: dict, path: Path) -> Path:
     """Gains read off control.linearize against its finite-difference step."""
     study = result["eps_study"]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    fig, axes = _figure(1, 2, figsize=(10, 4.2))
     nonzero = study["nonzero_error"]
     axes[0].loglog(nonzero["eps"], nonzero["max_relative_gain_error"], "o-")
     axes[0].set_xlabel("finite-difference step eps")
@@ -123,7 +126,6 @@ def plot_eps_study(result: dict, path: Path) -> Path:
         ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path
 
 
@@ -132,7 +134,7 @@ def plot_time_domain(traces: dict, channel: str, path: Path) -> Path:
     keys = sorted(traces, key=lambda k: (k[2], k[0], k[1]))
     columns = sorted({k[2] for k in keys})
     rows = [k for k in keys if k[2] == columns[0]]
-    fig, axes = plt.subplots(len(rows), len(columns), figsize=(5 * len(columns), 2.6 * len(rows)),
+    fig, axes = _figure(len(rows), len(columns), figsize=(5 * len(columns), 2.6 * len(rows)),
                              squeeze=False, sharex=True)
     for j, step in enumerate(columns):
         for i, key in enumerate(k for k in keys if k[2] == step):
@@ -149,7 +151,6 @@ def plot_time_domain(traces: dict, channel: str, path: Path) -> Path:
         ax.set_xlabel("t [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=80)
-    plt.close(fig)
     return path
 
 

@@ -25,13 +25,16 @@ from .table import metric_column
 MAX_CELLS = 8
 
 
-def _pyplot():
-    import matplotlib
+def _figure(rows: int, columns: int, figsize, layout=None, **subplot_options):
+    """A figure and its axes grid, outside pyplot: no backend is selected, nothing is shown or kept.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    (``matplotlib.use("Agg")`` at import would switch a notebook's inline plots off for the whole
+    session; a bare :class:`~matplotlib.figure.Figure` renders with Agg when saved.)
+    """
+    from matplotlib.figure import Figure
 
-    return plt
+    figure = Figure(figsize=figsize, layout=layout)
+    return figure, figure.subplots(rows, columns, **subplot_options)
 
 
 def _controllers(rows: list[dict]) -> list[str]:
@@ -47,10 +50,9 @@ def plot_recovery_vs_effectiveness(rows: list[dict], path: Path) -> Path | None:
     channels = [c for c in CHANNELS if f"rho_{c}" in varied_parameters(rows)]
     if not channels:
         return None
-    plt = _pyplot()
     columns = min(3, len(channels))
     rows_of_panels = math.ceil(len(channels) / columns)
-    fig, axes = plt.subplots(rows_of_panels, columns, figsize=(4.4 * columns, 3.4 * rows_of_panels),
+    fig, axes = _figure(rows_of_panels, columns, figsize=(4.4 * columns, 3.4 * rows_of_panels),
                              squeeze=False)
     for ax in axes.flat[len(channels):]:
         ax.set_visible(False)
@@ -75,15 +77,13 @@ def plot_recovery_vs_effectiveness(rows: list[dict], path: Path) -> Path | None:
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def plot_recovery_boxplots(rows: list[dict], spec: CampaignSpec, path: Path) -> Path | None:
     channels = spec.success.channels
     controllers = _controllers(rows)
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(channels), figsize=(3.2 * len(channels), 3.6), squeeze=False)
+    fig, axes = _figure(1, len(channels), figsize=(3.2 * len(channels), 3.6), squeeze=False)
     drew = False
     for ax, channel in zip(axes[0], channels):
         column = metric_column("recovery_time_s", channel)
@@ -100,11 +100,9 @@ def plot_recovery_boxplots(rows: list[dict], spec: CampaignSpec, path: Path) -> 
         ax.tick_params(axis="x", labelsize=7)
         ax.grid(alpha=0.3)
     if not drew:
-        plt.close(fig)
         return None
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -136,8 +134,7 @@ def plot_success_map(rows: list[dict], parameters: tuple[str, str] | None, path:
     controllers = _controllers(rows)
     cx, ex, lx = _axis([r[px] for r in rows])
     cy, ey, ly = _axis([r[py] for r in rows])
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(controllers), figsize=(4.4 * len(controllers), 3.8), squeeze=False,
+    fig, axes = _figure(1, len(controllers), figsize=(4.4 * len(controllers), 3.8), squeeze=False,
                              layout="constrained")
     for ax, controller in zip(axes[0], controllers):
         success = np.zeros((len(ey) - 1, len(ex) - 1))
@@ -156,7 +153,6 @@ def plot_success_map(rows: list[dict], parameters: tuple[str, str] | None, path:
         ax.set_title(f"{controller}: success rate", fontsize=9)
     fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.8)
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
     return path
 
 
