@@ -95,23 +95,21 @@ class _Channel:
     def law(self, r: float, r1: float, r2: float, dt: float):
         """``(u, fed)``: the applied input and what the ESO is fed (closure of ``Preset.closure``)."""
         o = self.observer
-        z1, z2, z3 = o.z1, o.z2, o.z3
-        b = self.b
         if self.fixed_time_law:
-            u0 = self.feedback.control(z1 - r, z2 - r1, dt)
+            u0 = self.feedback.control(o.z1 - r, o.z2 - r1, dt)
             feedforward = r2
         else:
             v1, v2, _ = self.td.update(r, dt)
             if not self.use_rate_reference:
                 v2 = 0.0
-            u0 = self.K1 * (v1 - z1) + self.K2 * (v2 - z2)
+            u0 = self.K1 * (v1 - o.z1) + self.K2 * (v2 - o.z2)
             feedforward = 0.0
         lim = self.limit
         if self.law_gain_closure:
-            u = u0 + feedforward - z3
+            u = u0 + feedforward - o.z3
             u = -lim if u < -lim else (lim if u > lim else u)
-            return u, u / b
-        u = (u0 + feedforward - z3) / b
+            return u, u / self.b
+        u = (u0 + feedforward - o.z3) / self.b
         u = -lim if u < -lim else (lim if u > lim else u)
         return u, u
 
@@ -133,6 +131,7 @@ class Controller:
         self.dt = preset.sample_time
         self.mass = preset.plant.M
         self.channels = [_Channel(kind, preset, i) for i in range(6)]
+        self._observers = tuple(c.observer for c in self.channels)
         self.attitude_td = None
         if kind == "cc2" and preset.attitude_reference == "tracking_differentiator":
             self.attitude_td = (
@@ -185,13 +184,12 @@ class Controller:
         """
         dt = self.dt
         ch = self.channels
-        eso = []
-        for c in ch:
-            o = c.observer
-            eso += (o.z1, o.z2, o.z3)
-        ux, fx = ch[_X].law(ref[0][0], ref[0][1], ref[0][2], dt)
-        uy, fy = ch[_Y].law(ref[1][0], ref[1][1], ref[1][2], dt)
-        uz, fz = ch[_Z].law(ref[2][0], ref[2][1], ref[2][2], dt)
+        ox, oy, oz, ot, op, os_ = self._observers
+        eso = [ox.z1, ox.z2, ox.z3, oy.z1, oy.z2, oy.z3, oz.z1, oz.z2, oz.z3,
+               ot.z1, ot.z2, ot.z3, op.z1, op.z2, op.z3, os_.z1, os_.z2, os_.z3]
+        ux, fx = ch[_X].law(*ref[0], dt)
+        uy, fy = ch[_Y].law(*ref[1], dt)
+        uz, fz = ch[_Z].law(*ref[2], dt)
 
         # AISC (eq. 2-4) with the measured yaw; U_Z bounded below because thrust only pushes up.
         psi = x[_PSI]
@@ -206,19 +204,13 @@ class Controller:
         phi_d = math.atan(tan_phi)
         u1 = self.mass * uz_aisc / (math.cos(phi_d) * math.cos(theta_d))
 
-        if self.kind == "cc2":
-            if self.attitude_td is not None:
-                rt = self.attitude_td[0].update(theta_d, dt)
-                rp = self.attitude_td[1].update(phi_d, dt)
-            else:
-                rt = (theta_d, 0.0, 0.0)
-                rp = (phi_d, 0.0, 0.0)
+        if self.attitude_td is not None:
+            ut, ft = ch[_THETA].law(*self.attitude_td[0].update(theta_d, dt), dt)
+            up, fp = ch[_PHI].law(*self.attitude_td[1].update(phi_d, dt), dt)
         else:
-            rt = (theta_d, 0.0, 0.0)
-            rp = (phi_d, 0.0, 0.0)
-        ut, ft = ch[_THETA].law(rt[0], rt[1], rt[2], dt)
-        up, fp = ch[_PHI].law(rp[0], rp[1], rp[2], dt)
-        us, fs = ch[_PSI].law(ref[3][0], ref[3][1], ref[3][2], dt)
+            ut, ft = ch[_THETA].law(theta_d, 0.0, 0.0, dt)
+            up, fp = ch[_PHI].law(phi_d, 0.0, 0.0, dt)
+        us, fs = ch[_PSI].law(*ref[3], dt)
 
         if self._realised:
             # The position ESOs see the acceleration the thrust produces at the measured attitude.
@@ -226,10 +218,13 @@ class Controller:
             fx, fy, fz = (ax / ch[_X].b if ch[_X].law_gain_closure else ax,
                           ay / ch[_Y].b if ch[_Y].law_gain_closure else ay,
                           az / ch[_Z].b if ch[_Z].law_gain_closure else az)
-        fed = [fx, fy, fz, ft, fp, fs]
-        for i in range(6):
-            ch[i].observer.update(x[i], fed[i], dt)
-        return [u1, ux, uy, uz, ut, up, us], theta_d, phi_d, eso, fed
+        ox.update(x[_X], fx, dt)
+        oy.update(x[_Y], fy, dt)
+        oz.update(x[_Z], fz, dt)
+        ot.update(x[_THETA], ft, dt)
+        op.update(x[_PHI], fp, dt)
+        os_.update(x[_PSI], fs, dt)
+        return [u1, ux, uy, uz, ut, up, us], theta_d, phi_d, eso, [fx, fy, fz, ft, fp, fs]
 
     def update(self, t: float, measured_state, reference) -> ControllerOutput:
         """One controller sample at time ``t``.

@@ -181,6 +181,7 @@ class FixedTimeFeedback:
                 raise ValueError(f"eq. (15) gain {name} must be > 0, got {getattr(gains, name)}")
         self.gains = gains
         self.discretisation = discretisation
+        self._implicit = discretisation == "implicit"
         self._terms = _feedback_terms(gains)
         self.last_iterations = 0
         #: The previous sample's output: the implicit solver's starting guess (part of the state).
@@ -188,10 +189,10 @@ class FixedTimeFeedback:
 
     def control(self, xi1: float, xi2: float, dt: float) -> float:
         """The input to hold over the coming sample of length ``dt``."""
-        if self.discretisation == "explicit":
-            u = -_phi_and_slopes(xi1, xi2, self._terms)[0]
-        else:
+        if self._implicit:
             u, self.last_iterations = implicit_fixed_time_feedback(xi1, xi2, dt, terms=self._terms, guess=self.last_u)
+        else:
+            u = -_phi_and_slopes(xi1, xi2, self._terms)[0]
         self.last_u = u
         return u
 

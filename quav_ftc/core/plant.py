@@ -84,23 +84,25 @@ class Plant:
         ``drive`` = (6,) constant part (rho U + F, gravity included for the paper coupling);
         ``thrust`` = (rho_X U1/M, rho_Y U1/M, rho_Z U1/M) for the rigid-body coupling, else None.
         """
-        kv = self._kv
-        gy = self._gyro
-        vx, vy, vz, wt, wp, ws = x[6], x[7], x[8], x[9], x[10], x[11]
+        # Runs four times per sample: tuples unpacked once instead of indexed term by term.
+        kx, ky, kz, kt, kp, ks = self._kv
+        gt, gp, gs = self._gyro
+        dx, dy, dz, dth, dph, dps = drive
+        _, _, _, theta, phi, psi, vx, vy, vz, wt, wp, ws = x
         if thrust is None:
-            ax = drive[0] - kv[0] * vx
-            ay = drive[1] - kv[1] * vy
-            az = drive[2] - kv[2] * vz
+            ax = dx - kx * vx
+            ay = dy - ky * vy
+            az = dz - kz * vz
         else:
-            ct, st = math.cos(x[3]), math.sin(x[3])
-            cp, sp = math.cos(x[4]), math.sin(x[4])
-            cs, ss = math.cos(x[5]), math.sin(x[5])
-            ax = thrust[0] * (cp * st * cs + sp * ss) + drive[0] - kv[0] * vx
-            ay = thrust[1] * (cp * st * ss - sp * cs) + drive[1] - kv[1] * vy
-            az = thrust[2] * cp * ct + drive[2] - kv[2] * vz
-        at = drive[3] - kv[3] * wt + gy[0] * wp * ws
-        ap = drive[4] - kv[4] * wp + gy[1] * wt * ws
-        as_ = drive[5] - kv[5] * ws + gy[2] * wt * wp
+            ct, st = math.cos(theta), math.sin(theta)
+            cp, sp = math.cos(phi), math.sin(phi)
+            cs, ss = math.cos(psi), math.sin(psi)
+            ax = thrust[0] * (cp * st * cs + sp * ss) + dx - kx * vx
+            ay = thrust[1] * (cp * st * ss - sp * cs) + dy - ky * vy
+            az = thrust[2] * cp * ct + dz - kz * vz
+        at = dth - kt * wt + gt * wp * ws
+        ap = dph - kp * wp + gp * wt * ws
+        as_ = dps - ks * ws + gs * wt * wp
         return ax, ay, az, at, ap, as_
 
     def held_drive(self, u, rho, F):
@@ -108,13 +110,12 @@ class Plant:
 
         Returns ``(drive, thrust)`` for :meth:`accelerations_fast` (sequences of floats, unchecked).
         """
+        g = self._g
+        attitude = (rho[3] * u[4] + F[3], rho[4] * u[5] + F[4], rho[5] * u[6] + F[5])
         if self.coupling == "paper":
-            drive = [rho[i] * u[i + 1] + F[i] for i in range(6)]
-            drive[2] -= self._g
-            return drive, None
+            return (rho[0] * u[1] + F[0], rho[1] * u[2] + F[1], rho[2] * u[3] + F[2] - g) + attitude, None
         a = u[0] * self._inv_m
-        drive = [F[0], F[1], F[2] - self._g] + [rho[i] * u[i + 1] + F[i] for i in range(3, 6)]
-        return drive, (rho[0] * a, rho[1] * a, rho[2] * a)
+        return (F[0], F[1], F[2] - g) + attitude, (rho[0] * a, rho[1] * a, rho[2] * a)
 
     def _rk4(self, x, drive, thrust, dt, substeps):
         """``(x_next, accelerations at x)``: RK4 over ``dt``; the second item is the first stage."""
