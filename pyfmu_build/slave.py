@@ -53,7 +53,9 @@ Life cycle (what the C wrapper calls)
   ``time + step_size`` (the step size may change from call to call). Return ``None``/``True`` on
   success, or ``False`` to refuse the step (``fmi2Discard``; the host is told to stop via
   ``fmi2GetBooleanStatus(fmi2Terminated)``). An exception is ``fmi2Error`` with its traceback
-  sent to the host's logger.
+  sent to the host's logger. A step may assign outputs, locals and calculated parameters; the
+  parameters and inputs are the host's while stepping, and the wrapper does not read them back
+  after a step (a later fmi2Terminate or fmi2GetFMUstate warns about any that a step assigned).
 - ``teardown()``: at ``fmi2Terminate``, at ``fmi2Reset`` and at ``fmi2FreeInstance`` (once per
   ``setup``).
 - ``fmi2Reset`` builds a fresh instance of the class (start values again).

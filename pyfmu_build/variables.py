@@ -5,7 +5,8 @@ records the FMI 2.0 attributes of one scalar variable. On an instance the variab
 instance attribute (``self.u``), as fast to read and write as any attribute. The C wrapper keeps
 the values the host sees in its own arrays, so ``fmi2GetReal``/``fmi2SetReal`` (and the Integer
 and Boolean variants) never enter Python; it copies the inputs the host changed into the
-instance's ``__dict__`` before calling the slave and reads the values back after it.
+instance's ``__dict__`` before calling the slave and reads the values back after it (after a
+step only those :attr:`Variable.changes_in_step` marks).
 
 The combinations of causality, variability and initial follow the FMI 2.0 standard
 (section 2.2.7, tables of allowed combinations); anything else raises ``ValueError`` when the
