@@ -1,23 +1,32 @@
 """Wall time of the reference simulator: one full paper scenario (default 50 s at 1 ms).
 
-Runs ``simulate`` for each controller (and, with ``--presets``, each preset) several times and
-prints the median wall time, simulated seconds per wall second, the ratio to the fastest
-configuration and the median process CPU time (closer to the unloaded wall time on a shared machine), plus a breakdown of one cc2 sample (plant RK4 step, one ESO update, one implicit
-and one explicit eq. (15) evaluation) measured with timeit. The machine is shared: read medians,
-not single runs.
+Runs ``simulate`` for each controller (and, with ``--presets``, each preset) several times, each
+run in a fresh interpreter, and prints the median wall time, simulated seconds per wall second,
+the ratio to the fastest configuration and the median process CPU time (closer to the unloaded
+wall time on a shared machine), plus a breakdown of one cc2 sample (plant RK4 step, one ESO
+update, one implicit and one explicit eq. (15) evaluation) measured with timeit. The machine is
+shared: read medians, not single runs.
+
+``--baseline DIR`` times the code in DIR (e.g. a ``git worktree`` of an older commit) in the
+same invocation, alternating its runs with this checkout's, and prints both medians and their
+ratio, so both see the same load.
 
     python3 benchmarks/simulator_speed.py                 # 50 s, 3 repeats, paper preset
     python3 benchmarks/simulator_speed.py --repeats 5 --presets paper rigid_body paper_explicit
+    git worktree add /tmp/quav-old <commit> && python3 benchmarks/simulator_speed.py --repeats 5 --baseline /tmp/quav-old
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import statistics
-import time
+import subprocess
+import sys
 import timeit
+from pathlib import Path
 
 import numpy as np
 
@@ -30,17 +39,39 @@ from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
 
 
-def time_run(scenario, preset: str, controller: str, repeats: int) -> tuple[list[float], list[float]]:
-    """Wall and process-CPU seconds of each repeat (CPU time is less sensitive to a shared machine)."""
-    walls, cpus = [], []
-    for _ in range(repeats):
-        started, cpu_started = time.perf_counter(), time.process_time()
-        result = simulate(scenario, preset, controller)
-        walls.append(time.perf_counter() - started)
-        cpus.append(time.process_time() - cpu_started)
-        if result.status != "ok":
-            print(f"  note: {preset}/{controller} {result.status}: {result.message}")
-    return walls, cpus
+REPOSITORY = Path(__file__).resolve().parents[1]
+
+#: One timed run in a fresh interpreter: argv = preset, controller, duration; prints one JSON line.
+#: A 0.1 s run first, so imports and first-call costs stay out of the timing.
+_ONE_RUN = """
+import dataclasses, json, sys, time
+import quav_ftc
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.simulator import simulate
+preset, controller, duration = sys.argv[1], sys.argv[2], float(sys.argv[3])
+scenario = dataclasses.replace(paper_scenario("constant"), duration=duration)
+simulate(dataclasses.replace(scenario, duration=0.1), preset, controller)
+started, cpu_started = time.perf_counter(), time.process_time()
+result = simulate(scenario, preset, controller)
+print(json.dumps({"wall": time.perf_counter() - started, "cpu": time.process_time() - cpu_started,
+                  "status": result.status, "message": result.message, "package": quav_ftc.__file__}))
+"""
+
+
+def time_one_run(code_root: Path, preset: str, controller: str, duration: float) -> tuple[float, float]:
+    """Wall and process-CPU seconds of one run of the code under ``code_root`` (CPU time is less
+    sensitive to a shared machine)."""
+    env = dict(os.environ, PYTHONPATH=str(code_root))
+    done = subprocess.run([sys.executable, "-c", _ONE_RUN, preset, controller, str(duration)], env=env,
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"timing run under {code_root} failed:\n{done.stderr}")
+    run = json.loads(done.stdout.strip().splitlines()[-1])
+    if not Path(run["package"]).resolve().is_relative_to(code_root.resolve()):
+        raise RuntimeError(f"timing run under {code_root} imported quav_ftc from {run['package']}")
+    if run["status"] != "ok":
+        print(f"  note: {code_root} {preset}/{controller} {run['status']}: {run['message']}")
+    return run["wall"], run["cpu"]
 
 
 def numpy_rk4_step(plant: Plant):
@@ -117,27 +148,43 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--presets", nargs="+", default=["paper"])
     parser.add_argument("--controllers", nargs="+", default=["cc2", "cc1", "adrc"])
+    parser.add_argument("--baseline", type=Path, help="another checkout (e.g. a git worktree) timed alongside")
     args = parser.parse_args()
+    if args.baseline is not None and not (args.baseline / "quav_ftc" / "core" / "simulator.py").is_file():
+        parser.error(f"--baseline {args.baseline}: no quav_ftc/core/simulator.py there")
 
-    scenario = dataclasses.replace(paper_scenario("constant"), duration=args.duration)
-    print(f"scenario paper_constant, {args.duration:g} s at {scenario.sample_time * 1e3:g} ms, "
-          f"{args.repeats} repeats, medians")
-    rows = []
-    for preset in args.presets:
-        for controller in args.controllers:
-            walls, cpus = time_run(scenario, preset, controller, args.repeats)
-            rows.append((preset, controller, statistics.median(walls), min(walls), max(walls), statistics.median(cpus)))
-    fastest = min(r[2] for r in rows)
-    print(f"{'preset':<24} {'controller':<6} {'median s':>9} {'min':>7} {'max':>7} {'sim s/wall s':>13} {'ratio':>6} "
-          f"{'median CPU s':>13}")
-    for preset, controller, med, lo, hi, cpu in rows:
-        print(f"{preset:<24} {controller:<6} {med:9.2f} {lo:7.2f} {hi:7.2f} {args.duration / med:13.1f} "
-              f"{med / fastest:6.2f} {cpu:13.2f}")
+    codes = {"current": REPOSITORY} | ({"baseline": args.baseline} if args.baseline is not None else {})
+    print(f"scenario paper_constant, {args.duration:g} s at 1 ms, {args.repeats} repeats, medians; "
+          f"code: " + ", ".join(f"{label} {root}" for label, root in codes.items()))
+    print(f"load average at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    configs = [(preset, controller) for preset in args.presets for controller in args.controllers]
+    walls = {(label, c): [] for label in codes for c in configs}
+    cpus = {(label, c): [] for label in codes for c in configs}
+    # Repeat-major and alternating between the codes, so a load change hits all of them alike.
+    for _ in range(args.repeats):
+        for config in configs:
+            for label, root in codes.items():
+                wall, cpu = time_one_run(root, *config, args.duration)
+                walls[label, config].append(wall)
+                cpus[label, config].append(cpu)
+    median = {key: statistics.median(v) for key, v in walls.items()}
+    fastest = min(median[("current", c)] for c in configs)
+    print(f"{'code':<9} {'preset':<24} {'controller':<6} {'median s':>9} {'min':>7} {'max':>7} {'sim s/wall s':>13} "
+          f"{'ratio':>6} {'median CPU s':>13}")
+    for config in configs:
+        for label in codes:
+            w = walls[label, config]
+            print(f"{label:<9} {config[0]:<24} {config[1]:<6} {median[label, config]:9.2f} {min(w):7.2f} {max(w):7.2f} "
+                  f"{args.duration / median[label, config]:13.1f} {median[label, config] / fastest:6.2f} "
+                  f"{statistics.median(cpus[label, config]):13.2f}")
+    if args.baseline is not None:
+        print("current / baseline median wall: " + ", ".join(
+            f"{p}/{c} {median['current', (p, c)] / median['baseline', (p, c)]:.2f}" for p, c in configs))
     print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     mean_it, max_it, solves = implicit_solve_statistics()
     print(f"implicit eq. (15) solve, cc2 paper time_varying 10 s: {mean_it:.2f} iterations on average, "
           f"max {max_it}, {solves} solves")
-    print("per-sample costs (best of 3 timeit repeats, microseconds):")
+    print("per-sample costs of the current code (best of 3 timeit repeats, microseconds):")
     for name, micro in per_sample_breakdown().items():
         print(f"  {name:<34} {micro:7.2f}")
 

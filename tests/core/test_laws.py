@@ -144,6 +144,32 @@ def test_fhan_matches_the_older_form_in_every_branch():
     assert len(branches) == 8  # both y-branches x both a-branches x both signs of y were exercised
 
 
+def fhan_with_fsg(x1, x2, r, h):
+    """fhan exactly as printed in the docstring, through sgn and fsg (the branch-free form)."""
+    sgn = lambda x: float((x > 0.0) - (x < 0.0))  # noqa: E731
+    fsg = lambda x, d: 0.5 * (sgn(x + d) - sgn(x - d))  # noqa: E731
+    d = r * h * h
+    a0 = h * x2
+    y = x1 + a0
+    a1 = math.sqrt(d * (d + 8.0 * abs(y)))
+    a2 = a0 + sgn(y) * (a1 - d) / 2.0
+    a = (a0 + y) * fsg(y, d) + a2 * (1.0 - fsg(y, d))
+    return -r * (a / d) * fsg(a, d) - r * sgn(a) * (1.0 - fsg(a, d))
+
+
+def test_fhan_branches_equal_the_fsg_form_bit_for_bit_including_the_boundaries():
+    rng = np.random.default_rng(3)
+    r, h = 50.0, 0.01
+    points = [(rng.normal() * 10 ** rng.uniform(-6, 0), rng.normal() * 10 ** rng.uniform(-4, 1)) for _ in range(4000)]
+    # fsg = 1/2: y = +-d exactly (x2 = 0, x1 = +-d) and a = +-d exactly (r = 4, h = 0.5: d = 1,
+    # x1 = 0, x2 = +-1 gives y = +-0.5 and a = +-1), where neither branch form applies.
+    boundaries = [(r * h * h, 0.0, r, h), (-r * h * h, 0.0, r, h), (0.0, 1.0, 4.0, 0.5), (0.0, -1.0, 4.0, 0.5)]
+    for x1, x2, rr, hh in [(x1, x2, r, h) for x1, x2 in points] + boundaries:
+        assert fhan(x1, x2, rr, hh) == fhan_with_fsg(x1, x2, rr, hh)
+    assert fhan(0.0, 1.0, 4.0, 0.5) == -4.0  # a = d: -r (a/d) / 2 - r / 2 = -r, continuous with both sides
+    assert fhan(0.0, 0.0, r, h) == 0.0
+
+
 def test_fhan_bad_parameters():
     with pytest.raises(ValueError):
         fhan(0.0, 0.0, -1.0, 0.01)
