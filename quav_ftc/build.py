@@ -12,6 +12,14 @@ Writes into ``--out`` (default ``build``):
 
 The SSD and .ssv texts come from :mod:`quav_ftc.cosim.quadrotor`, the generator of the
 committed ``ssp/`` files (a test checks that they are equal).
+
+``--parameter-set FILE.ssv ...`` packs a user's own parameter sets too, each file named
+``<set>.<Component>.ssv`` (Component: ``Scenario``, ``Controller`` or ``Plant``) and stored as
+``resources/<set>.<Component>.ssv``, so that ``quav-ftc simulate ARCHIVE --parameter-set <set>``
+applies it. Every file is checked before the archive is kept (:func:`check_parameter_files`): the
+file name, the SSP 1.0 schema, every parameter against the component FMU's variables (name,
+causality, type), and then the whole set by initialising the system with it, so a value the FMU
+refuses (``controller = cc3``) is reported with the file and the FMU's reason.
 """
 
 from __future__ import annotations
@@ -28,16 +36,31 @@ def add_parser(subparsers) -> None:
     parser = subparsers.add_parser("build", help="build the three FMUs and the .ssp archive",
                                    description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("build"), help="output folder (default: build)")
+    parser.add_argument("--parameter-set", type=Path, nargs="+", action="extend", default=[], metavar="FILE.ssv",
+                        help="also pack these parameter sets, each named <set>.<Component>.ssv (Component: "
+                             "Scenario, Controller or Plant); quav-ftc simulate --parameter-set <set> applies them")
     parser.set_defaults(run=run)
 
 
-def build_ssp(out, fmus: dict | None = None) -> Path:
+def build_ssp(out, fmus: dict | None = None, parameter_files=()) -> Path:
     """Pack ``<out>/quav_ftc.ssp`` from the FMUs ``{FMU name: path}`` (built into ``<out>/fmus`` if None).
+
+    Parameters
+    ----------
+    out : path-like
+    fmus : dict, optional
+    parameter_files : sequence of path-like
+        A user's own ``<set>.<Component>.ssv`` files to pack as well (module docstring).
 
     Returns
     -------
     pathlib.Path
         The archive.
+
+    Raises
+    ------
+    ValueError
+        A parameter file that does not pass :func:`check_parameter_files` (no archive is left).
     """
     from .cosim.quadrotor import COMPONENT_FMUS, parameter_set_files, system_ssd
     from .cosim.ssp_files import pack_ssp
@@ -46,9 +69,70 @@ def build_ssp(out, fmus: dict | None = None) -> Path:
     out = Path(out)
     if fmus is None:
         fmus = build_fmus(out / "fmus")
+    user_sets = check_parameter_files(parameter_files, fmus)
     resources = {f"resources/{name}.fmu": fmus[name] for name in COMPONENT_FMUS.values()}
     resources.update({f"resources/{name}": text.encode() for name, text in parameter_set_files().items()})
-    return pack_ssp(out / SSP_NAME, system_ssd(), resources)
+    resources.update({f"resources/{path.name}": path.read_bytes() for path in parameter_files})
+    archive = pack_ssp(out / SSP_NAME, system_ssd(), resources)
+    try:
+        for set_name, files in user_sets.items():
+            _check_set_initialises(archive, set_name, files)
+    except ValueError:
+        archive.unlink()
+        raise
+    return archive
+
+
+def check_parameter_files(paths, fmus: dict) -> dict:
+    """Check a user's ``<set>.<Component>.ssv`` files against the FMUs; returns ``{set: [file, ...]}``.
+
+    Raises
+    ------
+    ValueError
+        A file name that is not ``<set>.<Component>.ssv``, a set name of the project's own, a
+        component given twice in one set, a schema violation, or a parameter the component's FMU
+        does not have as a settable variable of that type; each names the file and the element.
+    """
+    from fmpy import read_model_description
+
+    from .cosim.components import settable_variable
+    from .cosim.quadrotor import COMPONENT_FMUS, parameter_sets
+    from .cosim.system import read_parameter_file
+
+    own = parameter_sets()
+    sets: dict = {}
+    variables = {}
+    for path in map(Path, paths):
+        stem = path.name[:-len(".ssv")] if path.name.endswith(".ssv") else ""
+        set_name, _, component = stem.rpartition(".")
+        if not set_name or component not in COMPONENT_FMUS:
+            raise ValueError(f"{path}: a parameter set file is named <set>.<Component>.ssv with Component one of "
+                             f"{', '.join(COMPONENT_FMUS)} (e.g. my_fault.Scenario.ssv)")
+        if set_name in own:
+            raise ValueError(f"{path}: the project already has a parameter set {set_name!r} "
+                             f"({', '.join(sorted(own))}); name yours differently")
+        if any(other.name == path.name for other in sets.get(set_name, [])):
+            raise ValueError(f"{path}: set {set_name!r} is given twice for {component}")
+        binding = read_parameter_file(path)
+        if component not in variables:
+            model = read_model_description(str(fmus[COMPONENT_FMUS[component]]), validate=False)
+            variables[component] = {v.name: v for v in model.modelVariables}
+        for parameter in binding.parameters:
+            settable_variable(variables[component], component, parameter, f"{path}: parameter {parameter.name!r}")
+        sets.setdefault(set_name, []).append(path)
+    return sets
+
+
+def _check_set_initialises(archive: Path, set_name: str, files: list) -> None:
+    """Initialise the system with the set on top of the SSD's bindings: the FMUs check every value."""
+    from .cosim.master import CoSimulation
+
+    try:
+        with CoSimulation(archive, [set_name]) as cosim:
+            cosim.initialise()
+    except ValueError as exc:
+        named = ", ".join(str(f) for f in files)
+        raise ValueError(f"parameter set {set_name!r} ({named}): {exc}") from None
 
 
 def run(args) -> int:
@@ -59,10 +143,11 @@ def run(args) -> int:
         raise UserError(f"--out {out}: exists and is not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        path = build_ssp(out)
+        path = build_ssp(out, parameter_files=args.parameter_set)
     except (BuildError, OSError, ValueError) as exc:
         raise UserError(f"building into {out}: {exc}") from None
-    print(f"wrote {out}/fmus/*.fmu and {path}")
+    added = sorted({p.name.rsplit(".", 2)[0] for p in args.parameter_set})
+    print(f"wrote {out}/fmus/*.fmu and {path}" + (f" (with your parameter sets: {', '.join(added)})" if added else ""))
     return 0
 
 

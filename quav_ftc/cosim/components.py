@@ -72,6 +72,38 @@ def value_references(vrs) -> ctypes.Array:
     return (fmi2ValueReference * len(vrs))(*vrs)
 
 
+def settable_variable(variables: dict, component: str, parameter, where: str):
+    """The FMU variable a parameter value sets, checked: it exists, is settable, and has the value's type.
+
+    Parameters
+    ----------
+    variables : dict
+        ``name -> fmpy ModelVariable`` of the component's FMU.
+    component : str
+        Component name, for the messages.
+    parameter : quav_ftc.cosim.system.Parameter
+    where : str
+        Where the value comes from (file and parameter), the start of every message.
+
+    Raises
+    ------
+    ValueError
+        Unknown variable, not a settable parameter, another type, or a Boolean that is not one.
+    """
+    variable = variables.get(parameter.name)
+    if variable is None:
+        raise ValueError(f"{where}: {component} has no variable of that name")
+    if variable.causality not in ("parameter", "input") or variable.variability == "constant":
+        raise ValueError(f"{where}: {component}.{parameter.name} is a {variable.variability} {variable.causality}, "
+                         "not a settable parameter")
+    expected = "Integer" if variable.type == "Enumeration" else variable.type
+    if parameter.type != expected:
+        raise ValueError(f"{where}: given as {parameter.type}, but {component}.{parameter.name} is {variable.type}")
+    if parameter.type == "Boolean" and parameter.value not in ("true", "false", "1", "0"):
+        raise ValueError(f"{where}: {parameter.value!r} is not a Boolean")
+    return variable
+
+
 class Component:
     """An instantiated FMU (co-simulation, FMI 2.0).
 
@@ -144,15 +176,7 @@ class Component:
         """Set every parameter of a :class:`~quav_ftc.cosim.system.ParameterBinding` (before initialisation)."""
         for p in binding.parameters:
             where = f"{binding.source}: parameter {p.name!r}"
-            variable = self.variables.get(p.name)
-            if variable is None:
-                raise ValueError(f"{where}: {self.name} has no variable of that name")
-            if variable.causality not in ("parameter", "input") or variable.variability == "constant":
-                raise ValueError(f"{where}: {self.name}.{p.name} is a {variable.variability} {variable.causality}, "
-                                 "not a settable parameter")
-            expected = "Integer" if variable.type == "Enumeration" else variable.type
-            if p.type != expected:
-                raise ValueError(f"{where}: given as {p.type}, but {self.name}.{p.name} is {variable.type}")
+            variable = settable_variable(self.variables, self.name, p, where)
             vr = [variable.valueReference]
             try:
                 if p.type == "Real":
@@ -161,8 +185,6 @@ class Component:
                     self.fmu.setInteger(vr, [int(p.value)])
                     status = 0
                 elif p.type == "Boolean":
-                    if p.value not in ("true", "false", "1", "0"):
-                        raise ValueError(f"{where}: {p.value!r} is not a Boolean")
                     self.fmu.setBoolean(vr, [p.value in ("true", "1")])
                     status = 0
                 else:

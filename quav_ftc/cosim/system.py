@@ -114,9 +114,14 @@ class SystemDescription:
         return self.parameter_sets[name]
 
 
+def _file(path, member: str) -> str:
+    """``archive:member``, or the file alone for a file outside an archive (``member`` empty)."""
+    return f"{path}:{member}" if member else str(path)
+
+
 def _where(path, member: str, element) -> str:
     tag = etree.QName(element).localname
-    return f"{path}:{member}: line {element.sourceline}: <{tag}>"
+    return f"{_file(path, member)}: line {element.sourceline}: <{tag}>"
 
 
 def _schema_check(archive: Path, member: str, root, schema: str) -> None:
@@ -126,7 +131,7 @@ def _schema_check(archive: Path, member: str, root, schema: str) -> None:
         validate_tree(root, schema)
     except Exception as exc:  # FMPy raises a bare Exception with every schema error in the message
         details = str(exc).split("\n", 1)[-1]
-        raise ValueError(f"{archive}:{member}: not valid against the SSP 1.0 schema {schema}:\n{details}") from None
+        raise ValueError(f"{_file(archive, member)}: not valid against the SSP 1.0 schema {schema}:\n{details}") from None
 
 
 def _parse(archive: Path, zf: zipfile.ZipFile, member: str):
@@ -145,6 +150,28 @@ def read_parameter_values(archive: Path, zf: zipfile.ZipFile, member: str) -> Pa
     root = _parse(archive, zf, member)
     _schema_check(archive, member, root, "SystemStructureParameterValues.xsd")
     return ParameterBinding(member, _parameters_of(archive, member, root))
+
+
+def read_parameter_file(path) -> ParameterBinding:
+    """Schema-check and read a .ssv file outside an archive (a user's parameter set).
+
+    Raises
+    ------
+    ValueError
+        Missing or unreadable file, not well-formed XML, a schema violation, or a parameter the
+        checks of :func:`read_parameter_values` refuse; the message names the file and the element.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the parameter set ({exc.strerror or exc})") from None
+    try:
+        root = etree.fromstring(data)
+    except etree.XMLSyntaxError as exc:
+        raise ValueError(f"{path}: not well-formed XML: {exc}") from None
+    _schema_check(path, "", root, "SystemStructureParameterValues.xsd")
+    return ParameterBinding(str(path), _parameters_of(path, "", root))
 
 
 def _parameters_of(archive, member, parameter_set) -> tuple:

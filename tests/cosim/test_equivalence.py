@@ -96,15 +96,15 @@ def test_other_fmpy_users_keep_their_log_messages(quadrotor_ssp, quadrotor_fmus,
     assert "parameter controller = 'cc8'" in capsys.readouterr().out
 
 
-def test_metrics_windows_come_from_the_scenario_parameters(quadrotor_ssp):
+def test_metrics_windows_come_from_the_scenario_the_scenario_fmu_ran(quadrotor_ssp):
     paper = simulate_ssp_file(quadrotor_ssp, ["time_varying"], stop_time=0.01)
-    assert paper.scenario.name == "paper_time_varying" and paper.windows is paper.scenario
+    assert paper.scenario.faults == paper_scenario("time_varying").faults
     assert (paper.controller, paper.preset, paper.fault_case) == ("cc2", "paper", "time_varying")
     moved = simulate_ssp_file(quadrotor_ssp, stop_time=0.01,
                               overrides={"Scenario.fault_onset": ONSET, "Scenario.disturbance_start": WINDOW[0],
                                          "Scenario.disturbance_end": WINDOW[1]})
-    assert moved.scenario is None
-    assert (moved.windows.fault_onset, moved.windows.disturbances.start, moved.windows.disturbances.end) == (
+    assert moved.fault_case == "fmu_constant"      # no longer the paper's scenario: filed under its own name
+    assert (moved.scenario.fault_onset, moved.scenario.disturbances.start, moved.scenario.disturbances.end) == (
         ONSET, *WINDOW)
     healthy = simulate_ssp_file(quadrotor_ssp, ["none"], stop_time=0.01, overrides={"Scenario.fault_onset": ONSET})
-    assert healthy.windows.fault_onset == float("inf")
+    assert healthy.scenario.fault_onset == float("inf")
