@@ -127,7 +127,10 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     controller.reset(x0)
     substeps = preset.plant_substeps
 
-    ref_rows, rho_rows, dist_rows = ref.tolist(), rho.tolist(), dist.tolist()
+    # The tables as flat lists, sliced per sample: ``tolist()`` of the (n, 4, 3) and (n, 6) arrays
+    # would make 300 000 small lists up front, and scanning those kept the garbage collector busy
+    # for about a tenth of a 50 s run; seven slices per sample cost a tenth of that.
+    ref_flat, rho_flat, dist_flat = ref.reshape(-1).tolist(), rho.reshape(-1).tolist(), dist.reshape(-1).tolist()
     # Recorded into flat arrays of doubles, viewed as numpy arrays at the end without a copy:
     # per-sample tuples/lists would each be a container the cyclic garbage collector keeps
     # scanning as the run grows (about 15 % of a 50 s run), and converting Python lists to numpy
@@ -144,8 +147,9 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
         if reason:
             status, message = "diverged", f"{reason} at t={t[k]:.6g} s"
             break
+        r = ref_flat[12 * k: 12 * k + 12]
         try:
-            u, theta_d, phi_d, eso, fed = step(x, ref_rows[k])
+            u, theta_d, phi_d, eso, fed = step(x, (r[0:3], r[3:6], r[6:9], r[9:12]))
         except (ArithmeticError, ValueError) as exc:
             status, message = "diverged", f"controller failed at t={t[k]:.6g} s: {exc}"
             break
@@ -157,11 +161,12 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
         attitude_refs.extend((theta_d, phi_d))
         esos.extend(eso)
         feds.extend(fed)
+        rho_k, dist_k = rho_flat[6 * k: 6 * k + 6], dist_flat[6 * k: 6 * k + 6]
         try:
             if k + 1 < n:
-                x_next, acc = advance(x, u, rho_rows[k], dist_rows[k], dt, substeps)
+                x_next, acc = advance(x, u, rho_k, dist_k, dt, substeps)
             else:
-                drive, thrust = plant.held_drive(u, rho_rows[k], dist_rows[k])
+                drive, thrust = plant.held_drive(u, rho_k, dist_k)
                 acc = plant.accelerations_fast(x, drive, thrust)
         except ArithmeticError as exc:
             status, message = "diverged", f"plant integration failed after t={t[k]:.6g} s: {exc}"
