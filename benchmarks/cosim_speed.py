@@ -14,6 +14,11 @@ Run::
     python3 benchmarks/cosim_speed.py                # 3 rounds, 50 s scenario (about 5 minutes)
     python3 benchmarks/cosim_speed.py --quick        # 1 round, 5 s scenario
     python3 benchmarks/cosim_speed.py --controller adrc --rounds 5
+    python3 benchmarks/cosim_speed.py --baseline-ssp OLD.ssp   # + our master on another archive, same rounds
+
+``--baseline-ssp`` times our master on a second archive (e.g. built from an earlier ``fmu_src/``
+with the same core and wrapper) within the same rounds, so a change of the FMUs is measured side
+by side under the same load.
 """
 
 from __future__ import annotations
@@ -38,6 +43,8 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="1 round of a 5 s scenario")
     parser.add_argument("--ssp", type=Path, default=None, help="an archive of quav-ftc build (default: build one)")
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    parser.add_argument("--baseline-ssp", type=Path, default=None,
+                        help="also time our master on this archive in every round (side-by-side comparison)")
     parser.add_argument("--overhead-steps", type=int, default=20000, help="steps of the toy-loop overhead measurement")
     args = parser.parse_args(argv)
     if args.quick:
@@ -56,6 +63,8 @@ def main(argv=None) -> int:
     fmpy_parameters = fmpy_parameter_set(ssp)
     sets = [args.controller]
     times = {"reference simulator": [], "our FMPy master": [], "our step loop only": [], "fmpy simulate_ssp": []}
+    if args.baseline_ssp:
+        times.update({"baseline archive: our FMPy master": [], "baseline archive: our step loop only": []})
     for round_ in range(args.rounds):
         started = time.perf_counter()
         reference = simulate(scenario, "paper", args.controller)
@@ -66,6 +75,13 @@ def main(argv=None) -> int:
             run = cosim.run(stop_time=args.duration)
         times["our FMPy master"].append(time.perf_counter() - started)
         times["our step loop only"].append(run.meta["wall_time_s"])
+
+        if args.baseline_ssp:
+            started = time.perf_counter()
+            with CoSimulation(args.baseline_ssp, sets) as cosim:
+                baseline = cosim.run(stop_time=args.duration)
+            times["baseline archive: our FMPy master"].append(time.perf_counter() - started)
+            times["baseline archive: our step loop only"].append(baseline.meta["wall_time_s"])
 
         if args.controller == "cc2":  # simulate_ssp runs the SSD's default set (it cannot set the controller String)
             started = time.perf_counter()
@@ -84,6 +100,9 @@ def main(argv=None) -> int:
     print("|---|---|---|---|")
     for name, value in medians.items():
         print(f"| {name} | {value:.2f} | {1e6 * value / steps:.0f} | {value / base:.2f} |")
+    if args.baseline_ssp:
+        print(f"\nour step loop / baseline archive's: "
+              f"{medians['our step loop only'] / medians['baseline archive: our step loop only']:.2f}")
     if "fmpy simulate_ssp" in medians:
         print(f"\nour master / simulate_ssp: {medians['our FMPy master'] / medians['fmpy simulate_ssp']:.2f}")
     inside = time_inside_fmus(ssp, sets, min(args.duration, 10.0))

@@ -19,6 +19,7 @@ overrides it (docs/fmus.md).
 from __future__ import annotations
 
 import copy
+from math import isfinite
 
 from pyfmu_build import Boolean, Integer, Real, Slave, String
 from quav_ftc.core.controllers import CONTROLLER_NAMES, make_controller
@@ -57,11 +58,7 @@ def _output_description(name: str) -> str:
 _INPUTS = RealBlock(STATE_NAMES + REFERENCE_NAMES, "input", descriptions=_input_description, starts=[0.0] * 24)
 _OUTPUTS = RealBlock(CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES + ESO_INPUT_NAMES, "output",
                      descriptions=_output_description)
-
-
-def _reference_rows(values) -> list:
-    """The 12 reference inputs as the core's 4 rows (value, first, second derivative)."""
-    return [values[0:3], values[3:6], values[6:9], values[9:12]]
+_read_inputs = _INPUTS.read
 
 
 class FaultTolerantController(Slave):
@@ -113,15 +110,19 @@ class FaultTolerantController(Slave):
         if self._reset_pending or core is not self._core:
             core.reset(measured)
         core.dt = step_size
-        u, theta_d, phi_d, eso, fed = core.step(measured, _reference_rows(inputs[12:]))
+        # the 12 reference inputs as the core's 4 rows (value, first, second derivative)
+        u, theta_d, phi_d, eso, fed = core.step(measured, (inputs[12:15], inputs[15:18], inputs[18:21], inputs[21:24]))
         outputs = u + [theta_d, phi_d] + eso + fed
-        bad = _OUTPUTS.first_non_finite(outputs)
-        if bad is not None:
+        # a finite sum proves every output finite: the search for the culprit runs only on failure
+        if not isfinite(sum(outputs)):
+            bad = _OUTPUTS.first_non_finite(outputs)
             raise ValueError(f"the controller produced a non-finite {bad} ({outputs[_OUTPUTS.names.index(bad)]!r}); "
                              "the closed loop has diverged")
         _OUTPUTS.write(self, outputs)
 
     def step(self, time, step_size):
-        inputs = self._checked_inputs(time)
+        inputs = _read_inputs(self)
+        if not isfinite(sum(inputs)):
+            self._checked_inputs(time)  # names the first non-finite input and refuses the step
         self._publish(self._core, inputs, step_size)
         self._reset_pending = False

@@ -44,7 +44,8 @@ _STATES = RealBlock(STATE_NAMES, "output")
 _INITIAL = RealBlock([f"initial_{name}" for name in STATE_NAMES], "parameter",
                      lambda name: state_unit(name[8:]), lambda name: f"initial {state_description(name[8:])}",
                      starts=_INITIAL_STATE)
-_RHO = slice(7, 13)
+_read_inputs = _INPUTS.read
+_write_states = _STATES.write
 
 
 class QuadrotorPlant(Slave):
@@ -82,6 +83,7 @@ class QuadrotorPlant(Slave):
         if bad is not None:
             raise ValueError(f"parameter {bad} is not finite")
         self._state = tuple(initial)
+        self._substeps_for, self._substeps = None, 0
         _STATES.write(self, self._state)
 
     def substep_count(self, step_size: float) -> int:
@@ -92,15 +94,17 @@ class QuadrotorPlant(Slave):
         return max(self.substeps, math.ceil(step_size / self.max_substep * (1.0 - 1e-12)))
 
     def step(self, time, step_size):
-        inputs = _INPUTS.read(self)
-        bad = _INPUTS.first_non_finite(inputs)
-        if bad is not None:
+        inputs = _read_inputs(self)
+        # a finite sum proves every input finite: the search for the culprit runs only on failure
+        if not math.isfinite(sum(inputs)):
+            bad = _INPUTS.first_non_finite(inputs)
             raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
                              "the step is refused")
-        rho = inputs[_RHO]
+        rho = inputs[7:13]
         if min(rho) < 0.0 or max(rho) > 1.0:
             name, value = next((n, v) for n, v in zip(EFFECTIVENESS_NAMES, rho) if not 0.0 <= v <= 1.0)
             raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; the step is refused")
-        self._state = self._plant.advance_fast(self._state, inputs[:7], rho, inputs[13:], step_size,
-                                               self.substep_count(step_size))
-        _STATES.write(self, self._state)
+        if step_size != self._substeps_for:   # the sub-step count of the last step size, kept
+            self._substeps_for, self._substeps = step_size, self.substep_count(step_size)
+        self._state = self._plant.advance_fast(self._state, inputs[:7], rho, inputs[13:], step_size, self._substeps)
+        _write_states(self, self._state)

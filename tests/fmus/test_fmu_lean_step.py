@@ -1,0 +1,77 @@
+"""The slaves' lean per-step paths keep the behaviour of the checked ones: the Scenario's table read
+by index equals the core at grid times and falls back to the core off the grid, and a non-finite
+value in or out of a step is still refused with the variable named."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pyfmu_build.builder import load_slave_class
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES
+from quav_ftc.fmus import slave_path
+
+OUTPUTS = REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES
+
+
+def slave(name: str, **values):
+    instance = load_slave_class(slave_path(name))()
+    for key, value in values.items():
+        setattr(instance, key, value)
+    instance.setup(0.0)
+    return instance
+
+
+def core_values(scenario, t: float) -> list:
+    return (scenario.reference(t).ravel().tolist() + scenario.effectiveness(t).tolist()
+            + scenario.disturbance(t).tolist())
+
+
+@pytest.mark.parametrize("case", ["constant", "time_varying"])
+def test_scenario_steps_equal_the_core_on_and_off_the_grid(case):
+    scenario = paper_scenario(case)
+    fmu = slave("Scenario", fault_case=case)
+    # on the grid (through the onset at 25 s), and at times that are not (a 0.37 ms step)
+    for t, h in [(24.998, 1e-3), (24.999, 1e-3), (25.0, 1e-3), (12.3456, 0.00037), (49.9999, 0.0001)]:
+        fmu.step(t, h)
+        assert [getattr(fmu, n) for n in OUTPUTS] == core_values(scenario, t + h), (t, h)
+
+
+def test_scenario_table_is_rebuilt_on_restore():
+    fmu = slave("Scenario", fault_case="time_varying")
+    saved = fmu.snapshot()
+    fmu.restore(saved)
+    fmu.step(30.0, 1e-3)
+    assert [getattr(fmu, n) for n in OUTPUTS] == core_values(paper_scenario("time_varying"), 30.001)
+
+
+@pytest.mark.parametrize("name, value", [("F_theta", math.nan), ("rho_psi", math.inf), ("U_X", -math.inf)])
+def test_plant_step_names_a_non_finite_input(name, value):
+    fmu = slave("QuadrotorPlant")
+    setattr(fmu, name, value)
+    with pytest.raises(ValueError, match=f"input {name} = {value!r} at t=0.5 is not finite; the step is refused"):
+        fmu.step(0.5, 1e-3)
+
+
+def test_plant_substeps_follow_the_step_size():
+    fmu = slave("QuadrotorPlant", max_substep=1e-3)
+    fmu.U_Z = 9.8
+    fmu.step(0.0, 1e-3)
+    assert fmu._substeps == 1
+    fmu.step(1e-3, 2.5e-3)
+    assert fmu._substeps == 3
+
+
+def test_controller_refuses_a_non_finite_input_and_names_a_non_finite_output():
+    fmu = slave("FaultTolerantController", controller="adrc", Z=2.0, Z_ref=2.0)
+    fmu.step(0.0, 1e-3)
+    fmu.theta_dot = math.nan
+    with pytest.raises(ValueError, match="input theta_dot = nan at t=0.001 is not finite; the step is refused"):
+        fmu.step(1e-3, 1e-3)
+    fmu.theta_dot = 0.0
+    fmu.X = fmu.Z = 1e307           # finite inputs whose products overflow
+    with pytest.raises(ValueError, match=r"the controller produced a non-finite U1 \(nan\); the closed loop has diverged"):
+        for k in range(1, 6):
+            fmu.step(k * 1e-3, 1e-3)
+    assert np.isfinite(fmu.U1)     # the refused sample published nothing
