@@ -56,6 +56,8 @@ class QuadrotorPlant(Slave):
 
     locals().update(_INPUTS.declare())
     locals().update(_STATES.declare())
+    # the states at a communication point do not depend on the inputs set there (no feedthrough)
+    output_dependencies = {name: () for name in _STATES.names}
     locals().update(_INITIAL.declare())
     locals().update({name: Real(getattr(_PLANT_DEFAULTS, name), causality="parameter", unit=unit,
                                 description=description)

@@ -95,6 +95,8 @@ class Scenario(Slave):
 
     locals().update(_OUTPUTS.declare())
     locals().update(_parameters())
+    # no inputs at all: no output depends on one
+    output_dependencies = {name: () for name in _OUTPUTS.names}
 
     def scenario_document(self) -> dict:
         """The parameters as a core scenario document (the JSON schema of quav_ftc.core.scenario)."""

@@ -37,3 +37,13 @@ def test_no_description_repeats_a_phrase(quadrotor_fmus):
         for variable in read_model_description(str(fmu)).modelVariables:
             assert variable.description, (name, variable.name)
             assert not repeated.search(variable.description), (name, variable.name, variable.description)
+
+
+def test_every_output_declares_no_direct_feedthrough(quadrotor_fmus):
+    # Plant states and scenario values at a communication point do not depend on inputs set there,
+    # and the controller is sampled: a generic master may step them in any order without an
+    # algebraic loop.
+    for name, fmu in quadrotor_fmus.items():
+        model = read_model_description(str(fmu))
+        outputs = model.outputs
+        assert outputs and all(unknown.dependencies == [] for unknown in outputs), name
