@@ -112,8 +112,9 @@ def simulate_ssp_file(ssp, parameter_sets=(), *, scenario_file=None, stop_time=N
         ``run`` (:class:`~quav_ftc.cosim.master.CoSimulationRun`), ``result``
         (:class:`~quav_ftc.core.result.SimulationResult`, with the true total disturbance),
         ``controller``, ``preset`` (name), ``fault_case`` (the label the run is filed under),
-        ``scenario`` (the core Scenario the Scenario FMU ran), ``settings`` (the MetricSettings),
-        ``parameter_sets`` and ``scenario_file``.
+        ``scenario`` (the core Scenario the Scenario FMU ran; also as ``windows``, the name callers
+        of the earlier API use for what the metrics' windows come from), ``settings`` (the
+        MetricSettings), ``parameter_sets`` and ``scenario_file``.
 
     Raises
     ------
@@ -152,8 +153,8 @@ def simulate_ssp_file(ssp, parameter_sets=(), *, scenario_file=None, stop_time=N
     result = to_simulation_result(run_, preset.name, controller, scenario.name, plant=plant,
                                   eso_gains=_eso_gains(controller, preset))
     return SimpleNamespace(run=run_, result=result, controller=controller, preset=preset.name,
-                           fault_case=paper_case_of(scenario) or scenario.name, scenario=scenario, settings=settings,
-                           parameter_sets=list(parameter_sets),
+                           fault_case=paper_case_of(scenario) or scenario.name, scenario=scenario,
+                           windows=scenario, settings=settings, parameter_sets=list(parameter_sets),
                            scenario_file=None if scenario_file is None else str(scenario_file))
 
 
