@@ -62,8 +62,9 @@ def time_one_run(code_root: Path, preset: str, controller: str, duration: float)
     """Wall and process-CPU seconds of one run of the code under ``code_root`` (CPU time is less
     sensitive to a shared machine)."""
     env = dict(os.environ, PYTHONPATH=str(code_root))
-    done = subprocess.run([sys.executable, "-c", _ONE_RUN, preset, controller, str(duration)], env=env,
-                          capture_output=True, text=True)
+    # -P: no current directory in front of PYTHONPATH (run from a checkout, it would win).
+    done = subprocess.run([sys.executable, "-P", "-c", _ONE_RUN, preset, controller, str(duration)], env=env,
+                          cwd=code_root, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"timing run under {code_root} failed:\n{done.stderr}")
     run = json.loads(done.stdout.strip().splitlines()[-1])
