@@ -689,9 +689,9 @@ static fmi2Status pull_values(Instance *inst, const char *checking) {
         if (status != fmi2OK) return status;
         if (checking && differs && !inst->step_written[vr]) {
             log_message(inst, fmi2Warning, "logStatusWarning",
-                        "%s: the slave assigned '%s' (value reference %zu), a parameter or input, while stepping; "
-                        "those belong to the host then (FMI 2.0), and fmi2DoStep reads back only outputs, locals "
-                        "and calculated parameters, so the host saw the value it had set until now",
+                        "%s: the slave assigned '%s' (value reference %zu), a parameter, input or constant, while "
+                        "stepping; FMI 2.0 lets only the host change those then, and fmi2DoStep reads back only "
+                        "outputs, locals and calculated parameters, so the host saw its own value until now",
                         checking, variable_name(inst, (fmi2ValueReference)vr), vr);
             worst = fmi2Warning;
         }
