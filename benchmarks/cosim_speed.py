@@ -100,9 +100,15 @@ def main(argv=None) -> int:
     print("|---|---|---|---|")
     for name, value in medians.items():
         print(f"| {name} | {value:.2f} | {1e6 * value / steps:.0f} | {value / base:.2f} |")
+    # the load of a shared machine moves between rounds: the ratio within each round is the robust number
+    print("\nmedian over the rounds of the ratio within each round (to the reference simulator): " + ", ".join(
+        f"{name} {statistics.median(v / r for v, r in zip(values, times['reference simulator'])):.2f}"
+        for name, values in times.items() if values and name != "reference simulator"))
     if args.baseline_ssp:
-        print(f"\nour step loop / baseline archive's: "
-              f"{medians['our step loop only'] / medians['baseline archive: our step loop only']:.2f}")
+        within = [ours / baseline for ours, baseline in
+                  zip(times["our step loop only"], times["baseline archive: our step loop only"])]
+        print(f"\nour step loop / baseline archive's, median of the per-round ratios: {statistics.median(within):.3f} "
+              f"(rounds: {', '.join(f'{r:.3f}' for r in within)})")
     if "fmpy simulate_ssp" in medians:
         print(f"\nour master / simulate_ssp: {medians['our FMPy master'] / medians['fmpy simulate_ssp']:.2f}")
     inside = time_inside_fmus(ssp, sets, min(args.duration, 10.0))

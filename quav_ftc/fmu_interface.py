@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import operator
+from typing import Callable
 
 from pyfmu_build import Real
 
@@ -161,7 +162,11 @@ class RealBlock:
             extra = {} if starts is None else {"start": starts[i]}
             self.variables[name] = Real(causality=causality, unit=units(name),
                                         description=descriptions(name), **extra)
-        self._get = operator.attrgetter(*self.names)
+        # Slave variables are plain instance attributes (pyfmu_build keeps every one in the instance
+        # __dict__): the per-step read and write go to that dict directly, which skips the class
+        # lookup of each attribute access.
+        self._get = operator.itemgetter(*self.names)
+        self._store = _unpacking_store(self.names)
 
     def declare(self) -> dict:
         """The variables to place in a Slave class body (``locals().update(block.declare())``)."""
@@ -169,13 +174,12 @@ class RealBlock:
 
     def read(self, slave) -> tuple:
         """The block's current values, a tuple in block order."""
-        values = self._get(slave)
+        values = self._get(slave.__dict__)
         return values if len(self.names) > 1 else (values,)
 
     def write(self, slave, values) -> None:
         """Set the block's values from a sequence of floats of the block's length."""
-        # Slave variables are plain instance attributes (pyfmu_build): one dict update sets them all.
-        slave.__dict__.update(zip(self.names, values))
+        self._store(slave.__dict__, values)
 
     def first_non_finite(self, values) -> str | None:
         """Name of the first variable whose value in ``values`` is not finite, else None."""
@@ -186,6 +190,23 @@ class RealBlock:
             if not math.isfinite(value):
                 return name
         return None
+
+
+def _unpacking_store(names) -> "Callable":
+    """``store(namespace, values)``: one unpacking assignment ``namespace[name_i], ... = values``.
+
+    Generated once per block: it sets a run of dict items about twice as fast as
+    ``dict.update(zip(names, values))`` (measured for the 33 controller outputs), and it refuses a
+    sequence of another length (ValueError), which ``zip`` would truncate silently.
+    """
+    for name in names:
+        if not name.isidentifier():
+            raise ValueError(f"{name!r} is not a variable name")
+    targets = ", ".join(f"namespace[{name!r}]" for name in names)
+    source = f"def store(namespace, values):\n    {targets}, = values\n"
+    code: dict = {}
+    exec(compile(source, f"<RealBlock store of {len(names)} values>", "exec"), code)  # noqa: S102 (names checked)
+    return code["store"]
 
 
 __all__ = [
