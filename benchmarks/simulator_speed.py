@@ -25,6 +25,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import timeit
 from pathlib import Path
 
@@ -41,10 +42,15 @@ from quav_ftc.core.simulator import simulate
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 
-#: One timed run in a fresh interpreter: argv = preset, controller, duration; prints one JSON line.
-#: A 0.1 s run first, so imports and first-call costs stay out of the timing.
+#: The result arrays compared between the current code and ``--baseline``.
+RESULT_ARRAYS = ("state", "control", "reference", "eso", "total_disturbance")
+
+#: One timed run in a fresh interpreter: argv = preset, controller, duration and optionally an
+#: .npz path for the result arrays; prints one JSON line. A 0.1 s run first, so imports and
+#: first-call costs stay out of the timing.
 _ONE_RUN = """
 import dataclasses, json, sys, time
+import numpy as np
 import quav_ftc
 from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
@@ -53,18 +59,23 @@ scenario = dataclasses.replace(paper_scenario("constant"), duration=duration)
 simulate(dataclasses.replace(scenario, duration=0.1), preset, controller)
 started, cpu_started = time.perf_counter(), time.process_time()
 result = simulate(scenario, preset, controller)
-print(json.dumps({"wall": time.perf_counter() - started, "cpu": time.process_time() - cpu_started,
-                  "status": result.status, "message": result.message, "package": quav_ftc.__file__}))
-"""
+wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
+if len(sys.argv) > 4:
+    np.savez(sys.argv[4], **{name: getattr(result, name) for name in %r})
+print(json.dumps({"wall": wall, "cpu": cpu, "status": result.status, "message": result.message,
+                  "package": quav_ftc.__file__}))
+""" % (RESULT_ARRAYS,)
 
 
-def time_one_run(code_root: Path, preset: str, controller: str, duration: float) -> tuple[float, float]:
+def time_one_run(code_root: Path, preset: str, controller: str, duration: float,
+                 save_to: Path | None = None) -> tuple[float, float]:
     """Wall and process-CPU seconds of one run of the code under ``code_root`` (CPU time is less
-    sensitive to a shared machine)."""
+    sensitive to a shared machine); ``save_to``: write the result arrays there (.npz)."""
     env = dict(os.environ, PYTHONPATH=str(code_root))
+    extra = [str(save_to)] if save_to is not None else []
     # -P: no current directory in front of PYTHONPATH (run from a checkout, it would win).
-    done = subprocess.run([sys.executable, "-P", "-c", _ONE_RUN, preset, controller, str(duration)], env=env,
-                          cwd=code_root, capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-P", "-c", _ONE_RUN, preset, controller, str(duration), *extra],
+                          env=env, cwd=code_root, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"timing run under {code_root} failed:\n{done.stderr}")
     run = json.loads(done.stdout.strip().splitlines()[-1])
@@ -143,6 +154,20 @@ def implicit_solve_statistics(duration: float = 10.0) -> tuple[float, int, int]:
     return statistics.fmean(counts), max(counts), len(counts)
 
 
+def compare_results(current: Path, baseline: Path) -> str:
+    """``identical`` when every array of :data:`RESULT_ARRAYS` is equal element for element, else
+    the largest absolute difference per differing array."""
+    with np.load(current) as a, np.load(baseline) as b:
+        differing = []
+        for name in RESULT_ARRAYS:
+            x, y = a[name], b[name]
+            if x.shape != y.shape:
+                differing.append(f"{name} shape {x.shape} against {y.shape}")
+            elif not np.array_equal(x, y):
+                differing.append(f"{name} max |difference| {np.max(np.abs(x - y)):.3g}")
+    return "identical" if not differing else "; ".join(differing)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=50.0)
@@ -162,12 +187,20 @@ def main() -> None:
     walls = {(label, c): [] for label in codes for c in configs}
     cpus = {(label, c): [] for label in codes for c in configs}
     # Repeat-major and alternating between the codes, so a load change hits all of them alike.
-    for _ in range(args.repeats):
-        for config in configs:
-            for label, root in codes.items():
-                wall, cpu = time_one_run(root, *config, args.duration)
-                walls[label, config].append(wall)
-                cpus[label, config].append(cpu)
+    # The first repeat of each configuration also saves its results, to compare the codes.
+    with tempfile.TemporaryDirectory() as scratch:
+        for repeat in range(args.repeats):
+            for config in configs:
+                for label, root in codes.items():
+                    save_to = Path(scratch, f"{label}-{config[0]}-{config[1]}.npz") if repeat == 0 else None
+                    wall, cpu = time_one_run(root, *config, args.duration, save_to)
+                    walls[label, config].append(wall)
+                    cpus[label, config].append(cpu)
+        if args.baseline is not None:
+            for preset, controller in configs:
+                print(f"results {preset}/{controller}, current against baseline: "
+                      + compare_results(Path(scratch, f"current-{preset}-{controller}.npz"),
+                                        Path(scratch, f"baseline-{preset}-{controller}.npz")))
     median = {key: statistics.median(v) for key, v in walls.items()}
     fastest = min(median[("current", c)] for c in configs)
     print(f"{'code':<9} {'preset':<24} {'controller':<6} {'median s':>9} {'min':>7} {'max':>7} {'sim s/wall s':>13} "
