@@ -7,6 +7,9 @@ Python and its value copies). The three take turns in every repeat; prints the m
 repeats of the mean time per step and the ratios to the core call.
 
     python3 benchmarks/fmus/step_cost.py [--steps N] [--repeats R]
+
+It also times the slaves' value blocks (quav_ftc.fmu_interface.RealBlock) on the controller's 24
+inputs and 33 outputs against the plain alternatives (attribute access, ``dict.update(zip(...))``).
 """
 
 from __future__ import annotations
@@ -115,7 +118,28 @@ def main(argv=None) -> int:
             fmu.terminate()
             fmu.freeInstance()
             print(f"{name:32s} {c:8.1f} {s:11.1f} {f:11.1f} {s / c:11.2f} {f / c:9.2f}")
+        _value_blocks(args.steps * 10, args.repeats)
     return 0
+
+
+def _value_blocks(calls: int, repeats: int) -> None:
+    """RealBlock.read/write of the controller's blocks against attribute access and update(zip(...))."""
+    import operator
+    import sys
+
+    slave_class = load_slave_class(slave_path("FaultTolerantController"))
+    module = sys.modules[slave_class.__module__]
+    inputs, outputs = module._INPUTS, module._OUTPUTS
+    slave = slave_class()
+    values = [0.5] * len(outputs.names)
+    by_attribute = operator.attrgetter(*inputs.names)
+    namespace, names = slave.__dict__, outputs.names
+    read_block, attribute_read, write_block, update_write = _per_step((
+        lambda k: inputs.read(slave), lambda k: by_attribute(slave),
+        lambda k: outputs.write(slave, values), lambda k: namespace.update(zip(names, values))), calls, repeats)
+    print(f"\nvalue blocks [us per call, median of {repeats} repeats of {calls}]: read {len(inputs.names)} inputs "
+          f"RealBlock {read_block:.2f} vs attrgetter {attribute_read:.2f}; write {len(names)} outputs "
+          f"RealBlock {write_block:.2f} vs dict.update(zip) {update_write:.2f}")
 
 
 if __name__ == "__main__":
