@@ -48,7 +48,8 @@ def test_cosimulation_reproduces_the_reference_simulator(quadrotor_ssp, preset_s
     reference = simulate(_scenario(case, step), preset, controller)
     assert ours.status == reference.status == "ok", ours.message
     np.testing.assert_array_equal(ours.t, reference.t)
-    for name in ("state", "control", "eso", "reference", "effectiveness", "disturbance"):
+    # total_disturbance: the true Z3, from the Controller's eso_input outputs through the core's function
+    for name in ("state", "control", "eso", "reference", "effectiveness", "disturbance", "total_disturbance"):
         difference = np.abs(getattr(ours, name) - getattr(reference, name)).max()
         assert difference <= TOLERANCE, f"{name}: max |co-simulation - reference| = {difference:g}"
     # the run crossed the disturbance window and the fault
