@@ -100,7 +100,8 @@ def implicit_fixed_time_feedback(
     if guess is not None:
         # The warm start converges in about two steps on almost every sample (six solves per cc2
         # sample), so here _phi_and_slopes is written out with the same arithmetic: the call and
-        # its tuples were a third of the solve's cost. An exactly zero argument (infinite slope)
+        # its tuples were about a tenth of the solve's cost (1.22 us before, 1.08 us now). An
+        # exactly zero argument (infinite slope)
         # leaves for the bracketed iteration below, as the generic form does.
         l1, l1p, l1pp, h1, l2, l2p, l2pp, h2, h2p, l1h1, l1pph1p, l2h2, l2pph2p = k
         copysign = math.copysign
@@ -212,8 +213,9 @@ def fhan(x1: float, x2: float, r: float, h: float) -> float:
         raise ValueError(f"fhan needs r > 0 and h > 0, got r={r!r}, h={h!r}")
     # fsg(x, d) is 1 inside (-d, d), 0 outside [-d, d] and 1/2 on the boundary (or for a NaN), so
     # the formula is evaluated branch by branch: it runs up to eight times per controller sample
-    # and the sgn/fsg calls were half its cost. Each branch is the formula's arithmetic with fsg
-    # substituted, equal to it except possibly for the sign of a zero.
+    # and the sgn/fsg calls were most of its cost (0.78 us per call before, 0.20-0.33 us now).
+    # Each branch is the formula's arithmetic with fsg substituted, equal to it except possibly
+    # for the sign of a zero.
     d = r * h * h
     a0 = h * x2
     y = x1 + a0

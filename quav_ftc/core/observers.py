@@ -72,41 +72,36 @@ class FixedTimeESO(_ExtendedStateEstimate):
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.gains = gains
         self.substeps = int(substeps)
-        self._terms = self.eq11_constants(gains)
-
-    @staticmethod
-    def eq11_constants(gains: FixedTimeESOGains) -> tuple:
-        """Every constant of eq. (11) in the order :meth:`derivative` unpacks them.
-
-        One tuple unpacked once per update: the update runs six times per controller sample and
-        attribute look-ups on the gains were a third of its cost. ``s K`` is formed as ``s * K``,
-        the product the formula evaluates first.
-        """
-        a1, a2, a3 = gains.exponents_A
-        b1, b2, b3 = gains.exponents_B
-        return (gains.M1, gains.N1, gains.M2, gains.N2, gains.M3, gains.N3, a1, b1, a2, b2, a3, b3,
-                gains.B0, gains.robust_sign * gains.K, gains.tanh_width)
+        self._a = gains.exponents_A
+        self._b = gains.exponents_B
 
     def derivative(self, z1: float, z2: float, z3: float, y: float, u: float):
         """Right-hand side of eq. (11) at estimate ``(z1, z2, z3)``; returns a 3-tuple."""
-        m1, n1, m2, n2, m3, n3, a1, b1, a2, b2, a3, b3, b0, sk, eps = self._terms
+        g = self.gains
         e = z1 - y
         if e == 0.0:
-            return z2, z3 + b0 * u, 0.0
+            return z2, z3 + g.B0 * u, 0.0
         ae = abs(e)
-        d1 = z2 - math.copysign(m1 * ae**a1 + n1 * ae**b1, e)
-        d2 = z3 - math.copysign(m2 * ae**a2 + n2 * ae**b2, e) + b0 * u
-        d3 = sk * math.tanh(e / eps) - math.copysign(m3 * ae**a3 + n3 * ae**b3, e)
+        a1, a2, a3 = self._a
+        b1, b2, b3 = self._b
+        r = g.robust_sign * g.K * math.tanh(e / g.tanh_width)
+        d1 = z2 - math.copysign(g.M1 * ae**a1 + g.N1 * ae**b1, e)
+        d2 = z3 - math.copysign(g.M2 * ae**a2 + g.N2 * ae**b2, e) + g.B0 * u
+        d3 = r - math.copysign(g.M3 * ae**a3 + g.N3 * ae**b3, e)
         return d1, d2, d3
 
     def update(self, y: float, u: float, dt: float):
         """Advance the estimate by ``dt`` (forward Euler); returns ``(Z1, Z2, Z3)``."""
-        substeps = self.substeps
-        h = dt / substeps
+        if self.substeps == 1:
+            d1, d2, d3 = self.derivative(self.z1, self.z2, self.z3, y, u)
+            self.z1 += dt * d1
+            self.z2 += dt * d2
+            self.z3 += dt * d3
+            return self.z1, self.z2, self.z3
+        h = dt / self.substeps
         z1, z2, z3 = self.z1, self.z2, self.z3
-        derivative = self.derivative
-        for _ in range(substeps):
-            d1, d2, d3 = derivative(z1, z2, z3, y, u)
+        for _ in range(self.substeps):
+            d1, d2, d3 = self.derivative(z1, z2, z3, y, u)
             z1 += h * d1
             z2 += h * d2
             z3 += h * d3

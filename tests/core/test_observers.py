@@ -38,7 +38,7 @@ def test_discrete_matrices_reproduce_update():
 def test_fixed_time_eso_reduces_to_linear_eso_at_unit_exponents():
     g = FixedTimeESOGains(A=1.0 - 1e-12, B=1.0 + 1e-12, K=0.0)
     ft = FixedTimeESO.__new__(FixedTimeESO)  # bypass the 0 < A < 1 < B check to reach the limit
-    ft.gains, ft.substeps, ft._terms = g, 1, FixedTimeESO.eq11_constants(g)
+    ft.gains, ft.substeps, ft._a, ft._b = g, 1, g.exponents_A, g.exponents_B
     d = ft.derivative(0.3, -0.1, 0.05, 0.2, 1.5)
     e = 0.1
     expected = (-0.1 - (g.M1 + g.N1) * e, 0.05 - (g.M2 + g.N2) * e + g.B0 * 1.5, -(g.M3 + g.N3) * e)
