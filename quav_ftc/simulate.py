@@ -200,7 +200,8 @@ def _what_ran(value_of: dict, ssp):
     """(scenario, controller preset, plant, controller name) from the components' effective parameters."""
     from .core.params import PlantParameters
     from .core.plant import Plant
-    from .core.scenario import scenario_from_dict
+    from .core.scenario import InitialState, scenario_from_dict
+    from .fmu_interface import STATE_NAMES
     from .fmu_parameters import PLANT_TABLE1, resolve_preset, scenario_document
 
     missing = sorted({"Scenario", "Controller", "Plant"} - set(value_of))
@@ -208,6 +209,12 @@ def _what_ran(value_of: dict, ssp):
         raise ValueError(f"{ssp}: not the quadrotor system (no component {missing[0]!r})")
     scenario_of, controller_of, plant_of = value_of["Scenario"], value_of["Controller"], value_of["Plant"]
     scenario = scenario_from_dict(scenario_document(scenario_of), "the Scenario component's parameters")
+    # the initial state is the Plant's (the Scenario FMU has none)
+    x0 = [plant_of(f"initial_{name}") for name in STATE_NAMES]
+    degrees = [math.degrees(value) for value in x0]
+    scenario = dataclasses.replace(scenario, initial=InitialState(
+        position_m=tuple(x0[0:3]), attitude_deg=tuple(degrees[3:6]), velocity_m_s=tuple(x0[6:9]),
+        angular_rate_deg_s=tuple(degrees[9:12])))
     preset = resolve_preset(controller_of("preset"), controller_of)
     plant = Plant(PlantParameters(**{name: plant_of(name) for name in PLANT_TABLE1}), plant_of("coupling"))
     return scenario, preset, plant, controller_of("controller")
@@ -222,14 +229,16 @@ def _eso_gains(controller: str, preset):
 def paper_case_of(scenario) -> str | None:
     """The paper fault case (``none``, ``constant``, ``time_varying``) whose scenario ``scenario`` is, else None.
 
-    Names, descriptions and the initial state (which the Plant's parameters give) are not compared.
+    Names and descriptions are not compared; the initial state (the Plant's, in rad, read back in
+    degrees) to 1e-12.
     """
     from .core.scenario import FAULT_CASES, paper_scenario
 
     for case in FAULT_CASES:
         paper = paper_scenario(case)
-        if dataclasses.replace(paper, name=scenario.name, description=scenario.description,
-                               initial=scenario.initial) == scenario:
+        if (dataclasses.replace(paper, name=scenario.name, description=scenario.description,
+                                initial=scenario.initial) == scenario
+                and np.allclose(paper.initial_state, scenario.initial_state, rtol=0.0, atol=1e-12)):
             return case
     return None
 

@@ -109,3 +109,7 @@ def test_metrics_windows_come_from_the_scenario_the_scenario_fmu_ran(quadrotor_s
         ONSET, *WINDOW)
     healthy = simulate_ssp_file(quadrotor_ssp, ["none"], stop_time=0.01, overrides={"Scenario.fault_onset": ONSET})
     assert healthy.scenario.fault_onset == float("inf")
+    # the initial state is the Plant's: another one is not the paper's scenario
+    lifted = simulate_ssp_file(quadrotor_ssp, ["time_varying"], stop_time=0.01, overrides={"Plant.initial_Z": 2.05})
+    assert lifted.fault_case == "fmu_time_varying" and lifted.scenario.initial_state[2] == 2.05
+    np.testing.assert_allclose(paper.scenario.initial_state, paper_scenario("time_varying").initial_state, atol=1e-12)
