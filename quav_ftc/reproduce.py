@@ -419,6 +419,9 @@ def reproduce_scenario(out, scenario_file, *, preset: str = "paper", controllers
         replay = read_scenario_run(scenario_file)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    if replay.preset is not None and preset != "paper":
+        raise UserError(f"{scenario_file}: a run file names its preset ({replay.run_file['preset']}); "
+                        f"--preset {preset} does not go with it")
     chosen = replay.preset if replay.preset is not None else _check_preset(preset)
     scenario = replay.scenario
     if quick:

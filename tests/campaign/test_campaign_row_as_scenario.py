@@ -92,7 +92,10 @@ def test_the_three_controllers_fly_a_plain_scenario_file(recorded_row, tmp_path)
     assert list(metrics["row_run0"]) == ["adrc", "cc1", "cc2"]
 
 
-def test_reproduce_scenario_mistakes_are_one_line(tmp_path, capsys):
+def test_reproduce_scenario_mistakes_are_one_line(recorded_row, tmp_path, capsys):
+    run_file, _ = recorded_row
+    assert main(["reproduce", "--scenario", str(run_file), "--preset", "rigid_body", "--out", str(tmp_path / "o")]) == 2
+    assert "a run file names its preset (paper); --preset rigid_body does not go with it" in capsys.readouterr().err
     missing = tmp_path / "missing.json"
     assert main(["reproduce", "--scenario", str(missing), "--out", str(tmp_path / "o")]) == 2
     assert str(missing) in capsys.readouterr().err
