@@ -87,6 +87,13 @@ def _divergence_reason(x) -> str:
     return ""
 
 
+def _rows(buffer: array, m: int, width: int) -> np.ndarray:
+    """The first ``m`` rows of ``width`` doubles of a recording buffer, as a numpy view (no copy)."""
+    if m == 0:
+        return np.empty((0, width))
+    return np.frombuffer(buffer, count=m * width).reshape(m, width)
+
+
 def simulate(scenario, preset, controller_name: str, *, progress=None) -> SimulationResult:
     """Run one closed-loop scenario (module docstring).
 
@@ -180,15 +187,15 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
 
     # A failure inside the plant step leaves sample k without its acceleration: stop before it.
     m = len(accelerations) // 6
-    state = np.frombuffer(states, count=12 * m).reshape(m, 12)
-    control = np.frombuffer(controls, count=7 * m).reshape(m, 7)
-    fed = np.frombuffer(feds, count=6 * m).reshape(m, 6)
+    state = _rows(states, m, 12)
+    control = _rows(controls, m, 7)
+    fed = _rows(feds, m, 6)
     # Desired values per channel: X_d, Y_d, Z_d and psi_d from the scenario, theta_d, phi_d from the AISC.
     reference = np.empty((m, 6))
     reference[:, [0, 1, 2, 5]] = ref[:m, :, 0]
-    reference[:, 3:5] = np.frombuffer(attitude_refs, count=2 * m).reshape(m, 2)
+    reference[:, 3:5] = _rows(attitude_refs, m, 2)
     # The true total disturbance: actual acceleration at t_k minus B0 * (what the ESO was fed).
-    truth = np.frombuffer(accelerations).reshape(m, 6) - controller.eso_gains * fed
+    truth = _rows(accelerations, m, 6) - controller.eso_gains * fed
     return SimulationResult(
         t=t[:m].copy(),
         state=state,
@@ -196,7 +203,7 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
         control=control,
         effectiveness=rho[:m].copy(),
         disturbance=dist[:m].copy(),
-        eso=np.frombuffer(esos, count=18 * m).reshape(m, 6, 3),
+        eso=_rows(esos, m, 18).reshape(m, 6, 3),
         total_disturbance=truth,
         status=status,
         message=message,

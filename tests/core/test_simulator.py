@@ -66,6 +66,24 @@ def test_divergence_is_reported_and_arrays_stop_at_the_last_good_sample():
     assert n < 251 and all(a.shape[0] == n for a in (result.state, result.control, result.eso, result.reference))
 
 
+def test_a_run_diverged_at_its_first_sample_returns_empty_arrays():
+    class FarAway:
+        """A scenario starting beyond the position divergence limit."""
+
+        def __init__(self, inner):
+            self.inner, self.duration, self.sample_time = inner, 0.01, inner.sample_time
+            self.initial_state = np.array(inner.initial_state, dtype=float)
+            self.initial_state[0] = 2e4
+
+        def __getattr__(self, name):
+            return getattr(self.inner, name)
+
+    result = simulate(FarAway(short("none")), "paper", "cc2")
+    assert result.status == "diverged" and "|position|" in result.message and "t=0 s" in result.message
+    assert result.state.shape == (0, 12) and result.control.shape == (0, 7) and result.eso.shape == (0, 6, 3)
+    assert result.reference.shape == (0, 6) and result.total_disturbance.shape == (0, 6) and result.t.size == 0
+
+
 class PlainScenario:
     """The bare protocol: no vectorised traces, no sample time (the preset's is used)."""
 
