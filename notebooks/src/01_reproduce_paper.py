@@ -168,13 +168,13 @@ show("time_varying_eso_error.png")
 #
 # `run_metrics(result, scenario)` gives every metric per channel (definitions and windows: docs/reproduce.md),
 # assembled into the `metrics.json` shape `{fault_case: {controller: {channel: {metric: value}}}}`.
-# The summary table (positions in mm, yaw in deg; its column headers name the paper's windows, 10-20 s and
-# t >= 5 s: with other parameters the windows are those of the parameters cell):
+# The summary table (positions in mm, yaw in deg; its column headers name the windows in use, those of the
+# parameters cell):
 
 # %%
 metrics = {case: {c: run_metrics(results[f"{case}/{c}"], scenarios[case], settings) for c in CONTROLLERS}
            for case in FAULT_CASES}
-display(Markdown(summary_markdown(metrics)))
+display(Markdown(summary_markdown(metrics, settings, DISTURBANCE_WINDOW)))
 
 # %% [markdown]
 # ## 7. The paper's claims, measured

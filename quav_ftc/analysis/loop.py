@@ -15,6 +15,7 @@ import control
 import numpy as np
 
 from ..core.params import CHANNELS, PlantParameters
+from ..metrics_json import finite_or_none
 from .ladrc import LinearADRC
 
 #: Frequency grid for disk margins, peak sensitivity and plots [rad/s].
@@ -125,24 +126,19 @@ class LoopAnalysis:
         return {
             "poles": [[float(p.real), float(p.imag)] for p in poles],
             "stable": bool(self.stable),
-            "gain_margin": _finite_or_none(self.gain_margin),
-            "phase_margin_deg": _finite_or_none(self.phase_margin_deg),
-            "disk_margin": _finite_or_none(self.disk_margin),
-            "disk_gain_margin": _finite_or_none(self.disk_gain_margin),
-            "disk_phase_margin_deg": _finite_or_none(self.disk_phase_margin_deg),
-            "crossover_rad_s": _finite_or_none(self.crossover_rad_s),
-            "peak_sensitivity": _finite_or_none(self.peak_sensitivity),
-            "peak_complementary_sensitivity": _finite_or_none(self.peak_complementary_sensitivity),
-            "disturbance_peak_gain": _finite_or_none(self.disturbance_peak_gain),
-            "bandwidth_rad_s": _finite_or_none(self.bandwidth_rad_s),
-            "step": {k: _finite_or_none(v) for k, v in self.step.items()},
-            "sampled_spectral_radius": _finite_or_none(self.sampled_spectral_radius),
+            "gain_margin": finite_or_none(float(self.gain_margin)),
+            "phase_margin_deg": finite_or_none(float(self.phase_margin_deg)),
+            "disk_margin": finite_or_none(float(self.disk_margin)),
+            "disk_gain_margin": finite_or_none(float(self.disk_gain_margin)),
+            "disk_phase_margin_deg": finite_or_none(float(self.disk_phase_margin_deg)),
+            "crossover_rad_s": finite_or_none(float(self.crossover_rad_s)),
+            "peak_sensitivity": finite_or_none(float(self.peak_sensitivity)),
+            "peak_complementary_sensitivity": finite_or_none(float(self.peak_complementary_sensitivity)),
+            "disturbance_peak_gain": finite_or_none(float(self.disturbance_peak_gain)),
+            "bandwidth_rad_s": finite_or_none(float(self.bandwidth_rad_s)),
+            "step": {k: finite_or_none(float(v)) for k, v in self.step.items()},
+            "sampled_spectral_radius": finite_or_none(float(self.sampled_spectral_radius)),
         }
-
-
-def _finite_or_none(value: float) -> float | None:
-    value = float(value)
-    return value if np.isfinite(value) else None
 
 
 #: Sample time of the sampled-data check [s] (the paper's 1 ms).
