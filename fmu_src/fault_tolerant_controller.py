@@ -7,7 +7,7 @@ over ``[t, t + h)``. A Gauss-Seidel master that steps this FMU before the plant 
 the true sampled-data loop with no extra delay. The estimates start at the measurement of the
 first ``fmi2DoStep`` (as the reference simulator resets the controller at ``x0``); the initial
 outputs (after initialisation) are that first sample computed from the initial inputs with the
-preset's sample time, on a copy, so they do not advance the controller.
+preset's sample time, on a second controller built alike, so they do not advance this one.
 
 Parameters: ``controller``, ``preset`` (the defaults) and one parameter per preset field the
 controller uses, per channel for the gains (``eso_M1_X``, ``feedback_l2_psi``, ...;
@@ -18,7 +18,6 @@ overrides it (docs/fmus.md).
 
 from __future__ import annotations
 
-import copy
 from math import isfinite
 
 from pyfmu_build import Boolean, Integer, Real, Slave, String
@@ -93,7 +92,11 @@ class FaultTolerantController(Slave):
             raise ValueError(f"parameters of controller {self.controller!r}: {exc}") from None
         self._reset_pending = True
         inputs = self._checked_inputs(start_time, "the initial outputs cannot be computed")
-        probe = copy.deepcopy(self._core)
+        # The probe is a second controller built alike, not copy.deepcopy(self._core): deepcopy reads
+        # every object's __dict__ through __reduce_ex__, and on CPython 3.11 an instance whose dict was
+        # materialised loses the inline-attribute fast path, which made every later core.step of the
+        # copied original about 4.5 us (45 %) slower (benchmarks/fmus/step_cost.py).
+        probe = make_controller(self.controller, preset)
         self._publish(probe, inputs, preset.sample_time)
 
     def _checked_inputs(self, time, consequence="the step is refused") -> tuple:
