@@ -149,6 +149,7 @@ def time_inside_fmus(ssp, sets, duration: float) -> dict:
 
 def master_overhead(steps: int, rounds: int) -> dict:
     """Median us/step of our loop and of the bare FMI calls on the toy loop (module docstring)."""
+    import ctypes
     import tempfile
 
     from pyfmu_build import build_fmu
@@ -168,15 +169,16 @@ def master_overhead(steps: int, rounds: int) -> dict:
             loop.append(cosim.run(stop_time=steps * h, step_size=h).meta["wall_time_s"])
         with CoSimulation(ssp) as cosim:
             cosim.initialise()
-            calls = [(p[0].component, p[0].set_real, p[0].do_step, p[0].get_real, *p[3:9])
+            calls = [(p[0].handle, p[0].set_real, p[0].do_step, p[0].get_real, *p[3:9])
                      for p in (cosim._plan[name] for name in cosim.order)]
+            t_c, h_c = ctypes.c_double(), ctypes.c_double(h)  # the calls take ctypes arguments only
             started = time.perf_counter()
             for k in range(steps):
-                t = k * h
+                t_c.value = k * h
                 for c, set_real, do_step, get_real, in_vrs, n_in, in_values, out_vrs, n_out, out_ptr in calls:
                     if n_in:
                         set_real(c, in_vrs, n_in, in_values)
-                    do_step(c, t, h, 1)
+                    do_step(c, t_c, h_c, 1)
                     get_real(c, out_vrs, n_out, out_ptr)
             bare.append(time.perf_counter() - started)
     return {"loop_us": 1e6 * statistics.median(loop) / steps, "bare_us": 1e6 * statistics.median(bare) / steps}

@@ -133,13 +133,17 @@ class Component:
         self.component = self.fmu.component
         # The step loop's three calls go through PyDLL, which keeps the GIL: a Python-slave FMU
         # re-enters the interpreter on every call, and CDLL's release and re-acquisition of the
-        # GIL around each call costs more than the call itself. (Same library handle, same
-        # signatures as FMPy's.)
+        # GIL around each call costs more than the call itself. They have no argtypes: converting
+        # the arguments through argtypes cost about 1 us per call (fmi2GetReal of the controller's
+        # 33 outputs: 1.56 us with FMPy's argtypes, 0.58 us without), so the callers pass ctypes
+        # objects of the exact C types (``handle``, value-reference arrays, ``ctypes.c_size_t``
+        # counts, ``ctypes.c_double`` times, double arrays); a Python float is refused by ctypes.
         held = ctypes.PyDLL(dll._name, handle=dll._handle)
-        for attribute, function in (("set_real", "fmi2SetReal"), ("get_real", "fmi2GetReal"), ("do_step", "fmi2DoStep")):
-            fast = getattr(held, function)
-            fast.argtypes, fast.restype = getattr(dll, function).argtypes, getattr(dll, function).restype
-            setattr(self, attribute, fast)
+        #: The instance handle as a ``ctypes.c_void_p``, for :attr:`set_real`, :attr:`get_real`, :attr:`do_step`.
+        self.handle = ctypes.c_void_p(self.component)
+        self.set_real, self.get_real, self.do_step = held.fmi2SetReal, held.fmi2GetReal, held.fmi2DoStep
+        for function in (self.set_real, self.get_real, self.do_step):
+            function.restype = ctypes.c_int  # fmi2Status
         self._terminated = False
         #: ``{variable: value text}`` of every parameter applied so far (a later set wins).
         self.applied = {}

@@ -205,21 +205,22 @@ class CoSimulation:
             in_vrs = value_references([component.variable(n, "input", where).valueReference for n in in_names])
             in_values = (ctypes.c_double * max(1, len(in_names)))()
             gather = np.array([column[driver[(description.name, n)]] for n in in_names], dtype=np.intp)
+            # the counts as c_size_t: the component's FMI calls take ctypes arguments only (components.py)
             self._plan[description.name] = (
-                component, gather, np.ctypeslib.as_array(in_values)[:len(in_names)], in_vrs, len(in_names),
-                in_values, out_vrs, len(outputs), out_ptr,
+                component, gather, np.ctypeslib.as_array(in_values)[:len(in_names)], in_vrs,
+                ctypes.c_size_t(len(in_names)), in_values, out_vrs, ctypes.c_size_t(len(outputs)), out_ptr,
             )
 
     def _exchange_inputs(self, name: str) -> int:
         component, gather, in_np, in_vrs, n_in, in_values, *_ = self._plan[name]
-        if not n_in:
+        if not n_in.value:
             return 0
         self.buffer_np.take(gather, out=in_np, mode="clip")
-        return component.set_real(component.component, in_vrs, n_in, in_values)
+        return component.set_real(component.handle, in_vrs, n_in, in_values)
 
     def _read_outputs(self, name: str) -> int:
         component, *_, out_vrs, n_out, out_ptr = self._plan[name]
-        return component.get_real(component.component, out_vrs, n_out, out_ptr) if n_out else 0
+        return component.get_real(component.handle, out_vrs, n_out, out_ptr) if n_out.value else 0
 
     def initialise(self) -> int:
         """Initialisation with output propagation (module docstring); returns the sweeps it took.
@@ -288,13 +289,15 @@ class CoSimulation:
         record = np.empty((steps + 1, len(self.names)))
         gauss_seidel = self.algorithm == "gauss-seidel"
         # One flat tuple per component, unpacked in the loop: no per-step object creation.
+        # n_in and n_out are c_size_t (false when zero); t and h go to fmi2DoStep as c_double
         stepping = []
         for name in self.order:
             component, gather, in_np, in_vrs, n_in, in_values, out_vrs, n_out, out_ptr = self._plan[name]
-            now = gauss_seidel and self.sampled[name] and n_out > 0
-            stepping.append((component, gather, in_np, in_vrs, n_in, in_values, component.component,
+            now = gauss_seidel and self.sampled[name] and n_out.value > 0
+            stepping.append((component, gather, in_np, in_vrs, n_in, in_values, component.handle,
                              component.set_real, component.do_step, component.get_real, now, out_vrs, n_out, out_ptr))
-        late = [(e[0], e[6], e[9], e[11], e[12], e[13]) for e in stepping if not e[10] and e[12] > 0]
+        late = [(e[0], e[6], e[9], e[11], e[12], e[13]) for e in stepping if not e[10] and e[12].value > 0]
+        t_c, h_c = ctypes.c_double(), ctypes.c_double(h)
         # the bound method: numpy's np.take function adds microseconds of dispatch per call;
         # mode="clip" avoids the buffered copy of the bounds-checking default (indices are valid)
         buffer_np, take = self.buffer_np, self.buffer_np.take
@@ -304,14 +307,14 @@ class CoSimulation:
         k = 0
         try:
             for k in range(steps):
-                t = start + k * h
+                t = t_c.value = start + k * h
                 for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
                      out_vrs, n_out, out_ptr) in stepping:
                     if n_in:
                         take(gather, out=in_np, mode="clip")
                         if set_real(c, in_vrs, n_in, in_values) > 1:
                             raise _StepFailed(component, "fmi2SetReal", t)
-                    if do_step(c, t, h, 1) > 1:
+                    if do_step(c, t_c, h_c, 1) > 1:
                         raise _StepFailed(component, "fmi2DoStep", t)
                     if now and get_real(c, out_vrs, n_out, out_ptr) > 1:
                         raise _StepFailed(component, "fmi2GetReal", t)
@@ -322,7 +325,7 @@ class CoSimulation:
                 if progress is not None and k % every == 0:
                     progress(k + 1, steps)
             k = steps
-            t = start + steps * h
+            t = t_c.value = start + steps * h
             for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
                  out_vrs, n_out, out_ptr) in stepping:
                 if not now:
@@ -331,7 +334,7 @@ class CoSimulation:
                     take(gather, out=in_np, mode="clip")
                     if set_real(c, in_vrs, n_in, in_values) > 1:
                         raise _StepFailed(component, "fmi2SetReal", t)
-                if do_step(c, t, h, 1) > 1 or get_real(c, out_vrs, n_out, out_ptr) > 1:
+                if do_step(c, t_c, h_c, 1) > 1 or get_real(c, out_vrs, n_out, out_ptr) > 1:
                     raise _StepFailed(component, "fmi2DoStep", t)
             record[steps] = buffer_np
             if progress is not None:
