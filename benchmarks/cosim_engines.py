@@ -18,9 +18,6 @@ import argparse
 import sys
 from pathlib import Path
 
-# benchmarks/pyfmu_build/ would shadow the pyfmu_build package as a namespace package
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -22,9 +22,6 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-# benchmarks/pyfmu_build/ would shadow the pyfmu_build package as a namespace package
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-
 CONTROLLERS = ("adrc", "cc1", "cc2")
 CASES = ("none", "constant", "time_varying")
 #: (channel, metric) columns of the printed table.

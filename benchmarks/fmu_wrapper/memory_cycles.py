@@ -6,7 +6,7 @@ unload (dlclose). Reports the RSS after a warm-up of WARMUP cycles and after CYC
 With ``--tracemalloc`` it also reports how much of the growth is Python objects (tracemalloc makes
 the cycles slower and adds its own memory to the RSS figure).
 
-Rerun: ``python3 benchmarks/pyfmu_build/memory_cycles.py [--cycles 1000] [--warmup 100] [--tracemalloc]``
+Rerun: ``python3 benchmarks/fmu_wrapper/memory_cycles.py [--cycles 1000] [--warmup 100] [--tracemalloc]``
 """
 
 from __future__ import annotations

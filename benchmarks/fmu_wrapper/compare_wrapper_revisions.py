@@ -7,7 +7,7 @@ the machine's load hits both), each copy with its own wrapper build cache. It pr
 the median over the rounds of ``fmi2DoStep`` and of ``fmi2DoStep - slave.step`` (what the C
 wrapper and FMPy add to the slave's own step), before and after.
 
-    python3 benchmarks/pyfmu_build/compare_wrapper_revisions.py --before 8575f08^ [--tree HEAD] [--rounds 3]
+    python3 benchmarks/fmu_wrapper/compare_wrapper_revisions.py --before 8575f08^ [--tree HEAD] [--rounds 3]
 """
 
 from __future__ import annotations

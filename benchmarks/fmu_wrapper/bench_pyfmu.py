@@ -14,7 +14,7 @@ getReal(12 outputs), driven
 Every (FMU, host) pair runs REPEATS times, interleaved so that machine noise hits all alike; the
 report gives the median per-step time and the ratios the issue asks for.
 
-Rerun: ``python3 benchmarks/pyfmu_build/bench_pyfmu.py [--steps 10000] [--repeats 5] [--out FILE.json]``
+Rerun: ``python3 benchmarks/fmu_wrapper/bench_pyfmu.py [--steps 10000] [--repeats 5] [--out FILE.json]``
 """
 
 from __future__ import annotations

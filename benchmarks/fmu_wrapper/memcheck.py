@@ -4,7 +4,7 @@ Prints valgrind's error and leak summaries (errors: invalid accesses and definit
 (tests/pyfmu_build/valgrind.supp) covers a known over-read of glibc's ld.so strncmp that appears
 whenever a process dlopens an extension module with an $ORIGIN RPATH.
 
-Rerun: ``python3 benchmarks/pyfmu_build/memcheck.py [--steps 200]``
+Rerun: ``python3 benchmarks/fmu_wrapper/memcheck.py [--steps 200]``
 """
 
 from __future__ import annotations
