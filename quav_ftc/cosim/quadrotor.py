@@ -39,7 +39,8 @@ from ..core.result import CONTROL_NAMES, STATE_NAMES, SimulationResult
 from ..core.scenario import FAULT_CASES, paper_scenario
 from ..core.plant import total_disturbance
 from ..fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES
-from .ssp_files import ComponentSpec, ssd_text, ssv_text
+from .ssp_files import ssd_text, ssv_text
+from .system import ComponentDescription
 
 SYSTEM_NAME = "QuadrotorFTC"
 #: Component name -> FMU name (quav_ftc.fmus.FMU_SLAVES).
@@ -80,11 +81,11 @@ def system_components() -> list:
     """The three components with their connectors and default bindings."""
     bindings = {c: [f"resources/{set_file(DEFAULT_SET, c)}"] for c in COMPONENT_FMUS}
     return [
-        ComponentSpec("Scenario", fmu_source("Scenario"), [], list(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
+        ComponentDescription("Scenario", fmu_source("Scenario"), [], list(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
                       bindings["Scenario"]),
-        ComponentSpec("Controller", fmu_source("Controller"), list(STATE_NAMES + REFERENCE_NAMES), list(CONTROLLER_OUTPUTS),
+        ComponentDescription("Controller", fmu_source("Controller"), list(STATE_NAMES + REFERENCE_NAMES), list(CONTROLLER_OUTPUTS),
                       bindings["Controller"], sampled=True),
-        ComponentSpec("Plant", fmu_source("Plant"), list(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
+        ComponentDescription("Plant", fmu_source("Plant"), list(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
                       list(STATE_NAMES), bindings["Plant"]),
     ]
 

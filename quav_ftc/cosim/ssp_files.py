@@ -8,7 +8,6 @@ DefaultExperiment whose annotation carries the fixed communication step.
 from __future__ import annotations
 
 import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -20,18 +19,6 @@ _SSV_NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
            'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"')
 
 
-@dataclass
-class ComponentSpec:
-    """What the SSD says about one component: FMU source, connectors, bound .ssv sources (in order)."""
-
-    name: str
-    source: str
-    inputs: list = field(default_factory=list)
-    outputs: list = field(default_factory=list)
-    bindings: list = field(default_factory=list)
-    sampled: bool = False
-
-
 def ssd_text(name: str, components: list, connections: list, *, stop_time: float, step_size: float,
              description: str = "") -> str:
     """The SystemStructure.ssd of one flat system.
@@ -40,7 +27,7 @@ def ssd_text(name: str, components: list, connections: list, *, stop_time: float
     ----------
     name : str
         System name.
-    components : list of ComponentSpec
+    components : list of :class:`~quav_ftc.cosim.system.ComponentDescription`
     connections : list of (start_element, start_connector, end_element, end_connector)
     stop_time, step_size : float
         DefaultExperiment stop time and the communication step of its annotation.

@@ -6,7 +6,8 @@ x' = u + d with d = r: with the inputs held over each step, x_{k+1} = x_k + h (u
 
 from __future__ import annotations
 
-from quav_ftc.cosim.ssp_files import ComponentSpec, pack_ssp, ssd_text, ssv_text
+from quav_ftc.cosim.ssp_files import pack_ssp, ssd_text, ssv_text
+from quav_ftc.cosim.system import ComponentDescription
 
 #: Component-independent FMU name -> slave file stem in tests/cosim/slaves.
 TOY_SLAVES = {"RampSource": "ramp_source", "SampledGain": "sampled_gain", "Integrator": "integrator"}
@@ -19,9 +20,9 @@ A, B, KP, X0 = 0.5, 2.0, 5.0, 0.25
 def components(sampled: bool = True) -> list:
     # Plant first: the master must derive the order from the connections, not from the SSD.
     return [
-        ComponentSpec("Plant", "resources/Integrator.fmu", ["u", "d"], ["x"], ["resources/default.Plant.ssv"]),
-        ComponentSpec("Source", "resources/RampSource.fmu", [], ["r"]),
-        ComponentSpec("Ctl", "resources/SampledGain.fmu", ["r", "y"], ["u"], ["resources/default.Ctl.ssv"],
+        ComponentDescription("Plant", "resources/Integrator.fmu", ["u", "d"], ["x"], ["resources/default.Plant.ssv"]),
+        ComponentDescription("Source", "resources/RampSource.fmu", [], ["r"]),
+        ComponentDescription("Ctl", "resources/SampledGain.fmu", ["r", "y"], ["u"], ["resources/default.Ctl.ssv"],
                       sampled=sampled),
     ]
 
