@@ -27,17 +27,15 @@ ecos needs: it applies a binding only when asked for its ParameterSet ``name``
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
 
-from ..core.params import CHANNELS
 from ..core.presets import get_preset
 from ..core.result import CONTROL_NAMES, STATE_NAMES, SimulationResult
 from ..core.scenario import FAULT_CASES, paper_scenario
 from ..core.plant import total_disturbance
+from ..fmu_parameters import controller_parameter_values, plant_parameter_values, scenario_parameter_values
 from ..fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES
 from .ssp_files import ssd_text, ssv_text
 from .system import ComponentDescription
@@ -56,12 +54,6 @@ DEFAULT_SETS = ("table1", "cc2", "constant")
 DEFAULT_SET = "default"
 #: Core preset behind each preset set.
 PRESET_OF_SET = {"table1": "paper", "rigid_body": "rigid_body"}
-#: Prefix of the Controller FMU's per-channel gain parameters for each per-channel Preset field (docs/fmus.md).
-GAIN_PREFIX = {"eso": "eso", "feedback": "feedback", "linear_eso": "leso", "adrc_law": "adrc"}
-#: Preset fields the Controller FMU does not take as parameters (plant side, or the step size).
-NOT_CONTROLLER_FIELDS = ("name", "description", "coupling", "sample_time", "plant_substeps", "plant")
-#: eq. (37) disturbance slots of the Scenario FMU, in summation order (docs/fmus.md).
-DISTURBANCE_SLOTS = (("sign", "sign_sin"), ("cos1", "cos"), ("cos2", "cos"))
 STOP_TIME = 50.0
 STEP_SIZE = 1e-3
 CONTROLLER_OUTPUTS = CONTROL_NAMES + ("theta_d", "phi_d") + ESO_NAMES
@@ -109,77 +101,19 @@ def system_ssd() -> str:
 # Parameter sets from the core
 
 
-def _plant_parameters(preset) -> dict:
-    x0 = paper_scenario("none").initial_state
-    values = {name: float(getattr(preset.plant, name)) for name in ("J1", "J2", "J3", "KF", "M", "G")}
-    values.update({"coupling": preset.coupling, "substeps": int(preset.plant_substeps),
-                   # exactly plant_substeps RK4 steps per communication step, as the reference simulator
-                   "max_substep": 0.0})
-    values.update({f"initial_{name}": float(v) for name, v in zip(STATE_NAMES, x0)})
-    return values
-
-
-def _controller_parameters(preset) -> dict:
-    values = {"preset": preset.name, "M": float(preset.plant.M)}
-    for f in dataclasses.fields(preset):
-        if f.name in NOT_CONTROLLER_FIELDS:
-            continue
-        value = getattr(preset, f.name)
-        if isinstance(value, tuple) and value and dataclasses.is_dataclass(value[0]):
-            for channel, gains in zip(CHANNELS, value):
-                for gain in dataclasses.fields(gains):
-                    values[f"{GAIN_PREFIX[f.name]}_{gain.name}_{channel}"] = float(getattr(gains, gain.name))
-        elif isinstance(value, tuple):
-            for channel, number in zip(CHANNELS, value):
-                values[f"{f.name}_{channel}"] = 0.0 if number == math.inf else float(number)
-        else:
-            values[f.name] = value if isinstance(value, (bool, int, str)) else float(value)
-    return values
-
-
-def scenario_parameters(case: str) -> dict:
-    """``{parameter: value}`` of the Scenario FMU that make it the paper scenario of fault case ``case``."""
-    # Every fault-case set gives every fault parameter (the step values of the constant case, the
-    # sine of the time-varying one), so that a later set replaces an earlier one completely.
-    s = paper_scenario(case)
-    step, sine = paper_scenario("constant").faults.profiles, paper_scenario("time_varying").faults.profiles
-    values = {"fault_case": case, "fault_onset": float(s.faults.onset), "duration": float(s.duration),
-              "sample_time": float(s.sample_time), "fault_time_origin": sine[CHANNELS[0]].time}
-    for channel in CHANNELS:
-        values[f"fault_value_{channel}"] = float(step[channel].value)
-        for key in ("base", "amplitude", "frequency"):
-            values[f"fault_{key}_{channel}"] = float(getattr(sine[channel], key))
-    for channel, profile in s.faults.profiles.items():
-        expected = step[channel] if case == "constant" else sine[channel]
-        if profile != expected:
-            raise ValueError(f"paper scenario {case!r}: the fault profile of {channel} is not the one of its case")
-    values.update({"disturbance_start": float(s.disturbances.start), "disturbance_end": float(s.disturbances.end)})
-    for channel in CHANNELS:
-        terms = list(s.disturbances.channels.get(channel, ()))
-        for slot, kind in DISTURBANCE_SLOTS:
-            term = terms.pop(0) if terms and terms[0].type == kind else None
-            values[f"disturbance_{slot}_amplitude_{channel}"] = float(term.amplitude) if term else 0.0
-            values[f"disturbance_{slot}_frequency_{channel}"] = float(term.frequency) if term else 0.0
-        if terms:
-            raise ValueError(f"paper scenario {case!r}: the disturbance of {channel} does not fit the slots "
-                             f"{DISTURBANCE_SLOTS} of the Scenario FMU")
-    ref = s.reference_spec
-    values.update({"reference_radius": float(ref.radius), "reference_angular_rate": float(ref.angular_rate),
-                   "reference_climb_rate": float(ref.climb_rate), "reference_z0": float(ref.z0),
-                   "reference_psi_deg": float(ref.psi_deg)})
-    return values
-
-
 def parameter_sets() -> dict:
     """``{set: {component: {parameter: value}}}`` of every set (module docstring)."""
     sets: dict = {}
     for set_name, preset_name in PRESET_OF_SET.items():
         preset = get_preset(preset_name)
-        sets[set_name] = {"Plant": _plant_parameters(preset), "Controller": _controller_parameters(preset)}
+        sets[set_name] = {"Plant": plant_parameter_values(preset, paper_scenario("none").initial_state),
+                           "Controller": controller_parameter_values(preset)}
     for controller in GROUPS["controller"][0]:
         sets[controller] = {"Controller": {"controller": controller}}
     for case in FAULT_CASES:
-        sets[case] = {"Scenario": scenario_parameters(case)}
+        # every fault-case set gives every fault parameter (the constant case's steps and the time-varying
+        # case's sines), so that a later set replaces an earlier one completely
+        sets[case] = {"Scenario": scenario_parameter_values(paper_scenario(case))}
     default: dict = {}
     for name in DEFAULT_SETS:
         for component, values in sets[name].items():
