@@ -8,10 +8,11 @@ The archive holds::
     resources/python/<slave>.py              the slave file
     resources/python/pyfmu_build/            the runtime part of this package
     resources/python/<bundled>/              modules/packages named in Slave.bundle or --bundle
-    sources/pyfmu_wrapper.c, fmi2*.h, BUILD.txt
+    sources/                                 the wrapper's C files, fmi2*.h, BUILD.txt (the compile command)
 
-The GUID is a hash of the interface (the modelDescription without the GUID) and of every bundled
-source file, so rebuilding unchanged input gives the same GUID (and the same archive bytes).
+The GUID is a hash of the interface (the modelDescription without the GUID), of every bundled
+source file and of the wrapper's C files, so rebuilding unchanged input gives the same GUID (and
+the same archive bytes).
 """
 
 from __future__ import annotations
@@ -35,7 +36,12 @@ from .slave import Slave
 from .variables import Real, is_identifier
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-WRAPPER_SOURCE = PACKAGE_DIR / "c" / "pyfmu_wrapper.c"
+WRAPPER_DIR = PACKAGE_DIR / "c"
+#: The C wrapper's files (pyfmu_build/c): compiled in this order, which BUILD.txt repeats.
+WRAPPER_SOURCES = tuple(WRAPPER_DIR / name for name in (
+    "fmi2_functions.c", "values.c", "fmu_state.c", "instance.c", "python_api.c", "record.c"))
+WRAPPER_HEADERS = tuple(WRAPPER_DIR / name for name in (
+    "pyfmu_internal.h", "fmu_state.h", "instance.h", "python_api.h", "record.h", "values.h"))
 #: The modules of this package an FMU needs at run time.
 RUNTIME_MODULES = ("__init__.py", "variables.py", "slave.py", "runtime.py", "_bootstrap.py")
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -138,8 +144,8 @@ def model_description(slave_class: type, guid: str, model_identifier: str) -> st
         canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
         canGetAndSetFMUstate=capable, canSerializeFMUstate=capable,
         providesDirectionalDerivative="false") + ">")
-    lines += ["    <SourceFiles>", '      <File name="pyfmu_wrapper.c"/>', "    </SourceFiles>",
-              "  </CoSimulation>"]
+    lines += ["    <SourceFiles>", *(f"      <File{_attributes(name=path.name)}/>" for path in WRAPPER_SOURCES),
+              "    </SourceFiles>", "  </CoSimulation>"]
     units = sorted({v.unit for v, _ in variables if getattr(v, "unit", None)})
     if units:
         lines.append("  <UnitDefinitions>")
@@ -258,20 +264,27 @@ def _cache_dir() -> Path:
     return Path(base) / "pyfmu_build"
 
 
+def _wrapper_digest_input() -> bytes:
+    """Names and contents of the wrapper's sources and headers, for the cache key and the GUID."""
+    return b"".join(path.name.encode() + b"\0" + path.read_bytes() + b"\0"
+                    for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS))
+
+
 def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool = True) -> list[str]:
     """Compile the C wrapper into the shared library ``output``; return the command used.
 
-    The binary is cached (``$XDG_CACHE_HOME/pyfmu_build``) under a hash of the source, the
-    headers, the command and the compiler's version, since every FMU carries the same binary.
+    The binary is cached (``$XDG_CACHE_HOME/pyfmu_build``) under a hash of the wrapper's sources
+    and headers, the FMI headers, the command and the compiler's version, since every FMU carries
+    the same binary.
     """
     compiler = compiler or os.environ.get("CC") or "cc"
     if shutil.which(shlex.split(compiler)[0]) is None:
         raise BuildError(f"C compiler {compiler!r} not found (set CC or install gcc)")
     headers = fmi2_header_dir()
     command = [*shlex.split(compiler), *COMPILE_FLAGS, f"-I{headers}",
-               f"-I{sysconfig.get_paths()['include']}", str(WRAPPER_SOURCE), "-o", str(output), "-ldl", "-lpthread"]
+               f"-I{sysconfig.get_paths()['include']}", *map(str, WRAPPER_SOURCES), "-o", str(output), "-ldl", "-lpthread"]
     version = subprocess.run([*shlex.split(compiler), "--version"], capture_output=True, text=True).stdout
-    key = hashlib.sha256("\0".join([*command[:-4], version]).encode() + WRAPPER_SOURCE.read_bytes()
+    key = hashlib.sha256("\0".join([*command[:-4], version]).encode() + _wrapper_digest_input()
                          + b"".join((headers / name).read_bytes() for name in FMI2_HEADERS)).hexdigest()
     cached = _cache_dir() / f"{key}.so"
     if use_cache and cached.is_file():
@@ -279,9 +292,9 @@ def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool =
         return command
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
-        raise BuildError(f"compiling {WRAPPER_SOURCE} failed:\n{' '.join(command)}\n{result.stderr}")
+        raise BuildError(f"compiling the wrapper in {WRAPPER_DIR} failed:\n{' '.join(command)}\n{result.stderr}")
     if result.stderr.strip():
-        raise BuildError(f"compiling {WRAPPER_SOURCE} gave warnings (treated as errors):\n{result.stderr}")
+        raise BuildError(f"compiling the wrapper in {WRAPPER_DIR} gave warnings (treated as errors):\n{result.stderr}")
     try:
         cached.parent.mkdir(parents=True, exist_ok=True)
         partial = cached.with_suffix(f".{os.getpid()}.partial")
@@ -297,7 +310,7 @@ def _guid(interface: str, files: dict[str, Path]) -> str:
     digest = hashlib.sha256(interface.encode())
     for archive_name in sorted(files):
         digest.update(archive_name.encode() + b"\0" + files[archive_name].read_bytes() + b"\0")
-    digest.update(WRAPPER_SOURCE.read_bytes())
+    digest.update(_wrapper_digest_input())
     h = digest.hexdigest()
     return "{" + f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}" + "}"
 
@@ -362,13 +375,16 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
                     + "\n".join(record) + "\n").encode())
             for archive_name in sorted(files):
                 _write(archive, f"resources/python/{archive_name}", files[archive_name].read_bytes())
-            _write(archive, "sources/pyfmu_wrapper.c", WRAPPER_SOURCE.read_bytes())
+            for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS):
+                _write(archive, f"sources/{path.name}", path.read_bytes())
             for header in FMI2_HEADERS:
                 _write(archive, f"sources/{header}", (headers / header).read_bytes())
+            # the command as run, with the paths of sources/: the rebuilt binary is byte-identical
+            in_sources = {str(binary): f"{model_identifier}.so", f"-I{headers}": "-I.",
+                          **{str(path): path.name for path in WRAPPER_SOURCES}}
             build_text = ("The binary was built with (the Python include directory must match the Python\n"
                           "recorded in resources/pyfmu_record.txt; no libpython is linked):\n\n"
-                          + " ".join(shlex.quote(part) for part in command).replace(str(binary), f"{model_identifier}.so")
-                          .replace(str(WRAPPER_SOURCE), "pyfmu_wrapper.c").replace(f"-I{headers}", "-I.") + "\n")
+                          + " ".join(shlex.quote(in_sources.get(part, part)) for part in command) + "\n")
             _write(archive, "sources/BUILD.txt", build_text.encode())
         os.replace(partial, fmu_path)
     return fmu_path

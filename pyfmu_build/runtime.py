@@ -1,4 +1,4 @@
-"""The Python side of one FMU instance, driven by the C wrapper (pyfmu_build/c/pyfmu_wrapper.c).
+"""The Python side of one FMU instance, driven by the C wrapper (pyfmu_build/c/).
 
 Protocol with the C side
 ------------------------

@@ -47,7 +47,7 @@ def _initial_rule(causality: str, variability: str) -> tuple[tuple, str | None]:
     return ("exact", "approx", "calculated"), "calculated"
 
 
-# Settable-state bits, shared with the C wrapper (PYFMU_SET_* in pyfmu_wrapper.c).
+# Settable-state bits, shared with the C wrapper (PYFMU_SET_* in c/values.c).
 SET_INSTANTIATED = 1
 SET_INITIALIZATION = 2
 SET_STEP = 4

@@ -62,7 +62,7 @@ def build_native(out_dir: Path) -> Path:
     xml = model_description(slave_class, "{00000000-0000-0000-0000-0000000e1e70}", "NativeEuler")
     xml = (xml.replace('canGetAndSetFMUstate="true" canSerializeFMUstate="true"',
                        'canGetAndSetFMUstate="false" canSerializeFMUstate="false"')
-           .replace('    <SourceFiles>\n      <File name="pyfmu_wrapper.c"/>\n    </SourceFiles>\n', "")
+           .replace(xml[xml.index("    <SourceFiles>"):xml.index("</SourceFiles>\n") + len("</SourceFiles>\n")], "")
            .replace('modelName="EulerBench"', 'modelName="NativeEuler"'))
     fmu = out_dir / "NativeEuler.fmu"
     with zipfile.ZipFile(fmu, "w") as archive:

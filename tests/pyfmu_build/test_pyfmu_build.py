@@ -11,12 +11,11 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from pyfmu_test_support import SLAVE_FILES
 
 from pyfmu_build import build_fmu
-from pyfmu_build.builder import WRAPPER_SOURCE, BuildError, compile_wrapper
+from pyfmu_build.builder import WRAPPER_DIR, WRAPPER_HEADERS, WRAPPER_SOURCES, BuildError, compile_wrapper
 from pyfmu_build.cli import main as cli_main
-
-from pyfmu_test_support import SLAVE_FILES
 
 
 def test_every_built_fmu_passes_fmpy_validate(fmus):
@@ -32,7 +31,15 @@ def test_archive_holds_binary_resources_and_sources(fmus):
         record = archive.read("resources/pyfmu_record.txt").decode()
     assert {"modelDescription.xml", "binaries/linux64/TwinA.so", "resources/python/model.py",
             "resources/python/helper.py", "resources/python/pyfmu_build/runtime.py",
-            "sources/pyfmu_wrapper.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names
+            "sources/fmi2_functions.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names
+    # every file of the wrapper is compiled or shipped, and sources/ holds all of them
+    wrapper_files = {path.name for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS)}
+    assert wrapper_files == {path.name for path in WRAPPER_DIR.iterdir() if path.suffix in (".c", ".h")}
+    assert {f"sources/{name}" for name in wrapper_files} <= names
+    # FMPy reads an FMI 2.0 <SourceFiles> as one build configuration
+    (source_set,) = read_model_description(str(fmus["TwinA"])).buildConfigurations[0].sourceFileSets
+    assert source_set.sourceFiles == [path.name for path in WRAPPER_SOURCES]
+    assert all(name.endswith(".c") for name in source_set.sourceFiles)
     assert "slave_module=model" in record and "slave_class=Model" in record
     assert f"python_version={sys.version_info.major}.{sys.version_info.minor}" in record
     assert "libpython=" in record and "home=" in record
@@ -98,7 +105,7 @@ def test_guid_is_stable_and_follows_the_source(tmp_path):
 def test_wrapper_compiles_without_warnings_and_links_no_python(tmp_path):
     binary = tmp_path / "wrapper.so"
     command = compile_wrapper(binary, use_cache=False)
-    assert "-Wall" in command and "-Wextra" in command and str(WRAPPER_SOURCE) in command
+    assert "-Wall" in command and "-Wextra" in command and all(str(path) in command for path in WRAPPER_SOURCES)
     if shutil.which("nm"):
         undefined = subprocess.run(["nm", "-D", "--undefined-only", str(binary)], capture_output=True, text=True).stdout
         assert "Py" not in undefined, undefined

@@ -1,0 +1,485 @@
+/*
+ * instance.c - one FMU instance: logging, calls into the Python runtime, pushing and pulling the
+ * value buffers (instance.h says why they exist), creating and releasing the Python side.
+ */
+#include "instance.h"
+
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "python_api.h"
+
+/* ------------------------------------------------------------------ logging */
+
+/* the order of the bits in Instance.categories; the modelDescription's LogCategories */
+static const char *const CATEGORY_NAMES[CATEGORY_COUNT] = {"logInfo", "logStatusWarning", "logStatusDiscard",
+                                                           "logStatusError", "logStatusFatal"};
+
+unsigned category_bit(const char *category) {
+    for (int i = 0; i < CATEGORY_COUNT; ++i)
+        if (strcmp(category, CATEGORY_NAMES[i]) == 0) return 1u << i;
+    return 0;
+}
+
+void log_message(const Instance *inst, fmi2Status status, const char *category, const char *format, ...) {
+    if (status == fmi2OK && !(inst && inst->logging_on && (inst->categories & category_bit(category)))) return;
+    char stack_text[1024];
+    va_list args;
+    va_start(args, format);
+    int needed = vsnprintf(stack_text, sizeof stack_text, format, args);
+    va_end(args);
+    char *text = stack_text;
+    if (needed >= (int)sizeof stack_text) {
+        text = malloc((size_t)needed + 1);
+        if (!text) text = stack_text;
+        else {
+            va_start(args, format);
+            vsnprintf(text, (size_t)needed + 1, format, args);
+            va_end(args);
+        }
+    }
+    if (inst && inst->callbacks.logger)
+        inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status, category, "%s", text);
+    else
+        fprintf(stderr, "[pyfmu %s] %s: %s\n", inst && inst->name ? inst->name : "?", category, text);
+    if (text != stack_text) free(text);
+}
+
+const char *state_name(int state) {
+    switch (state) {
+    case S_INSTANTIATED: return "Instantiated";
+    case S_INITIALIZATION: return "InitializationMode";
+    case S_STEP_COMPLETE: return "StepComplete";
+    case S_STEP_FAILED: return "StepFailed";
+    case S_TERMINATED: return "Terminated";
+    case S_ERROR: return "Error";
+    case S_FATAL: return "Fatal";
+    default: return "unknown";
+    }
+}
+
+const char *variable_name(const Instance *inst, fmi2ValueReference vr) {
+    return inst->names && vr < inst->n_names ? inst->names[vr] : "?";
+}
+
+fmi2Status settle(Instance *inst, fmi2Status status) {
+    if (status == fmi2Fatal) inst->state = S_FATAL;
+    else if (status == fmi2Error) inst->state = S_ERROR;
+    return status;
+}
+
+void log_python_exception(Instance *inst, fmi2Status status, const char *what) {
+    PyObject *type = NULL, *value = NULL, *tb = NULL;
+    py.PyErr_Fetch(&type, &value, &tb);
+    py.PyErr_NormalizeException(&type, &value, &tb);
+    const char *text = NULL;
+    PyObject *joined = NULL, *lines = NULL;
+    PyObject *module = py.PyImport_ImportModule("traceback");
+    PyObject *format = module ? py.PyObject_GetAttrString(module, "format_exception") : NULL;
+    PyObject *args = format ? py.Py_BuildValue("(OOO)", type ? type : py.none, value ? value : py.none, tb ? tb : py.none) : NULL;
+    if (args) lines = py.PyObject_CallObject(format, args);
+    PyObject *empty = lines ? py.PyUnicode_FromString("") : NULL;
+    if (empty) joined = py.PyUnicode_Join(empty, lines);
+    if (joined) text = py.PyUnicode_AsUTF8(joined);
+    if (!text) py.PyErr_Clear();
+    log_message(inst, status, status == fmi2Fatal ? "logStatusFatal" : "logStatusError", "%s failed:\n%s", what,
+                text ? text : "(the Python exception could not be formatted)");
+    decref(joined), decref(empty), decref(lines), decref(args), decref(format), decref(module);
+    decref(type), decref(value), decref(tb);
+}
+
+fmi2Status consume_messages(Instance *inst, PyObject *result, const char *what) {
+    if (!result) {
+        log_python_exception(inst, fmi2Fatal, what);
+        return fmi2Fatal;
+    }
+    if (result == py.none) {
+        decref(result);
+        return fmi2OK;
+    }
+    fmi2Status worst = fmi2OK;
+    Py_ssize_t count = py.PyList_Size(result);
+    if (count < 0) {
+        py.PyErr_Clear();
+        LOG_ERROR(inst, "%s: the runtime returned a malformed result", what);
+        worst = fmi2Fatal;
+    }
+    for (Py_ssize_t i = 0; i < count; ++i) {
+        PyObject *item = py.PyList_GetItem(result, i);
+        long status = py.PyLong_AsLong(py.PyTuple_GetItem(item, 0));
+        const char *category = py.PyUnicode_AsUTF8(py.PyTuple_GetItem(item, 1));
+        const char *message = py.PyUnicode_AsUTF8(py.PyTuple_GetItem(item, 2));
+        if (status < 0 || status > fmi2Fatal || !category || !message) {
+            py.PyErr_Clear();
+            status = fmi2Fatal, category = "logStatusFatal", message = "malformed runtime message";
+        }
+        log_message(inst, (fmi2Status)status, category, "%s", message);
+        if (status > worst) worst = (fmi2Status)status;
+    }
+    decref(result);
+    return worst;
+}
+
+/* ------------------------------------------------------------------ the value buffers and the slave's __dict__ */
+
+static size_t variable_count(const Instance *inst) {
+    return inst->n_reals + inst->n_integers + inst->n_booleans + inst->n_strings;
+}
+
+/* Write the values the host set since the last call into the slave's __dict__. With the GIL. */
+static fmi2Status push_values(Instance *inst) {
+    fmi2Status status = fmi2OK;
+    for (size_t i = 0; i < inst->n_changed; ++i) {
+        fmi2ValueReference vr = inst->changed[i];
+        inst->is_changed[vr] = 0;
+        if (status != fmi2OK) continue;
+        PyObject *value;
+        if (vr < inst->n_reals) value = py.PyFloat_FromDouble(inst->reals[vr]);
+        else if (vr < inst->n_reals + inst->n_integers) value = py.PyLong_FromLong(inst->integers[vr - inst->n_reals]);
+        else value = py.PyBool_FromLong(inst->booleans[vr - inst->n_reals - inst->n_integers]);
+        if (!value || py.PyDict_SetItem(inst->namespace, inst->keys[vr], value)) {
+            log_python_exception(inst, fmi2Error, "passing a value to the slave");
+            status = fmi2Error;
+        }
+        decref(value);
+    }
+    inst->n_changed = 0;
+    return status;
+}
+
+void mark_changed(Instance *inst, fmi2ValueReference vr) {
+    if (!inst->is_changed[vr]) {
+        inst->is_changed[vr] = 1;
+        inst->changed[inst->n_changed++] = vr;
+    }
+}
+
+fmi2Status bad_value(Instance *inst, fmi2ValueReference vr, PyObject *value, const char *expected) {
+    py.PyErr_Clear();
+    PyObject *repr = value ? py.PyObject_Repr(value) : NULL;
+    const char *text = repr ? py.PyUnicode_AsUTF8(repr) : NULL;
+    if (!text) py.PyErr_Clear();
+    LOG_ERROR(inst, "the slave's variable '%s' %s%s, not %s", inst->names[vr], value ? "holds " : "was deleted",
+              value ? (text ? text : "(unprintable)") : "", expected);
+    decref(repr);
+    return fmi2Error;
+}
+
+/* Read the Real, Integer or Boolean variable vr back from the slave's __dict__; *differs tells
+ * whether that changed the buffered value. With the GIL. */
+static fmi2Status pull_value(Instance *inst, size_t vr, int *differs) {
+    PyObject *value = py.PyDict_GetItem(inst->namespace, inst->keys[vr]);
+    if (vr < inst->n_reals) {
+        double number = value ? py.PyFloat_AsDouble(value) : -1.0;
+        if (!value || (number == -1.0 && py.PyErr_Occurred())) return bad_value(inst, (fmi2ValueReference)vr, value, "a number");
+        *differs = memcmp(&inst->reals[vr], &number, sizeof number) != 0;
+        inst->reals[vr] = number;
+    } else if (vr < inst->n_reals + inst->n_integers) {
+        long number = value ? py.PyLong_AsLong(value) : -1;
+        if (!value || (number == -1 && py.PyErr_Occurred()) || number < INT32_MIN || number > INT32_MAX)
+            return bad_value(inst, (fmi2ValueReference)vr, value, "a 32-bit integer");
+        *differs = inst->integers[vr - inst->n_reals] != (int)number;
+        inst->integers[vr - inst->n_reals] = (int)number;
+    } else {
+        int truth = value ? py.PyObject_IsTrue(value) : -1;
+        if (truth < 0) return bad_value(inst, (fmi2ValueReference)vr, value, "a truth value");
+        *differs = inst->booleans[vr - inst->n_reals - inst->n_integers] != truth;
+        inst->booleans[vr - inst->n_reals - inst->n_integers] = truth;
+    }
+    return fmi2OK;
+}
+
+fmi2Status pull_values(Instance *inst, const char *checking) {
+    size_t count = inst->n_reals + inst->n_integers + inst->n_booleans;
+    fmi2Status worst = fmi2OK;
+    for (size_t vr = 0; vr < count; ++vr) {
+        int differs = 0;
+        fmi2Status status = pull_value(inst, vr, &differs);
+        if (status != fmi2OK) return status;
+        if (checking && differs && !inst->step_written[vr]) {
+            log_message(inst, fmi2Warning, "logStatusWarning",
+                        "%s: the slave assigned '%s' (value reference %zu), a parameter, input or constant, while "
+                        "stepping; FMI 2.0 lets only the host change those then, and fmi2DoStep reads back only "
+                        "outputs, locals and calculated parameters, so the host saw its own value until now",
+                        checking, variable_name(inst, (fmi2ValueReference)vr), vr);
+            worst = fmi2Warning;
+        }
+    }
+    return worst;
+}
+
+/* Read back what a step may have changed: parameters and inputs are the host's while stepping,
+ * and skipping them is most of a step's copying for a slave with many parameters. With the GIL. */
+static fmi2Status pull_step_values(Instance *inst) {
+    int differs;
+    for (size_t i = 0; i < inst->n_step_pull; ++i) {
+        fmi2Status status = pull_value(inst, inst->step_pull[i], &differs);
+        if (status != fmi2OK) return status;
+    }
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------ calls into the runtime */
+
+fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments, const char *checking) {
+    fmi2Status status = push_values(inst);
+    if (status > fmi2Warning) {
+        decref(arguments);
+        return status;
+    }
+    PyObject *callable = arguments ? py.PyObject_GetAttrString(inst->runtime, method) : NULL;
+    PyObject *result = callable ? py.PyObject_CallObject(callable, arguments) : NULL;
+    decref(arguments), decref(callable);
+    status = consume_messages(inst, result, method);
+    fmi2Status pulled = pull_values(inst, checking);
+    return pulled > status ? pulled : status;
+}
+
+fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *argument, PyObject **value) {
+    *value = NULL;
+    fmi2Status pushed = push_values(inst);
+    if (pushed > fmi2Warning) return pushed;
+    PyObject *callable = py.PyObject_GetAttrString(inst->runtime, method);
+    PyObject *arguments = callable ? (argument ? py.Py_BuildValue("(O)", argument) : py.PyTuple_New(0)) : NULL;
+    PyObject *result = arguments ? py.PyObject_CallObject(callable, arguments) : NULL;
+    decref(arguments), decref(callable);
+    if (!result) return consume_messages(inst, NULL, method);
+    PyObject *messages = py.PyTuple_GetItem(result, 0), *item = py.PyTuple_GetItem(result, 1);
+    if (!messages || !item) {
+        decref(result);
+        return consume_messages(inst, NULL, method);
+    }
+    py.Py_IncRef(messages);
+    fmi2Status status = consume_messages(inst, messages, method);
+    if (item != py.none) {
+        py.Py_IncRef(item);
+        *value = item;
+    } else if (status < fmi2Error) {
+        LOG_ERROR(inst, "%s returned no value", method);
+        status = fmi2Error;
+    }
+    decref(result);
+    return status;
+}
+
+fmi2Status refresh_initial_values(Instance *inst) {
+    if (inst->state != S_INITIALIZATION || !inst->dirty) return fmi2OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = call_runtime(inst, "setup", py.Py_BuildValue("(d)", inst->start_time), NULL);
+    py.PyGILState_Release(gil);
+    if (status <= fmi2Warning) inst->dirty = 0;
+    return settle(inst, status);
+}
+
+/* Not call_runtime: the step is the hot path, so runtime.step is looked up once (attach_slave)
+ * and only what a step may change is pulled. */
+fmi2Status step_slave(Instance *inst, double t, double h) {
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = push_values(inst);
+    if (status <= fmi2Warning) {
+        PyObject *arguments = py.Py_BuildValue("(dd)", t, h);
+        PyObject *result = arguments ? py.PyObject_CallObject(inst->step, arguments) : NULL;
+        decref(arguments);
+        status = consume_messages(inst, result, "step");
+        fmi2Status pulled = pull_step_values(inst);
+        if (pulled > status) status = pulled;
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status reset_slave(Instance *inst) {
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    inst->n_changed = 0; /* the host's changes die with the old slave object */
+    memset(inst->is_changed, 0, variable_count(inst));
+    PyObject *callable = py.PyObject_GetAttrString(inst->runtime, "reset");
+    fmi2Status status = consume_messages(inst, callable ? py.PyObject_CallObject(callable, NULL) : NULL, "reset");
+    decref(callable);
+    if (status <= fmi2Warning) {
+        /* a fresh slave object: a fresh __dict__ */
+        decref(inst->namespace);
+        inst->namespace = py.PyObject_GetAttrString(inst->runtime, "namespace");
+        fmi2Status pulled = inst->namespace ? pull_values(inst, NULL) : consume_messages(inst, NULL, "reset");
+        if (pulled > fmi2Warning) status = fmi2Fatal;
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+/* ------------------------------------------------------------------ creation and release */
+
+Instance *new_instance(const char *name, const fmi2CallbackFunctions *callbacks, int logging_on) {
+    Instance *inst = calloc(1, sizeof *inst);
+    if (!inst) return NULL;
+    inst->magic = PYFMU_MAGIC;
+    inst->callbacks = *callbacks;
+    inst->logging_on = logging_on;
+    inst->categories = ALL_CATEGORIES;
+    inst->state = S_INSTANTIATED;
+    inst->name = strdup(name ? name : "");
+    if (!inst->name) {
+        free(inst);
+        return NULL;
+    }
+    return inst;
+}
+
+/* With the GIL. */
+static void release_python_side(Instance *inst) {
+    if (inst->keys) {
+        for (size_t i = 0; i < variable_count(inst); ++i) decref(inst->keys[i]);
+        free(inst->keys);
+        inst->keys = NULL;
+    }
+    decref(inst->step), decref(inst->setup), decref(inst->namespace), decref(inst->runtime);
+    inst->runtime = inst->step = inst->setup = inst->namespace = NULL;
+}
+
+static void free_instance_memory(Instance *inst) {
+    if (inst->string_cache) {
+        for (size_t i = 0; i < inst->n_strings; ++i) free(inst->string_cache[i]);
+        free(inst->string_cache);
+    }
+    free(inst->settable);
+    free(inst->step_pull), free(inst->step_written);
+    free(inst->reals), free(inst->integers), free(inst->booleans), free(inst->changed), free(inst->is_changed);
+    if (inst->names) free(inst->names[0]);
+    free(inst->names);
+    free(inst->name);
+    inst->magic = 0;
+    free(inst);
+}
+
+void free_instance(Instance *inst) {
+    if (inst->runtime && python_usable()) {
+        PyGILState_STATE gil = py.PyGILState_Ensure();
+        if (inst->state != S_FATAL) call_runtime(inst, "terminate", py.PyTuple_New(0), "fmi2FreeInstance");
+        release_python_side(inst);
+        py.PyGILState_Release(gil);
+    }
+    free_instance_memory(inst);
+}
+
+/* Variable names ("\0"-separated bytes from the runtime) for error messages. With the GIL. */
+static int load_names(Instance *inst) {
+    PyObject *names = py.PyObject_GetAttrString(inst->runtime, "names");
+    char *data = NULL;
+    Py_ssize_t length = 0;
+    int failed = !names || py.PyBytes_AsStringAndSize(names, &data, &length) != 0;
+    size_t total = variable_count(inst);
+    char *block = failed ? NULL : malloc((size_t)length + 1);
+    inst->names = failed ? NULL : calloc(total + 1, sizeof(char *));
+    if (block && inst->names) {
+        memcpy(block, data, (size_t)length);
+        block[length] = '\0';
+        inst->names[0] = block;
+        size_t count = 1;
+        for (Py_ssize_t i = 0; i < length && count < total; ++i)
+            if (block[i] == '\0') inst->names[count++] = block + i + 1;
+        inst->n_names = count == total ? total : 0;
+    } else {
+        free(block);
+        failed = 1;
+    }
+    decref(names);
+    return failed;
+}
+
+/* Build the Python instance: bootstrap (runpy.run_path) then runtime buffers. With the GIL. */
+static int create_python_side(Instance *inst, const char *resources) {
+    char bootstrap[PYFMU_TEXT + 64];
+    snprintf(bootstrap, sizeof bootstrap, "%s/python/pyfmu_build/_bootstrap.py", resources);
+    PyObject *runpy = py.PyImport_ImportModule("runpy");
+    PyObject *run_path = runpy ? py.PyObject_GetAttrString(runpy, "run_path") : NULL;
+    PyObject *args = run_path ? py.Py_BuildValue("(sOs)", bootstrap, py.none, "_pyfmu_bootstrap") : NULL;
+    PyObject *namespace = args ? py.PyObject_CallObject(run_path, args) : NULL;
+    decref(args), decref(run_path), decref(runpy);
+    PyObject *start = namespace ? py.PyDict_GetItemString(namespace, "start") : NULL; /* borrowed */
+    PyObject *start_args = start ? py.Py_BuildValue("(ss)", resources, inst->name) : NULL;
+    inst->runtime = start_args ? py.PyObject_CallObject(start, start_args) : NULL;
+    decref(start_args), decref(namespace);
+    if (!inst->runtime) {
+        if (py.PyErr_Occurred()) log_python_exception(inst, fmi2Error, "loading the slave");
+        else LOG_ERROR(inst, "loading the slave failed: %s defines no start()", bootstrap);
+        return -1;
+    }
+    inst->step = py.PyObject_GetAttrString(inst->runtime, "step");
+    inst->setup = py.PyObject_GetAttrString(inst->runtime, "setup");
+    inst->namespace = py.PyObject_GetAttrString(inst->runtime, "namespace");
+    PyObject *keys = py.PyObject_GetAttrString(inst->runtime, "keys");
+    PyObject *types = py.PyObject_GetAttrString(inst->runtime, "types");
+    PyObject *settable = py.PyObject_GetAttrString(inst->runtime, "settable");
+    PyObject *step_written = py.PyObject_GetAttrString(inst->runtime, "step_written");
+    int failed = !inst->step || !inst->setup || !inst->namespace || !keys || !types || !settable || !step_written;
+    char *type_bytes = NULL, *settable_bytes = NULL, *step_written_bytes = NULL;
+    Py_ssize_t total = 0, settable_length = 0, step_written_length = 0;
+    if (!failed) failed = py.PyBytes_AsStringAndSize(types, &type_bytes, &total) ||
+                          py.PyBytes_AsStringAndSize(settable, &settable_bytes, &settable_length) ||
+                          py.PyBytes_AsStringAndSize(step_written, &step_written_bytes, &step_written_length);
+    if (!failed && (settable_length != total || step_written_length != total || py.PyTuple_Size(keys) != total)) {
+        LOG_ERROR(inst, "the runtime's keys, types, settable and step_written tables differ in length");
+        failed = 1;
+    }
+    size_t *counts[] = {&inst->n_reals, &inst->n_integers, &inst->n_booleans, &inst->n_strings};
+    for (Py_ssize_t i = 0; !failed && i < total; ++i) {
+        int type = type_bytes[i];
+        /* the buffers rely on the order Real, Integer, Boolean, String (instance.h) */
+        if (type < 0 || type > 3 || (i > 0 && type < type_bytes[i - 1])) {
+            LOG_ERROR(inst, "the runtime's type table is not ordered Real, Integer, Boolean, String");
+            failed = 1;
+        } else {
+            ++*counts[type];
+        }
+    }
+    if (!failed) {
+        size_t n = (size_t)total ? (size_t)total : 1;
+        inst->keys = calloc(n, sizeof(PyObject *));
+        inst->settable = malloc(n);
+        inst->is_changed = calloc(n, 1);
+        inst->changed = calloc(n, sizeof(fmi2ValueReference));
+        inst->step_pull = calloc(n, sizeof(fmi2ValueReference));
+        inst->step_written = calloc(n, 1);
+        inst->reals = calloc(inst->n_reals + 1, sizeof(double));
+        inst->integers = calloc(inst->n_integers + 1, sizeof(int));
+        inst->booleans = calloc(inst->n_booleans + 1, sizeof(int));
+        inst->string_cache = calloc(inst->n_strings + 1, sizeof(char *));
+        failed = !inst->keys || !inst->settable || !inst->is_changed || !inst->changed || !inst->step_pull || !inst->step_written || !inst->reals ||
+                 !inst->integers || !inst->booleans || !inst->string_cache;
+        if (failed) LOG_ERROR(inst, "fmi2Instantiate: out of memory");
+    }
+    for (Py_ssize_t i = 0; !failed && i < total; ++i) {
+        inst->keys[i] = py.PyTuple_GetItem(keys, i);
+        if (inst->keys[i]) py.Py_IncRef(inst->keys[i]);
+        else failed = 1;
+    }
+    if (!failed) {
+        memcpy(inst->settable, settable_bytes, (size_t)total);
+        size_t buffered = inst->n_reals + inst->n_integers + inst->n_booleans; /* Strings stay in the __dict__ */
+        for (size_t vr = 0; vr < buffered; ++vr)
+            if ((inst->step_written[vr] = step_written_bytes[vr] != 0)) inst->step_pull[inst->n_step_pull++] = (fmi2ValueReference)vr;
+    }
+    decref(keys), decref(types), decref(settable), decref(step_written);
+    if (!failed) failed = load_names(inst);
+    if (!failed) {
+        PyObject *capable = py.PyObject_GetAttrString(inst->runtime, "can_get_and_set_state");
+        failed = !capable;
+        if (capable) inst->can_get_and_set_state = py.PyObject_IsTrue(capable) == 1;
+        decref(capable);
+    }
+    if (failed) {
+        if (py.PyErr_Occurred()) log_python_exception(inst, fmi2Error, "attaching the slave");
+        return -1;
+    }
+    return pull_values(inst, NULL) <= fmi2Warning ? 0 : -1;
+}
+
+int attach_slave(Instance *inst, const char *resources) {
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    int failed = create_python_side(inst, resources);
+    if (failed) release_python_side(inst);
+    py.PyGILState_Release(gil);
+    return failed;
+}

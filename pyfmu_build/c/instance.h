@@ -1,0 +1,121 @@
+/*
+ * instance.h - one FMU instance: its FMI state, the value buffers, the Python side, logging.
+ *
+ * Real, Integer and Boolean values live in C arrays here, so fmi2Get/Set of these types never
+ * enter Python. The slave sees its variables as plain attributes: before each call into Python
+ * the values the host changed are written into the slave's __dict__ (push_values), afterwards they
+ * are read back (pull_values): after fmi2DoStep only those a step may change (outputs, locals,
+ * calculated parameters; the runtime's step_written table), after any other call all of them
+ * (setup, reset and state restore may change parameters too). fmi2DoStep is thus one Python call
+ * plus a few dictionary operations.
+ *
+ * Value references are numbered Reals first, then Integers, Booleans, Strings (the runtime's
+ * order), so a value reference minus the count of the types before it indexes its type's buffer.
+ * Strings stay in the slave's __dict__.
+ *
+ * Functions marked "With the GIL" expect the caller to hold it, the others take it as needed.
+ */
+#ifndef PYFMU_INSTANCE_H
+#define PYFMU_INSTANCE_H
+
+#include "pyfmu_internal.h"
+
+/* FMI 2.0 co-simulation states, one bit each so that a set of them is a mask. */
+enum {
+    S_INSTANTIATED = 1 << 0,
+    S_INITIALIZATION = 1 << 1,
+    S_STEP_COMPLETE = 1 << 2,
+    S_STEP_FAILED = 1 << 3,
+    S_TERMINATED = 1 << 4,
+    S_ERROR = 1 << 5,
+    S_FATAL = 1 << 6
+};
+
+/* tells an instance from a stray pointer a host passes */
+#define PYFMU_MAGIC 0x50794d55u
+#define CATEGORY_COUNT 5
+#define ALL_CATEGORIES ((1u << CATEGORY_COUNT) - 1)
+
+typedef struct {
+    unsigned magic;
+    char *name;
+    fmi2CallbackFunctions callbacks;
+    int logging_on;
+    unsigned categories;
+    int state;
+    double start_time, time, last_successful_time;
+    int terminate_requested;
+    int dirty; /* inputs/parameters changed in initialisation mode since setup() last ran */
+    PyObject *runtime, *step, *setup;
+    PyObject *namespace; /* the slave's __dict__ */
+    PyObject **keys;     /* attribute name per value reference */
+    double *reals;
+    int *integers, *booleans;
+    size_t n_reals, n_integers, n_booleans, n_strings;
+    fmi2ValueReference *changed; /* value references the host set since the last push */
+    size_t n_changed;
+    unsigned char *is_changed;
+    unsigned char *settable; /* per value reference */
+    fmi2ValueReference *step_pull; /* Real/Integer/Boolean value references a step may change */
+    size_t n_step_pull;
+    unsigned char *step_written;   /* per value reference: 1 when in step_pull */
+    char **string_cache;     /* last fmi2GetString results, owned here */
+    char **names;            /* per value reference, for messages; one block */
+    size_t n_names;
+    int can_get_and_set_state;
+} Instance;
+
+/* ---- logging */
+
+/* Warnings, discards, errors and fatals always reach the logger; info only when enabled. */
+void log_message(const Instance *inst, fmi2Status status, const char *category, const char *format, ...)
+    __attribute__((format(printf, 4, 5)));
+#define LOG_ERROR(inst, ...) log_message((inst), fmi2Error, "logStatusError", __VA_ARGS__)
+/* the bit of a log category name in Instance.categories, 0 if unknown */
+unsigned category_bit(const char *category);
+const char *state_name(int state);
+const char *variable_name(const Instance *inst, fmi2ValueReference vr);
+/* Record the outcome of a call into Python: errors move to Error, fatals to Fatal. */
+fmi2Status settle(Instance *inst, fmi2Status status);
+
+/* ---- creation and release */
+
+/* An instance in state Instantiated without a Python side yet; NULL when out of memory. */
+Instance *new_instance(const char *name, const fmi2CallbackFunctions *callbacks, int logging_on);
+/* Load the slave from resources/python and attach its runtime; 0, or -1 after logging why. */
+int attach_slave(Instance *inst, const char *resources);
+/* Drop the Python side (calling the slave's terminate first unless Fatal) and free the instance. */
+void free_instance(Instance *inst);
+
+/* ---- calls into the runtime, with the host's values pushed before and the slave's pulled after */
+
+/* runtime.<method>(*arguments); steals the arguments tuple (NULL means "building it failed").
+ * checking: see pull_values. With the GIL. */
+fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments, const char *checking);
+/* For runtime methods returning (messages, value): *value gets a new reference or NULL. With the GIL. */
+fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *argument, PyObject **value);
+/* Turn a runtime result (None or a list of (status, category, message)) into a status, logging it;
+ * NULL means the call raised. Steals the reference. With the GIL. */
+fmi2Status consume_messages(Instance *inst, PyObject *result, const char *what);
+/* Log the pending Python exception (with traceback) and clear it. With the GIL. */
+void log_python_exception(Instance *inst, fmi2Status status, const char *what);
+/* Run setup() if anything changed since it last ran (initialisation mode only). */
+fmi2Status refresh_initial_values(Instance *inst);
+/* The slave's step from t over h. */
+fmi2Status step_slave(Instance *inst, double t, double h);
+/* A fresh slave object (runtime.reset), forgetting what the host set. */
+fmi2Status reset_slave(Instance *inst);
+/* Read every Real, Integer and Boolean variable back. With the GIL.
+ * checking (the FMI function's name, or NULL): the call ends a stretch of steps, so a parameter or
+ * input whose value differs from the host's was assigned by step(), which FMI forbids and the
+ * host did not see; say so with a warning. */
+fmi2Status pull_values(Instance *inst, const char *checking);
+
+/* ---- the host's values */
+
+/* Remember that the host set vr, for the next push_values. */
+void mark_changed(Instance *inst, fmi2ValueReference vr);
+/* Log that the slave's variable vr holds value (NULL: was deleted), not what its type needs. With the GIL. */
+fmi2Status bad_value(Instance *inst, fmi2ValueReference vr, PyObject *value, const char *expected);
+
+#endif
