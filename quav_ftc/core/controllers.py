@@ -6,8 +6,11 @@
 
 One sample of the cascade (:meth:`Controller.update` at ``t_k``):
 
-1. X, Y, Z channels: virtual controls U_X, U_Y, U_Z from the laws on the ESO estimates.
-2. AISC (eq. 2-4): theta_d, phi_d and the thrust U1 from (U_X, U_Y, U_Z) and the measured yaw.
+1. X, Y, Z channels: virtual controls U_X, U_Y, U_Z from the laws on the ESO estimates
+   (:func:`~quav_ftc.core.laws.adrc_law` for adrc and cc1, eq. 15 for cc2).
+2. AISC (eq. 2-4, :func:`~quav_ftc.core.aisc.attitude_inverse`): theta_d, phi_d and the thrust U1
+   from (U_X, U_Y, U_Z) and the measured yaw, with U_Z floored at ``Preset.min_vertical_accel``
+   and |theta_d|, |phi_d| bounded by ``Preset.max_tilt``.
 3. theta, phi, psi channels: U_theta, U_phi, U_psi tracking (theta_d, phi_d, psi_d).
 4. Every ESO advances one sample with this sample's measurement and the input it is fed.
 
@@ -24,11 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aisc import thrust_vector
-from .laws import FixedTimeFeedback, TrackingDifferentiator
-from .observers import FixedTimeESO, LinearESO
-from .params import CHANNELS
-from .presets import Preset, get_preset
+from quav_ftc.core.aisc import attitude_inverse, thrust_vector
+from quav_ftc.core.laws import FixedTimeFeedback, TrackingDifferentiator, adrc_law
+from quav_ftc.core.observers import FixedTimeESO, LinearESO
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.presets import Preset, get_preset
 
 CONTROLLER_NAMES = ("adrc", "cc1", "cc2")
 _X, _Y, _Z, _THETA, _PHI, _PSI = range(6)
@@ -89,29 +92,31 @@ class _Channel:
         else:
             g = preset.adrc_law[index]
             self.K1, self.K2 = g.K1, g.K2
+            # Under the law-gain closure the ADRC law's output is already an acceleration
+            # (presets.CLOSURES): it is applied undivided and the ESO is fed u / B0.
+            self.adrc_divisor = 1.0 if self.law_gain_closure else self.b
             self.td = TrackingDifferentiator(g.R, g.h0)
             self.use_rate_reference = preset.adrc_rate_reference == "td"
 
     def law(self, r: float, r1: float, r2: float, dt: float):
         """``(u, fed)``: the applied input and what the ESO is fed (closure of ``Preset.closure``)."""
         o = self.observer
+        lim = self.limit
         if self.fixed_time_law:
             u0 = self.feedback.control(o.z1 - r, o.z2 - r1, dt)
-            feedforward = r2
-        else:
-            v1, v2, _ = self.td.update(r, dt)
-            if not self.use_rate_reference:
-                v2 = 0.0
-            u0 = self.K1 * (v1 - o.z1) + self.K2 * (v2 - o.z2)
-            feedforward = 0.0
-        lim = self.limit
-        if self.law_gain_closure:
-            u = u0 + feedforward - o.z3
+            if self.law_gain_closure:
+                u = u0 + r2 - o.z3
+                u = -lim if u < -lim else (lim if u > lim else u)
+                return u, u / self.b
+            u = (u0 + r2 - o.z3) / self.b
             u = -lim if u < -lim else (lim if u > lim else u)
-            return u, u / self.b
-        u = (u0 + feedforward - o.z3) / self.b
+            return u, u
+        v1, v2, _ = self.td.update(r, dt)
+        if not self.use_rate_reference:
+            v2 = 0.0
+        u = adrc_law(v1, v2, o.z1, o.z2, o.z3, self.K1, self.K2, self.adrc_divisor)
         u = -lim if u < -lim else (lim if u > lim else u)
-        return u, u
+        return u, (u / self.b if self.law_gain_closure else u)
 
 
 class Controller:
@@ -140,7 +145,8 @@ class Controller:
             )
         self._realised = preset.position_eso_input == "realised"
         self._min_uz = preset.min_vertical_accel
-        self._max_tan_tilt = math.tan(preset.max_tilt)
+        # tan once here: the per-sample AISC bounds tangents (aisc.attitude_inverse).
+        self._tan_max_tilt = math.tan(preset.max_tilt)
         self.reset(np.zeros(12))
 
     @property
@@ -191,18 +197,9 @@ class Controller:
         uy, fy = ch[_Y].law(*ref[1], dt)
         uz, fz = ch[_Z].law(*ref[2], dt)
 
-        # AISC (eq. 2-4) with the measured yaw; U_Z bounded below because thrust only pushes up.
         psi = x[_PSI]
-        cs, ss = math.cos(psi), math.sin(psi)
-        uz_aisc = uz if uz > self._min_uz else self._min_uz
-        lim = self._max_tan_tilt
-        tan_theta = (ux * cs + uy * ss) / uz_aisc
-        tan_theta = -lim if tan_theta < -lim else (lim if tan_theta > lim else tan_theta)
-        theta_d = math.atan(tan_theta)
-        tan_phi = math.cos(theta_d) * (ux * ss - uy * cs) / uz_aisc
-        tan_phi = -lim if tan_phi < -lim else (lim if tan_phi > lim else tan_phi)
-        phi_d = math.atan(tan_phi)
-        u1 = self.mass * uz_aisc / (math.cos(phi_d) * math.cos(theta_d))
+        # Positional: keyword arguments would add per-sample cost to this call.
+        theta_d, phi_d, u1 = attitude_inverse(ux, uy, uz, psi, self.mass, None, self._min_uz, self._tan_max_tilt)
 
         if self.attitude_td is not None:
             ut, ft = ch[_THETA].law(*self.attitude_td[0].update(theta_d, dt), dt)

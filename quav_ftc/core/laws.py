@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from .params import FixedTimeFeedbackGains
+from quav_ftc.core.params import FixedTimeFeedbackGains
 
 #: Absolute tolerance on the implicit solution xi2+ [units of xi2]: 1e-14 keeps U exact to
 #: 1e-11 at 1 ms and stops bisecting rounding noise once a channel has converged.
@@ -271,9 +271,33 @@ class TrackingDifferentiator:
         self.v1, self.v2, self.a = (float(s) for s in state)
 
 
-def adrc_law(v1: float, v2: float, z1: float, z2: float, z3: float, K1: float, K2: float, b0: float) -> float:
-    """ADRC law of eq. (10): ``u = (K1 (v1 - Z1) + K2 (v2 - Z2) - Z3) / b0``.
+def adrc_law(v1: float, v2: float, z1: float, z2: float, z3: float, K1: float, K2: float, b0: float,
+             feedforward: float = 0.0) -> float:
+    """ADRC law of eq. (10): ``u = (K1 (v1 - Z1) + K2 (v2 - Z2) + feedforward - Z3) / b0``.
 
-    The paper prints ``K1 (v1 - Z1) - K2 Z2 - Z3`` (with b0 = 1): that is ``v2 = 0`` here.
+    This is the law the ``adrc`` and ``cc1`` controllers apply on every channel, before the
+    channel's input bound (:class:`~quav_ftc.core.controllers.Controller`).
+
+    Parameters
+    ----------
+    v1, v2 : float
+        Reference and its rate (the tracking differentiator's outputs). The paper prints
+        ``K1 (v1 - Z1) - K2 Z2 - Z3``: that is ``v2 = 0`` (``Preset.adrc_rate_reference = "none"``).
+    z1, z2, z3 : float
+        ESO estimates of the output, its rate and the total disturbance.
+    K1, K2 : float
+        Feedback gains.
+    b0 : float
+        Input gain the law divides by. The controllers pass the linear ESO's b0 (adrc) and 1 for the
+        law-gain closure (cc1), whose law output is already an acceleration (``presets.CLOSURES``).
+    feedforward : float, optional
+        Reference acceleration added before Z3 is subtracted, as in the controllers' closure
+        ``U0 + r'' - Z3``; eq. (10) and the controllers use 0.
+
+    Returns
+    -------
+    u : float
     """
-    return (K1 * (v1 - z1) + K2 * (v2 - z2) - z3) / b0
+    # (U0 + feedforward) - Z3 is the order the pinned regression results were computed in; with
+    # feedforward = 0 other orders differ from it only in the sign of a zero result.
+    return (K1 * (v1 - z1) + K2 * (v2 - z2) + feedforward - z3) / b0

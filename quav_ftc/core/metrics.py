@@ -68,8 +68,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import ATTITUDE_CHANNELS, CHANNELS
-from .result import CONTROL_NAMES, SimulationResult
+from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS
+from quav_ftc.core.result import CONTROL_NAMES, SimulationResult
 
 METRIC_NAMES = (
     "rmse",
@@ -286,3 +286,28 @@ def run_metrics(result: SimulationResult, scenario=None, settings: MetricSetting
         channel: channel_metrics(result, channel, fault_onset=onset, disturbance_window=window, settings=settings)
         for channel in CHANNELS
     }
+
+
+def finite_or_none(value):
+    """``value`` with every non-finite float, at any depth of dicts and lists, replaced by None.
+
+    JSON has no ``inf`` or ``nan``: a metric that is undefined (``nan``) or unbounded (``inf``, e.g.
+    a recovery that never happened) is written to ``metrics.json`` as ``null``, which
+    docs/reproduce.md documents as "undefined" (the campaign summary keeps ``inf`` apart as "never"
+    on purpose). Every ``metrics.json`` goes through this one conversion.
+
+    Parameters
+    ----------
+    value : float, dict, list or any JSON value
+
+    Returns
+    -------
+    The same structure (new dicts and lists), ready for :func:`json.dumps` without ``allow_nan``.
+    """
+    if isinstance(value, dict):
+        return {key: finite_or_none(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [finite_or_none(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .params import FixedTimeESOGains, LinearESOGains
+from quav_ftc.core.params import FixedTimeESOGains, LinearESOGains
 
 
 def _check_dt(dt: float) -> float:

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .params import PlantParameters
+from quav_ftc.core.params import PlantParameters
 
 COUPLINGS = ("paper", "rigid_body")
 

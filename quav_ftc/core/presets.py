@@ -11,7 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from .params import (
+from quav_ftc.core.params import (
     CHANNELS,
     ADRCLawGains,
     FixedTimeESOGains,

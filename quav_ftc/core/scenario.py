@@ -72,7 +72,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
+from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
 
 SCENARIO_VERSION = 1
 FAULT_CASES = ("none", "constant", "time_varying")

@@ -28,10 +28,10 @@ from array import array
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .controllers import make_controller
-from .plant import Plant
-from .presets import Preset, get_preset
-from .result import SimulationResult
+from quav_ftc.core.controllers import make_controller
+from quav_ftc.core.plant import Plant
+from quav_ftc.core.presets import Preset, get_preset
+from quav_ftc.core.result import SimulationResult
 
 #: |position| [m], |angle| [rad], |velocity| [m/s], |angular rate| [rad/s] beyond which a run has diverged.
 DIVERGENCE_LIMITS = (1e4, 1e3, 1e5, 1e5)

@@ -1,10 +1,13 @@
-"""The six-channel controllers: construction, closures, state save/restore, input checks."""
+"""The six-channel controllers: construction, closures, state save/restore, input checks, and that
+the AISC and the ADRC law they run are :func:`aisc.attitude_inverse` and :func:`laws.adrc_law`."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from quav_ftc.core import aisc, controllers, laws
 from quav_ftc.core.controllers import CONTROLLER_NAMES, Controller, make_controller
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import paper_scenario
@@ -102,3 +105,76 @@ def test_bad_arguments():
         controller.update(0.0, np.full(12, np.nan), np.zeros((4, 3)))
     with pytest.raises(ValueError, match="12 finite"):
         controller.reset(np.zeros(3))
+
+
+#: paper with bounds the helix keeps hitting: U_Z floored on most samples, the tilt often clamped.
+TIGHT = dataclasses.replace(get_preset("paper"), name="tight", min_vertical_accel=9.9, max_tilt=0.02)
+
+
+def _wandering_run(controller, steps, seed):
+    """``(x, out)`` per sample on measurements that wander about the initial state."""
+    rng = np.random.default_rng(seed)
+    x0 = SCENARIO.initial_state
+    controller.reset(x0)
+    scale = np.array([0.3, 0.3, 0.3, 0.05, 0.05, 0.2] * 2)
+    for k in range(steps):
+        x = x0 + scale * rng.standard_normal(12) * min(1.0, k / 50)
+        yield x, controller.update(k * 1e-3, x, SCENARIO.reference(k * 1e-3))
+
+
+@pytest.mark.parametrize("preset", [get_preset("paper"), get_preset("rigid_body"), TIGHT])
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_the_controllers_aisc_is_attitude_inverse_bit_for_bit(name, preset):
+    floor, tan_max = preset.min_vertical_accel, math.tan(preset.max_tilt)
+    floored = clamped = 0
+    for x, out in _wandering_run(make_controller(name, preset), 300, seed=1):
+        U1, ux, uy, uz = out.u[:4]
+        expected = aisc.attitude_inverse(ux, uy, uz, x[5], preset.plant.M, None, floor, tan_max)
+        assert (out.theta_d, out.phi_d, U1) == expected
+        floored += uz < floor
+        clamped += max(abs(out.theta_d), abs(out.phi_d)) == math.atan(tan_max)
+    if preset is TIGHT:
+        assert floored > 50 and clamped > 50
+
+
+@pytest.mark.parametrize("preset", [
+    get_preset("paper"),
+    get_preset("paper_input_gain"),
+    dataclasses.replace(get_preset("paper"), adrc_rate_reference="none", input_limits=(0.5, 0.5, 12.0, 2.0, 2.0, 1.0)),
+])
+@pytest.mark.parametrize("name", ["adrc", "cc1"])
+def test_the_adrc_and_cc1_channels_apply_adrc_law_bit_for_bit(name, preset):
+    controller = make_controller(name, preset)
+    limited = 0
+    for x, out in _wandering_run(controller, 300, seed=2):
+        for i, channel in enumerate(controller.channels):
+            td = channel.td  # after the sample: v1, v2 are the values this sample's law used
+            v2 = td.v2 if preset.adrc_rate_reference == "td" else 0.0
+            z1, z2, z3 = out.eso[i]
+            gains = preset.adrc_law[i]
+            # law-gain closure (cc1 only): the law's output is already an acceleration, fed as u / B0
+            law_gain = name == "cc1" and preset.closure == "law_gain"
+            u = laws.adrc_law(td.v1, v2, z1, z2, z3, gains.K1, gains.K2, 1.0 if law_gain else channel.b)
+            lim = preset.input_limits[i]
+            limited += abs(u) > lim
+            u = min(max(u, -lim), lim)
+            assert out.u[1 + i] == u
+            assert out.eso_input[i] == (u / channel.b if law_gain else u)
+    if math.isfinite(preset.input_limits[0]):
+        assert limited > 0
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_each_sample_calls_attitude_inverse_once_and_adrc_law_per_channel(name, monkeypatch):
+    calls = {"aisc": 0, "adrc_law": 0}
+
+    def counting(key, function):
+        def wrapper(*args):
+            calls[key] += 1
+            return function(*args)
+        return wrapper
+
+    monkeypatch.setattr(controllers, "attitude_inverse", counting("aisc", aisc.attitude_inverse))
+    monkeypatch.setattr(controllers, "adrc_law", counting("adrc_law", laws.adrc_law))
+    _run(make_controller(name, "paper"), 4)
+    assert calls == {"aisc": 4, "adrc_law": 0 if name == "cc2" else 24}

@@ -191,6 +191,23 @@ def test_tracking_differentiator_reaches_a_step_and_differentiates_a_ramp():
 
 def test_adrc_law_formula():
     assert adrc_law(1.0, 0.5, 0.8, 0.1, 0.2, 16.0, 8.0, 2.0) == pytest.approx((16 * 0.2 + 8 * 0.4 - 0.2) / 2)
+    assert adrc_law(1.0, 0.5, 0.8, 0.1, 0.2, 16.0, 8.0, 2.0, 0.7) == pytest.approx((16 * 0.2 + 8 * 0.4 + 0.7 - 0.2) / 2)
+    # the printed eq. (10), K1 (v1 - Z1) - K2 Z2 - Z3, is the rate reference v2 = 0
+    assert adrc_law(1.0, 0.0, 0.8, 0.1, 0.2, 16.0, 8.0, 1.0) == pytest.approx(16 * 0.2 - 8 * 0.1 - 0.2)
+
+
+def test_adrc_law_sums_in_the_closures_order_bit_for_bit():
+    # ((U0 + feedforward) - Z3) / b0, the order the controllers' results are pinned in; b0 = 1
+    # (law-gain closure) leaves the sum exactly as it is
+    rng = np.random.default_rng(9)
+    for _ in range(1000):
+        v1, v2, z1, z2, z3, ff = rng.normal(size=6)
+        K1, K2, b0 = rng.uniform(0.1, 20.0, size=3)
+        u0 = K1 * (v1 - z1) + K2 * (v2 - z2)
+        assert adrc_law(v1, v2, z1, z2, z3, K1, K2, b0, ff) == (u0 + ff - z3) / b0
+        assert adrc_law(v1, v2, z1, z2, z3, K1, K2, 1.0) == u0 + 0.0 - z3
+    # the zero feedforward is added before Z3 is subtracted, so a -0.0 law term sums to +0.0
+    assert math.copysign(1.0, adrc_law(-0.0, -0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0)) == 1.0
 
 
 def test_warm_started_solve_agrees_with_the_cold_bracketed_solve():
