@@ -1,7 +1,7 @@
 """The same .ssp in FMPy's simulate_ssp, ecos and libcosim: how far each is from our master, and when.
 
 Runs the archive's default set (cc2, paper constant-fault scenario) with our master under
-Gauss-Seidel and Jacobi, then with each engine of :mod:`quav_ftc.cosim.engines`, and prints the
+Gauss-Seidel and Jacobi, then with each engine of :mod:`quav_ftc.system.engines`, and prints the
 max |difference| over the 12 plant states against both of our runs, over the whole run and after
 1 s and 5 s (when simulate_ssp's missing initialisation has worn off), plus each engine's row
 count and last time label.
@@ -26,9 +26,9 @@ def main(argv=None) -> int:
     parser.add_argument("--ssp", type=Path, default=None, help="an archive of quav-ftc build (default: build one)")
     args = parser.parse_args(argv)
 
-    from quav_ftc.build import default_ssp
-    from quav_ftc.cosim import engines
     from quav_ftc.cosim.master import CoSimulation
+    from quav_ftc.system import engines
+    from quav_ftc.system.archive import default_ssp
 
     ssp = args.ssp or default_ssp()
     ours = {}

@@ -31,10 +31,10 @@ COLUMNS = (("X", "rmse"), ("Y", "rmse"), ("Z", "rmse"), ("psi", "rmse"), ("Z", "
 
 def _run(ssp, preset_set, controller, case, algorithm, duration):
     from quav_ftc.core.metrics import run_metrics
-    from quav_ftc.simulate import simulate_ssp_file
+    from quav_ftc.paper.simulate import simulate_ssp_file
 
     outcome = simulate_ssp_file(ssp, [preset_set, controller, case], stop_time=duration, algorithm=algorithm)
-    return outcome.result.status, run_metrics(outcome.result, outcome.windows)
+    return outcome.result.status, run_metrics(outcome.result, outcome.scenario)
 
 
 def _format(value) -> str:
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
 
-    from quav_ftc.build import default_ssp
+    from quav_ftc.system.archive import default_ssp
 
     ssp = args.ssp or default_ssp()
     tasks = {(c, case, a): (ssp, args.preset_set, c, case, a, args.duration)

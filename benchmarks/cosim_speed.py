@@ -49,11 +49,11 @@ def main(argv=None) -> int:
 
     from fmpy.ssp.simulation import simulate_ssp
 
-    from quav_ftc.build import default_ssp
     from quav_ftc.core.scenario import paper_scenario
     from quav_ftc.core.simulator import simulate
-    from quav_ftc.cosim.engines import fmpy_parameter_set
     from quav_ftc.cosim.master import CoSimulation
+    from quav_ftc.system.archive import default_ssp
+    from quav_ftc.system.engines import fmpy_parameter_set
 
     ssp = args.ssp or default_ssp()
     scenario = dataclasses.replace(paper_scenario("constant"), duration=args.duration)
@@ -150,7 +150,6 @@ def master_overhead(steps: int, rounds: int) -> dict:
     import tempfile
 
     from pyfmu_build import build_fmu
-
     from quav_ftc.cosim.master import CoSimulation
 
     tests = Path(__file__).resolve().parents[1] / "tests" / "cosim"

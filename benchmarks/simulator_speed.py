@@ -39,7 +39,6 @@ from quav_ftc.core.plant import Plant
 from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
 
-
 REPOSITORY = Path(__file__).resolve().parents[1]
 
 #: The result arrays compared between the current code and ``--baseline``.

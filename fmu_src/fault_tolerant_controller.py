@@ -11,7 +11,7 @@ preset's sample time, on a second controller built alike, so they do not advance
 
 Parameters: ``controller``, ``preset`` (the defaults) and one parameter per preset field the
 controller uses, per channel for the gains (``eso_M1_X``, ``feedback_l2_psi``, ...;
-:data:`quav_ftc.fmu_parameters.CONTROLLER_PARAMETERS`). A parameter left at its start value (the
+:data:`quav_ftc.fmus.parameters.CONTROLLER_PARAMETERS`). A parameter left at its start value (the
 ``paper`` preset's value) takes the chosen preset's value; a parameter set to any other value
 overrides it (docs/fmus.md).
 """
@@ -23,7 +23,7 @@ from math import isfinite
 from pyfmu_build import Boolean, Integer, Real, Slave, String
 from quav_ftc.core.controllers import CONTROLLER_NAMES, make_controller
 from quav_ftc.core.presets import PRESET_NAMES
-from quav_ftc.fmu_interface import (
+from quav_ftc.fmus.interface import (
     ATTITUDE_REFERENCE_NAMES,
     CONTROL_NAMES,
     ESO_INPUT_NAMES,
@@ -33,7 +33,7 @@ from quav_ftc.fmu_interface import (
     RealBlock,
     description_of,
 )
-from quav_ftc.fmu_parameters import CONTROLLER_PARAMETERS, DEFAULT_PRESET, PresetParameter, resolve_preset
+from quav_ftc.fmus.parameters import CONTROLLER_PARAMETERS, DEFAULT_PRESET, PresetParameter, resolve_preset
 
 
 def _declaration(p: PresetParameter):

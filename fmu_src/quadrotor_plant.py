@@ -15,7 +15,7 @@ from pyfmu_build import Integer, Real, Slave, String
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.plant import COUPLINGS, Plant
 from quav_ftc.core.scenario import paper_scenario
-from quav_ftc.fmu_interface import (
+from quav_ftc.fmus.interface import (
     CONTROL_NAMES,
     DISTURBANCE_NAMES,
     EFFECTIVENESS_NAMES,

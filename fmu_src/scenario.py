@@ -1,7 +1,7 @@
 """Scenario.fmu: the paper's reference (eq. 38), effectiveness faults (eq. 39-42) and disturbances (eq. 37).
 
 A thin adapter over :class:`quav_ftc.core.scenario.Scenario`: the parameters are assembled into
-a scenario document (the JSON schema of the core; :func:`quav_ftc.fmu_parameters.scenario_document`)
+a scenario document (the JSON schema of the core; :func:`quav_ftc.fmus.parameters.scenario_document`)
 and checked by the core's reader, so the FMU and the reference simulator evaluate the very same
 functions. The ``scenario_json`` parameter instead takes a whole document, for scenarios outside
 the paper's family (ramps, intermittent faults, total losses).
@@ -26,8 +26,8 @@ import numpy as np
 from pyfmu_build import Real, Slave, String
 from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.scenario import ScenarioWarning, scenario_from_dict
-from quav_ftc.fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, RealBlock, channel_unit
-from quav_ftc.fmu_parameters import DISTURBANCE_SLOTS, SCENARIO_START, scenario_document
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, RealBlock, channel_unit
+from quav_ftc.fmus.parameters import DISTURBANCE_SLOTS, SCENARIO_START, scenario_document
 
 #: Largest precomputed table (samples) a parameter set may ask for (30 outputs: about 240 MB).
 MAX_TABLE_SAMPLES = 1_000_000

@@ -4,10 +4,10 @@ import math
 
 import pytest
 
-from quav_ftc.claims import claims_markdown, evaluate_claims
 from quav_ftc.core.metrics import METRIC_NAMES
 from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.scenario import FAULT_CASES
+from quav_ftc.paper.claims import claims_markdown, evaluate_claims
 
 CONTROLLERS = ("adrc", "cc1", "cc2")
 INITIAL_ERRORS = {"X": -0.5, "Y": 0.0, "Z": 0.0, "psi": math.radians(-1.0)}

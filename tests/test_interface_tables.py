@@ -6,22 +6,19 @@ from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
-
-from quav_ftc.core.params import CHANNELS
-from quav_ftc.fmus import FMU_SLAVES, build_fmus
-from quav_ftc.interface_tables import (
+from interface_tables import (
     BEGIN_MARKER,
-    CHANNEL_PLACEHOLDER,
     END_MARKER,
-    Row,
     current_section,
-    fold_channels,
-    interface_rows,
     interfaces_markdown,
     main,
     project_fmus,
     replace_section,
 )
+
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.fmus.build import FMU_SLAVES, build_fmus
+from quav_ftc.fmus.tables import CHANNEL_PLACEHOLDER, Row, fold_channels, interface_rows
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -133,5 +130,5 @@ def test_readme_interface_section_matches_the_built_fmus(fmu_dir):
         pytest.skip(f"README.md has no {BEGIN_MARKER} ... {END_MARKER} section yet (the lead adds it)")
     expected = interfaces_markdown(project_fmus(fmu_dir)).strip("\n")
     assert current_section(text, str(README)) == expected, (
-        "README.md's FMU interface tables differ from the FMUs; run `python -m quav_ftc.interface_tables "
+        "README.md's FMU interface tables differ from the FMUs; run `python3 tools/interface_tables.py "
         "--readme README.md`")

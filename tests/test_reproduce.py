@@ -21,8 +21,8 @@ from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import FAULT_CASES, load_scenario, paper_scenario
 from quav_ftc.core.simulator import simulate
-from quav_ftc.plots import _envelope
-from quav_ftc.reproduce import CONTROLLERS, DISCRETISATION_LABELS, QUICK_DURATION, reproduce
+from quav_ftc.paper.plots import _envelope
+from quav_ftc.paper.reproduce import CONTROLLERS, DISCRETISATION_LABELS, QUICK_DURATION, reproduce
 
 DATA = Path(__file__).parent / "data"
 #: Relative tolerance of pinned metrics (numpy/libm differences are ~1e-15; a loop that amplifies

@@ -8,7 +8,7 @@ repeats of the mean time per step and the ratios to the core call.
 
     python3 benchmarks/fmus/step_cost.py [--steps N] [--repeats R]
 
-It also times the slaves' value blocks (quav_ftc.fmu_interface.RealBlock) on the controller's 24
+It also times the slaves' value blocks (quav_ftc.fmus.interface.RealBlock) on the controller's 24
 inputs and 33 outputs against the plain alternatives (attribute access, ``dict.update(zip(...))``).
 """
 
@@ -29,7 +29,7 @@ from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import paper_scenario
-from quav_ftc.fmus import build_fmus, slave_path
+from quav_ftc.fmus.build import build_fmus, slave_path
 
 H = 1e-3
 HOVER = (0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)

@@ -42,13 +42,13 @@ from pathlib import Path
 import numpy as np
 from IPython.display import Image, Markdown, display
 
-from quav_ftc import plots
-from quav_ftc.claims import claims_markdown, evaluate_claims
+from quav_ftc.paper import plots
+from quav_ftc.paper.claims import claims_markdown, evaluate_claims
 from quav_ftc.core.metrics import MetricSettings, run_metrics
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import FAULT_CASES, paper_scenario
 from quav_ftc.core.simulator import simulate
-from quav_ftc.reproduce import CONTROLLERS, initial_tracking_errors, run_simulations, summary_markdown
+from quav_ftc.paper.reproduce import CONTROLLERS, initial_tracking_errors, run_simulations, summary_markdown
 
 out = Path(OUT) if OUT is not None else Path(tempfile.mkdtemp(prefix="quav-notebook01-"))
 figures = out / "figures"
@@ -82,7 +82,7 @@ for case, scenario in scenarios.items():
 # %% [markdown]
 # ## 2. Disturbance curves (paper Figures 3-6)
 #
-# eq. (37), active inside `DISTURBANCE_WINDOW` (paper: 10 <= t <= 20 s). `quav_ftc.plots` writes each figure as a PNG; the notebook shows the file.
+# eq. (37), active inside `DISTURBANCE_WINDOW` (paper: 10 <= t <= 20 s). `quav_ftc.paper.plots` writes each figure as a PNG; the notebook shows the file.
 
 # %%
 for channel in plots.TRACKED_CHANNELS:
@@ -109,7 +109,7 @@ print(f"at t = {one.t[k]:g} s: rho = {one.effectiveness[k].round(3)}, "
 # %% [markdown]
 # ## 4. All nine runs
 #
-# Three controllers x three fault cases, in `JOBS` processes (`quav_ftc.reproduce.run_simulations`, what the
+# Three controllers x three fault cases, in `JOBS` processes (`quav_ftc.paper.reproduce.run_simulations`, what the
 # command uses).
 
 # %%

@@ -33,16 +33,17 @@ from fmpy.validation import validate_fmu
 from IPython.display import Markdown, display
 
 from quav_ftc.core.scenario import paper_scenario
-from quav_ftc.fmu_test import FmuRunError, FmuRunner, assert_fmu_matches_reference, check_fmu, read_trace
-from quav_ftc.fmus import FMU_SLAVES, build_fmus
-from quav_ftc.interface_tables import interface_table
-from quav_ftc.reference_traces import DATA_DIR, MANIFEST, write_csv
+from quav_ftc.cosim.regression import (FmuRunError, FmuRunner, assert_fmu_matches_reference, check_fmu, read_trace,
+                                      write_trace)
+from quav_ftc.fmus.build import FMU_SLAVES, build_fmus
+from quav_ftc.fmus.tables import interface_table
 
 out = Path(OUT) if OUT is not None else Path(tempfile.mkdtemp(prefix="quav-notebook02-"))
 out.mkdir(parents=True, exist_ok=True)
 fmus = ({name: Path(FMU_DIR) / f"{name}.fmu" for name in FMU_SLAVES} if FMU_DIR is not None
         else build_fmus(out / "fmus"))
-trace_dir = Path(TRACE_DIR) if TRACE_DIR is not None else DATA_DIR
+# the committed traces of the test suite (tools/reference_traces.py writes them; this notebook runs in notebooks/)
+trace_dir = Path(TRACE_DIR) if TRACE_DIR is not None else Path("..", "tests", "fmus", "data").resolve()
 for name, path in fmus.items():
     print(f"{name:>24}: {path} ({path.stat().st_size / 1e3:.0f} kB)")
 
@@ -63,7 +64,7 @@ for name, path in fmus.items():
           f"validate_fmu problems: {validate_fmu(str(path))}")
 
 # %% [markdown]
-# The interface of each FMU, generated from its model description (`quav_ftc.interface_tables`, the same
+# The interface of each FMU, generated from its model description (`quav_ftc.fmus.tables`, the same
 # tables as in the README; `<ch>` stands for each of the six channels):
 
 # %%
@@ -106,12 +107,12 @@ slave.freeInstance()
 # %% [markdown]
 # ## 3. The committed reference traces
 #
-# `python3 -m quav_ftc.reference_traces` writes, per trace, the inputs an FMU is given and the outputs it must
+# `python3 tools/reference_traces.py` writes, per trace, the inputs an FMU is given and the outputs it must
 # report, both computed by the core library (never by an FMU), and a manifest with the FMU's parameters and
 # the tolerances.
 
 # %%
-manifest = json.loads((trace_dir / MANIFEST).read_text())
+manifest = json.loads((trace_dir / "traces.json").read_text())
 display(Markdown("| trace | FMU | parameters | rtol | atol | what |\n|---|---|---|---|---|---|\n" + "\n".join(
     f"| `{m['name']}` | {m['fmu']} | `{m['parameters']}` | {m['rtol']:g} | {m['atol']:g} | {m['description']} |"
     for m in manifest)))
@@ -180,7 +181,7 @@ assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], trace_dir / m["referenc
 tampered = read_trace(trace_dir / m["reference"])
 moved = tampered.names[0]
 tampered.columns[moved] = np.where(tampered.time >= 0.25, tampered.columns[moved] * (1 + 1e-6), tampered.columns[moved])
-tampered_csv = write_csv(out / "tampered_reference.csv", tampered.time, tampered.columns)
+tampered_csv = write_trace(out / "tampered_reference.csv", tampered.time, tampered.columns)
 assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], tampered_csv, *options) == 1
 
 # %% [markdown]
@@ -193,7 +194,7 @@ assert fmu_test(fmus[m["fmu"]], trace_dir / m["inputs"], tampered_csv, *options)
 plant = next(m for m in manifest if m["fmu"] == "QuadrotorPlant")
 bad = read_trace(trace_dir / plant["inputs"])
 bad.columns["rho_X"] = np.where(bad.time >= 0.1, 1.5, bad.columns["rho_X"])
-bad_csv = write_csv(out / "bad_inputs.csv", bad.time, bad.columns)
+bad_csv = write_trace(out / "bad_inputs.csv", bad.time, bad.columns)
 try:
     check_fmu(fmus["QuadrotorPlant"], bad_csv, trace_dir / plant["reference"])
 except FmuRunError as error:
@@ -206,7 +207,7 @@ except FmuRunError as error:
 # a pytest test in a user's CI is then one call per trace:
 #
 # ```python
-# from quav_ftc.fmu_test import assert_fmu_matches_reference
+# from quav_ftc.cosim.regression import assert_fmu_matches_reference
 #
 # def test_plant_matches_its_reference():
 #     assert_fmu_matches_reference("build/fmus/QuadrotorPlant.fmu", "traces/plant_inputs.csv",

@@ -20,13 +20,13 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from ..core.params import CHANNELS
-from ..core.presets import get_preset
-from ..core.simulator import simulate
-from .designs import DesignSettings, Reading
-from .fixed_time import equivalent_design, linear_limit
-from .ladrc import LinearADRC
-from .loop import channel_plant, closed_loop
+from quav_ftc.analysis.designs import DesignSettings, Reading
+from quav_ftc.analysis.fixed_time import equivalent_design, linear_limit
+from quav_ftc.analysis.ladrc import LinearADRC
+from quav_ftc.analysis.loop import channel_plant, closed_loop
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.presets import get_preset
+from quav_ftc.core.simulator import simulate
 
 #: Channels whose reference the scenario sets directly (rows of the simulator's reference).
 REFERENCE_ROWS = {"X": 0, "Y": 1, "Z": 2, "psi": 3}

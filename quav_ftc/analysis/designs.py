@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import control
 
-from ..core.params import CHANNELS, FixedTimeESOGains, FixedTimeFeedbackGains
-from ..core.presets import Preset, get_preset
-from .fixed_time import equivalent_design, linear_limit, matched_ladrc
-from .ladrc import LinearADRC
-from .nonlinear import OperatingPoint, linearize_controller
+from quav_ftc.analysis.fixed_time import equivalent_design, linear_limit, matched_ladrc
+from quav_ftc.analysis.ladrc import LinearADRC
+from quav_ftc.analysis.nonlinear import OperatingPoint, linearize_controller
+from quav_ftc.core.params import CHANNELS, FixedTimeESOGains, FixedTimeFeedbackGains
+from quav_ftc.core.presets import Preset, get_preset
 
 #: The presets the fixed-time designs are evaluated under, and the one the baseline comes from.
 DEFAULT_READINGS = ("paper", "paper_input_gain", "paper_unit_b0")

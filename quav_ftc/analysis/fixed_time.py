@@ -27,10 +27,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..core.params import FixedTimeESOGains, FixedTimeFeedbackGains
-from ..core.presets import CLOSURES
-from .describing import numerical_describing_function, power_describing_function
-from .ladrc import LinearADRC
+from quav_ftc.analysis.describing import numerical_describing_function, power_describing_function
+from quav_ftc.analysis.ladrc import LinearADRC
+from quav_ftc.core.params import FixedTimeESOGains, FixedTimeFeedbackGains
+from quav_ftc.core.presets import CLOSURES
 
 
 def model_gain(eso: FixedTimeESOGains, closure: str) -> float:

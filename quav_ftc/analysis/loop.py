@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from ..core.params import CHANNELS, PlantParameters
-from ..metrics_json import finite_or_none
-from .ladrc import LinearADRC
+from quav_ftc.analysis.ladrc import LinearADRC
+from quav_ftc.core.metrics import finite_or_none
+from quav_ftc.core.params import CHANNELS, PlantParameters
 
 #: Frequency grid for disk margins, peak sensitivity and plots [rad/s].
 OMEGA = np.logspace(-3, 5, 2000)

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from ..core.laws import fixed_time_feedback
-from ..core.observers import FixedTimeESO
-from ..core.params import FixedTimeESOGains, FixedTimeFeedbackGains
-from .fixed_time import model_gain, tangent_design
-from .ladrc import LinearADRC
-from .loop import ChannelPlant, closed_loop
+from quav_ftc.analysis.fixed_time import model_gain, tangent_design
+from quav_ftc.analysis.ladrc import LinearADRC
+from quav_ftc.analysis.loop import ChannelPlant, closed_loop
+from quav_ftc.core.laws import fixed_time_feedback
+from quav_ftc.core.observers import FixedTimeESO
+from quav_ftc.core.params import FixedTimeESOGains, FixedTimeFeedbackGains
 
 
 def fixed_time_controller(eso: FixedTimeESOGains = FixedTimeESOGains(),

@@ -15,7 +15,6 @@ import control
 import numpy as np
 from matplotlib.figure import Figure
 
-
 BODE_OMEGA = np.logspace(-2, 4, 600)
 #: One channel per distinct plant: Y and Z have X's drag KF/M, phi has theta's (J1 = J2).
 PLOTTED_CHANNELS = ("X", "theta", "psi")

@@ -1,4 +1,4 @@
-"""``quav-ftc analyze``: the channel linearisation report (analysis.json, analysis.md, plots).
+"""The channel linearisation report behind ``quav-ftc analyze`` (analysis.json, analysis.md, plots).
 
 Rerun: ``quav-ftc analyze --out results/analysis`` (about 25 s of CPU time; wall time grows with
 the machine's load).
@@ -7,18 +7,18 @@ the machine's load).
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
-from ..core.params import CHANNELS
-from .crosscheck import crosscheck
-from .designs import DesignSettings, Reading, build_designs
-from .fixed_time import equivalent_design, equivalent_feedback_gains, equivalent_observer_gains
-from .loop import analyse_loop, channel_plant
-from .nonlinear import OperatingPoint, eps_study
+from quav_ftc.analysis.crosscheck import crosscheck
+from quav_ftc.analysis.designs import DesignSettings, Reading, build_designs
+from quav_ftc.analysis.fixed_time import equivalent_design, equivalent_feedback_gains, equivalent_observer_gains
+from quav_ftc.analysis.loop import analyse_loop, channel_plant
+from quav_ftc.analysis.nonlinear import OperatingPoint, eps_study
+from quav_ftc.analysis.plots import write_plots
+from quav_ftc.core.params import CHANNELS
 
 SCHEMA = "quav-ftc-analysis/1"
 #: Error amplitudes of the describing-function sweep.
@@ -261,48 +261,7 @@ def write_report(result: dict, out: Path, loops: dict | None = None,
     path.write_text(markdown_report(result))
     written.append(path)
     if loops is not None:
-        from .plots import write_plots
         written += write_plots(result, loops, out, traces)
     return written
 
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "analyze", help="linearise each channel: LADRC vs the fixed-time design (python-control)",
-        description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/analysis"),
-                        help="output folder (default: results/analysis)")
-    parser.add_argument("--amplitude", type=float, default=DesignSettings().match_amplitude,
-                        help="error amplitude of the describing-function design and the matched LADRC")
-    parser.add_argument("--eps", type=float, default=DesignSettings().eps,
-                        help="finite-difference step of control.linearize for ft_tangent")
-    parser.add_argument("--no-drag", action="store_true", help="drop the drag term (plant b/s^2)")
-    parser.add_argument("--no-plots", action="store_true", help="write only the JSON and markdown")
-    parser.add_argument("--no-time-domain", action="store_true",
-                        help="skip the cross-check against the core simulator (part 4)")
-    parser.set_defaults(run=run)
-
-
-def run(args) -> int:
-    from ..cli import UserError
-
-    for name in ("amplitude", "eps"):
-        value = getattr(args, name)
-        if not (math.isfinite(value) and value > 0.0):
-            raise UserError(f"--{name} must be a positive number, got {value}")
-    settings = DesignSettings(match_amplitude=args.amplitude, eps=args.eps)
-    try:
-        # Fail on an unusable folder before the half-minute of analysis, not after.
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create the output folder {args.out}: {exc}") from exc
-    loops, traces = (None, None) if args.no_plots else ({}, {})
-    result = analyse(settings, with_drag=not args.no_drag, loops=loops, traces=traces,
-                     time_domain=not args.no_time_domain)
-    try:
-        written = write_report(result, args.out, loops, traces)
-    except OSError as exc:
-        raise UserError(f"cannot write to {args.out}: {exc}") from exc
-    for path in written:
-        print(path)
-    return 0

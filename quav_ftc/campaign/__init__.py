@@ -4,5 +4,5 @@ many runs, on this machine or a Dask cluster, and summarise robustness per contr
 Modules: :mod:`.spec` (the campaign file and its expansion into runs), :mod:`.rows` (a run's
 scenario and preset), :mod:`.execute` (one run, as a worker does it), :mod:`.table` (the results
 table on disk), :mod:`.runner` (Dask), :mod:`.summary` and :mod:`.plots` (outputs),
-:mod:`.cli` (``quav-ftc campaign``).
+and :mod:`.replay` (one run again from its run file).
 """

@@ -14,9 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.params import ATTITUDE_CHANNELS, CHANNELS
-from .spec import DivergenceBounds, RunRow, SuccessCriterion
-from .table import METRICS, metric_column
+from quav_ftc.campaign.spec import BACKENDS, DivergenceBounds, RunRow, SuccessCriterion
+from quav_ftc.campaign.table import METRICS, metric_column
+from quav_ftc.core import metrics
+from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS
+from quav_ftc.core.simulator import simulate
+from quav_ftc.system.run import run_overrides, run_ssp
 
 
 class BackendUnavailable(RuntimeError):
@@ -44,7 +47,6 @@ class RunTask:
     ssp : str, optional
         The .ssp archive of the FMU system, for backend ``fmu`` (a path the worker can read).
     """
-
     row: RunRow
     scenario: object
     preset: object
@@ -64,27 +66,20 @@ def simulate_task(task: RunTask):
     """
     backend = task.row["backend"]
     require_backend(backend)
+    controller = task.row["controller"]
     if backend == "core":
-        from ..core.simulator import simulate
-
-        return simulate(task.scenario, task.preset, task.row["controller"])
+        return simulate(task.scenario, task.preset, controller)
     if task.ssp is None:
         raise BackendUnavailable("backend 'fmu' needs the .ssp archive of the FMU system "
                                  "(quav-ftc build writes build/quav_ftc.ssp)")
-    from .fmu_backend import cosimulate
-
-    return cosimulate(task.ssp, task.scenario, task.preset, task.row["controller"])
+    # the FMUs run the same scenario and preset, given to them as parameters
+    return run_ssp(task.ssp, overrides=run_overrides(task.scenario, task.preset, controller),
+                   stop_time=task.scenario.duration, step_size=task.scenario.sample_time).result
 
 
 def require_backend(backend: str) -> None:
     """Raise :class:`BackendUnavailable` unless ``backend`` can run here."""
-    if backend == "core":
-        return
-    if backend == "fmu":
-        try:
-            import quav_ftc.cosim.master  # noqa: F401  (needs FMPy)
-        except ImportError as exc:
-            raise BackendUnavailable(f"backend 'fmu' (FMU co-simulation) is not available here: {exc}") from None
+    if backend in BACKENDS:
         return
     raise BackendUnavailable(f"unknown backend {backend!r}")
 
@@ -142,8 +137,6 @@ def table_metrics(result, scenario, settings) -> dict:
     cell means "not defined" (no fault in the run, no samples in the window, or, for the relative
     recovery time, no samples before an onset at the start).
     """
-    from ..core import metrics
-
     per_channel = metrics.run_metrics(result, scenario, settings)
     fault_in_run = scenario.fault_onset <= result.t[-1]
     # The relative band needs samples before the onset; without them it is undefined, not "never".

@@ -17,10 +17,11 @@ import math
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from ..core.params import CHANNELS
-from .spec import PARAMETER_BY_NAME, CampaignSpec
-from .table import metric_column
+from quav_ftc.campaign.spec import PARAMETER_BY_NAME, CampaignSpec
+from quav_ftc.campaign.table import metric_column
+from quav_ftc.core.params import CHANNELS
 
 MAX_CELLS = 8
 
@@ -31,8 +32,6 @@ def _figure(rows: int, columns: int, figsize, layout=None, **subplot_options):
     (``matplotlib.use("Agg")`` at import would switch a notebook's inline plots off for the whole
     session; a bare :class:`~matplotlib.figure.Figure` renders with Agg when saved.)
     """
-    from matplotlib.figure import Figure
-
     figure = Figure(figsize=figsize, layout=layout)
     return figure, figure.subplots(rows, columns, **subplot_options)
 

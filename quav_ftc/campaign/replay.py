@@ -23,12 +23,21 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..core.params import CHANNELS
-from ..core.scenario import load_scenario
-from .execute import RunTask, run_task
-from .rows import scale_input_gains
-from .spec import PARAMETER_BY_NAME, DivergenceBounds, RunRow, SuccessCriterion, read_json, read_run_settings
-from .table import metric_column
+from quav_ftc.campaign.execute import RunTask, run_task
+from quav_ftc.campaign.rows import scale_input_gains
+from quav_ftc.campaign.spec import (
+    PARAMETER_BY_NAME,
+    DivergenceBounds,
+    RunRow,
+    SuccessCriterion,
+    read_json,
+    read_run_settings,
+)
+from quav_ftc.campaign.table import metric_column
+from quav_ftc.core.metrics import MetricSettings, run_metrics
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.presets import get_preset
+from quav_ftc.core.scenario import load_scenario
 
 RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "ssp", "campaign", "run_id",
                  "metrics", "divergence", "success"}
@@ -83,7 +92,6 @@ class ScenarioRun:
     run_file : dict or None
         The run file's content.
     """
-
     path: Path
     scenario: object
     preset: object = None
@@ -110,9 +118,6 @@ def read_scenario_run(path: str | Path) -> ScenarioRun:
         Unreadable file, bad scenario, or a bad key of a run file (the message names the file
         and the element).
     """
-    from ..core.metrics import MetricSettings
-    from ..core.presets import get_preset
-
     path = Path(path)
     if not is_run_file(read_json(path, "scenario or run file")):
         return ScenarioRun(path=path, scenario=load_scenario(path), settings=MetricSettings())
@@ -143,8 +148,6 @@ def replay_run_file(path: str | Path) -> dict:
         ``{channel: {metric: value}}`` from :func:`quav_ftc.core.metrics.run_metrics` (None when
         the run did not finish).
     """
-    from ..core.metrics import run_metrics
-
     run = read_scenario_run(path)
     if run.run_file is None:
         raise ValueError(f"{path}: a run file names its scenario file (key 'scenario'); this is a scenario "

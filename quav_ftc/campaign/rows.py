@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from ..core import scenario as scenario_format
-from ..core.params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
-from .spec import PAPER_FAULT_CASES, CampaignSpec, RunRow
+from quav_ftc.campaign.spec import PAPER_FAULT_CASES, CampaignSpec, RunRow
+from quav_ftc.core import scenario as scenario_format
+from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
 
 #: Field names that hold a controller's assumed input gain, wherever they sit in a preset.
 INPUT_GAIN_FIELDS = ("B0", "b0")

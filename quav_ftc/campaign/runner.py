@@ -20,10 +20,15 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from .execute import BackendUnavailable, RunTask, execute_run, require_backend
-from .rows import base_scenario, row_scenario, scale_input_gains
-from .spec import CampaignSpec, parse_campaign
-from .table import ResultsTable, read_table, recorded_ids
+from distributed import Client, LocalCluster, as_completed
+from tqdm import tqdm
+
+from quav_ftc.campaign.execute import BackendUnavailable, RunTask, execute_run, require_backend
+from quav_ftc.campaign.rows import base_scenario, row_scenario, scale_input_gains
+from quav_ftc.campaign.spec import CampaignSpec, parse_campaign
+from quav_ftc.campaign.table import ResultsTable, read_table, recorded_ids
+from quav_ftc.core.presets import get_preset
+from quav_ftc.system.archive import SSP_NAME, build_ssp
 
 #: The campaign file shipped with the package (docs/campaign.md walks through it).
 EXAMPLE_CAMPAIGN = Path(__file__).resolve().parent.parent / "data" / "campaigns" / "example.json"
@@ -50,7 +55,6 @@ class CampaignProgress:
     ssp : str or None
         The FMU system archive of the campaign's ``fmu`` runs (None without such runs).
     """
-
     table: Path
     total: int
     skipped: int
@@ -73,8 +77,6 @@ def build_tasks(spec: CampaignSpec, ssp: str | None = None) -> list[RunTask]:
     ValueError
         The base scenario or the preset is not usable (message names the file or the name).
     """
-    from ..core.presets import get_preset
-
     base = base_scenario(spec)
     try:
         preset = get_preset(spec.preset)
@@ -89,7 +91,7 @@ def build_tasks(spec: CampaignSpec, ssp: str | None = None) -> list[RunTask]:
 
 def fmu_archive(spec: CampaignSpec, out_dir: Path) -> str:
     """The .ssp archive for ``fmu`` runs: the campaign's ``ssp``, else one built (once) into
-    ``out_dir/fmu`` with quav_ftc.build (kept for --resume and replays).
+    ``out_dir/fmu`` with quav_ftc.system.archive (kept for --resume and replays).
 
     Raises
     ------
@@ -101,7 +103,6 @@ def fmu_archive(spec: CampaignSpec, out_dir: Path) -> str:
         if not path.is_file():
             raise BackendUnavailable(f"{spec.source}: ssp: {path} does not exist (quav-ftc build writes one)")
         return str(path.resolve())
-    from ..build import SSP_NAME, build_ssp
 
     built = out_dir / "fmu" / SSP_NAME
     if not built.is_file():
@@ -210,8 +211,6 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
     ValueError
         The scheduler cannot be reached.
     """
-    from distributed import Client, LocalCluster
-
     cluster = None
     if scheduler is None:
         # ":0": the scheduler's HTTP endpoint on a free port, so that clusters of other programs
@@ -236,8 +235,6 @@ def execute_tasks(client, tasks: list[RunTask], record_sink, statuses: Counter |
                   progress: bool = False, label: str = "") -> Counter:
     """Run ``tasks`` on ``client``'s cluster, handing each record to ``record_sink`` (e.g.
     :meth:`ResultsTable.append`) as soon as its run finishes; returns the status counts."""
-    from distributed import as_completed
-    from tqdm import tqdm
 
     statuses = Counter() if statuses is None else statuses
     futures = client.map(execute_run, tasks, pure=False)

@@ -59,8 +59,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..core.metrics import MetricSettings
-from ..core.params import CHANNELS
+from quav_ftc.core.metrics import MetricSettings
+from quav_ftc.core.params import CHANNELS
 
 CONTROLLERS = ("adrc", "cc1", "cc2")
 #: "core" is the reference simulator; "fmu" is the FMU co-simulation (issue 4).

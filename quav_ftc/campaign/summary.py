@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.scenario import save_scenario
-from .rows import base_scenario, row_scenario
-from .spec import PARAMETER_BY_NAME, CampaignSpec, RunRow, run_settings_dict
-from .table import STATUSES, metric_column
+from quav_ftc.campaign.rows import base_scenario, row_scenario
+from quav_ftc.campaign.spec import PARAMETER_BY_NAME, CampaignSpec, RunRow, run_settings_dict
+from quav_ftc.campaign.table import STATUSES, metric_column
+from quav_ftc.core.scenario import save_scenario
 
 PERCENTILES = (50, 90, 95, 100)
 SUMMARY_JSON = "summary.json"

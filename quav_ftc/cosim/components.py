@@ -21,6 +21,9 @@ from fmpy.fmi2 import (
     fmi2Real,
     fmi2ValueReference,
 )
+from fmpy.logging import addLoggerProxy
+
+from quav_ftc.cosim.values import parse_value
 
 #: FMI 2.0 status codes by value.
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
@@ -54,12 +57,8 @@ def _callbacks() -> fmi2CallbackFunctions:
         callbacks.allocateMemory = defaultCallbacks.allocateMemory
         callbacks.freeMemory = defaultCallbacks.freeMemory
         _CALLBACKS.append(callbacks)
-    try:  # another FMPy user may have installed its own logger since
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(_CALLBACKS[0]))
-    except Exception:  # pragma: no cover - the proxy ships with FMPy's binary wheels
-        pass
+    # another FMPy user may have installed its own logger since
+    addLoggerProxy(ctypes.byref(_CALLBACKS[0]))
     return _CALLBACKS[0]
 
 
@@ -99,8 +98,10 @@ def settable_variable(variables: dict, component: str, parameter, where: str):
     expected = "Integer" if variable.type == "Enumeration" else variable.type
     if parameter.type != expected:
         raise ValueError(f"{where}: given as {parameter.type}, but {component}.{parameter.name} is {variable.type}")
-    if parameter.type == "Boolean" and parameter.value not in ("true", "false", "1", "0"):
-        raise ValueError(f"{where}: {parameter.value!r} is not a Boolean")
+    try:
+        parse_value(parameter.type, parameter.value)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
     return variable
 
 
@@ -183,24 +184,25 @@ class Component:
             variable = settable_variable(self.variables, self.name, p, where)
             vr = [variable.valueReference]
             try:
+                value = parse_value(p.type, p.value)
+            except ValueError as exc:
+                raise ValueError(f"{where}: {exc}") from None
+            try:
                 if p.type == "Real":
-                    status = self.fmu.fmi2SetReal(self.component, value_references(vr), 1, (fmi2Real * 1)(float(p.value)))
-                elif p.type == "Integer":
-                    self.fmu.setInteger(vr, [int(p.value)])
-                    status = 0
-                elif p.type == "Boolean":
-                    self.fmu.setBoolean(vr, [p.value in ("true", "1")])
-                    status = 0
+                    status = self.fmu.fmi2SetReal(self.component, value_references(vr), 1, (fmi2Real * 1)(value))
                 else:
-                    self.fmu.setString(vr, [p.value])
+                    getattr(self.fmu, f"set{p.type}")(vr, [value])
                     status = 0
-            except ValueError:
-                raise
             except Exception as exc:  # FMPy raises FMICallException on fmi2Error
                 raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log() or exc}") from None
             if status > 1:
                 raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log()}")
             self.applied[p.name] = p.value
+
+    def effective_value(self, name: str):
+        """The typed value of parameter ``name``: the last one applied, else the FMU's start value."""
+        variable = self.variables[name]
+        return parse_value(variable.type, self.applied.get(name, variable.start))
 
     # ----------------------------------------------------------------------------------------
     # Life cycle

@@ -53,8 +53,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .components import Component, value_references
-from .system import ParameterBinding, SystemDescription, read_system
+from quav_ftc.cosim.components import Component, value_references
+from quav_ftc.cosim.system import Parameter, ParameterBinding, SystemDescription, read_system
+from quav_ftc.cosim.values import typed_text
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 MAX_INITIALISATION_SWEEPS = 20
@@ -371,19 +372,10 @@ class _StepFailed(Exception):
 
 def _overrides_by_component(system: SystemDescription, overrides: dict) -> dict:
     """``{"Comp.var": value}`` -> ``{Comp: ParameterBinding}`` (the type is resolved when applied)."""
-    from .system import Parameter
-
     grouped: dict = {}
     for key, value in overrides.items():
         component, _, variable = key.partition(".")
         system.component(component)
-        if isinstance(value, bool):
-            kind, text = "Boolean", "true" if value else "false"
-        elif isinstance(value, int):
-            kind, text = "Integer", str(value)
-        elif isinstance(value, float):
-            kind, text = "Real", repr(value)
-        else:
-            kind, text = "String", str(value)
+        kind, text = typed_text(value if isinstance(value, (bool, int, float)) else str(value))
         grouped.setdefault(component, []).append(Parameter(variable, kind, text))
     return {c: ParameterBinding("override", tuple(ps)) for c, ps in grouped.items()}

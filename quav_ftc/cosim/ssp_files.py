@@ -11,7 +11,8 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .system import SAMPLED_ANNOTATION, SSD_NAME, STEP_ANNOTATION, STEP_NAMESPACE
+from quav_ftc.cosim.system import SAMPLED_ANNOTATION, SSD_NAME, STEP_ANNOTATION, STEP_NAMESPACE
+from quav_ftc.cosim.values import typed_text
 
 _SSD_NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
            'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"')
@@ -68,18 +69,6 @@ def ssd_text(name: str, components: list, connections: list, *, stop_time: float
     return "\n".join(lines)
 
 
-def _typed(value) -> tuple[str, str]:
-    if isinstance(value, bool):
-        return "Boolean", "true" if value else "false"
-    if isinstance(value, int):
-        return "Integer", str(value)
-    if isinstance(value, float):
-        return "Real", repr(value)
-    if isinstance(value, str):
-        return "String", value
-    raise TypeError(f"parameter value {value!r} is not a bool, int, float or str")
-
-
 def ssv_text(name: str, parameters: dict, description: str = "") -> str:
     """An .ssv parameter set: ``{variable: value}`` with the type from the Python value."""
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
@@ -87,7 +76,7 @@ def ssv_text(name: str, parameters: dict, description: str = "") -> str:
              + (f' description={quoteattr(description)}' if description else '') + '>',
              '  <ssv:Parameters>']
     for variable, value in parameters.items():
-        kind, text = _typed(value)
+        kind, text = typed_text(value)
         lines.append(f'    <ssv:Parameter name={quoteattr(variable)}><ssv:{kind} value={quoteattr(text)}/></ssv:Parameter>')
     lines += ['  </ssv:Parameters>', '</ssv:ParameterSet>', '']
     return "\n".join(lines)

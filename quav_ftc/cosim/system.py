@@ -29,7 +29,10 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmpy.ssp.ssd import validate_tree
 from lxml import etree
+
+from quav_ftc.cosim.values import PARAMETER_TYPES
 
 SSD_NAME = "SystemStructure.ssd"
 NS = {
@@ -42,13 +45,11 @@ STEP_ANNOTATION = "org.quav-ftc.fixed-step-master"
 STEP_NAMESPACE = "urn:quav-ftc:ssp"
 #: Annotation type that marks a component as sampled (quav_ftc.cosim.master, "Evaluation order").
 SAMPLED_ANNOTATION = "org.quav-ftc.sampled-component"
-PARAMETER_TYPES = ("Real", "Integer", "Boolean", "String")
 
 
 @dataclass(frozen=True)
 class Parameter:
     """One parameter value of a parameter set: the FMU variable ``name``, its type and value (text)."""
-
     name: str
     type: str
     value: str
@@ -57,7 +58,6 @@ class Parameter:
 @dataclass(frozen=True)
 class ParameterBinding:
     """The parameter values one .ssv file (or inline set) gives one component."""
-
     source: str
     parameters: tuple
 
@@ -65,7 +65,6 @@ class ParameterBinding:
 @dataclass(frozen=True)
 class Connection:
     """``start_element.start_connector`` (an output) drives ``end_element.end_connector`` (an input)."""
-
     start_element: str
     start_connector: str
     end_element: str
@@ -75,7 +74,6 @@ class Connection:
 @dataclass
 class ComponentDescription:
     """One FMU component: its name, the FMU file inside the archive, its connectors and bindings."""
-
     name: str
     source: str
     inputs: list = field(default_factory=list)
@@ -88,7 +86,6 @@ class ComponentDescription:
 @dataclass
 class SystemDescription:
     """A checked .ssp: components in SSD order, connections, default experiment, extra parameter sets."""
-
     path: Path
     name: str
     components: list
@@ -125,8 +122,6 @@ def _where(path, member: str, element) -> str:
 
 
 def _schema_check(archive: Path, member: str, root, schema: str) -> None:
-    from fmpy.ssp.ssd import validate_tree
-
     try:
         validate_tree(root, schema)
     except Exception as exc:  # FMPy raises a bare Exception with every schema error in the message

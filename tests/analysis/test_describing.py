@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from quav_ftc.analysis.describing import (numerical_describing_function,
-                                          power_describing_function, signed_power)
+from quav_ftc.analysis.describing import numerical_describing_function, power_describing_function, signed_power
 
 AMPLITUDES = np.array([1e-4, 1e-2, 0.3, 1.0, 7.0])
 

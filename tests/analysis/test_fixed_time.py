@@ -6,8 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from quav_ftc.analysis.fixed_time import (equivalent_design, equivalent_feedback_gains,
-                                          equivalent_observer_gains, linear_limit, matched_ladrc)
+from quav_ftc.analysis.fixed_time import (
+    equivalent_design,
+    equivalent_feedback_gains,
+    equivalent_observer_gains,
+    linear_limit,
+    matched_ladrc,
+)
 from quav_ftc.core.observers import FixedTimeESO
 from quav_ftc.core.params import FixedTimeESOGains, FixedTimeFeedbackGains
 

@@ -7,8 +7,14 @@ import pytest
 
 from quav_ftc.analysis.fixed_time import model_gain, tangent_design
 from quav_ftc.analysis.loop import ChannelPlant, closed_loop
-from quav_ftc.analysis.nonlinear import (OperatingPoint, eps_study, fixed_time_controller,
-                                         linearize_closed_loop, linearize_controller)
+from quav_ftc.analysis.nonlinear import (
+    OperatingPoint,
+    eps_study,
+    fixed_time_controller,
+    linearize_closed_loop,
+    linearize_controller,
+)
+
 # The closure lives in this private class of the core; the test pins the nlsys to it.
 from quav_ftc.core.controllers import _Channel
 from quav_ftc.core.params import CHANNELS

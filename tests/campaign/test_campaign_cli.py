@@ -1,12 +1,12 @@
 """User mistakes at the `quav-ftc campaign` command line: one line, exit status 2, nothing run."""
 
 import json
+from pathlib import Path
 
 import pytest
 
 from quav_ftc.campaign.spec import PARAMETERS
 from quav_ftc.cli import main
-from pathlib import Path
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "campaign.md"
 

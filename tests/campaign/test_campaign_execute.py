@@ -6,8 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from quav_ftc.campaign.execute import (BackendUnavailable, RunTask, envelope_violation, execute_run,
-                                       is_success, require_backend)
+from quav_ftc.campaign.execute import (
+    BackendUnavailable,
+    RunTask,
+    envelope_violation,
+    execute_run,
+    is_success,
+    require_backend,
+)
 from quav_ftc.campaign.rows import row_scenario
 from quav_ftc.campaign.spec import DivergenceBounds, SuccessCriterion, parse_campaign
 from quav_ftc.core.metrics import MetricSettings

@@ -69,7 +69,7 @@ def test_reproduce_runs_the_row_file_and_gives_the_recorded_metrics(recorded_row
 
 
 def test_simulate_runs_the_row_file_on_the_fmus_and_gives_the_recorded_metrics(recorded_row, tmp_path):
-    from quav_ftc.build import build_ssp
+    from quav_ftc.system.archive import build_ssp
 
     run_file, record = recorded_row
     ssp = build_ssp(tmp_path / "build")

@@ -6,8 +6,15 @@ import json
 import numpy as np
 import pytest
 
-from quav_ftc.core.scenario import (FaultProfile, Faults, Scenario, TotalLoss, load_scenario,
-                                    save_scenario, scenario_from_dict)
+from quav_ftc.core.scenario import (
+    FaultProfile,
+    Faults,
+    Scenario,
+    TotalLoss,
+    load_scenario,
+    save_scenario,
+    scenario_from_dict,
+)
 
 
 def _faults(profiles=None, losses=()):

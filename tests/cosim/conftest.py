@@ -15,14 +15,14 @@ from toy_system import TOY_SLAVES  # noqa: E402
 
 @pytest.fixture(scope="session")
 def quadrotor_fmus(tmp_path_factory) -> dict:
-    from quav_ftc.fmus import build_fmus
+    from quav_ftc.fmus.build import build_fmus
 
     return build_fmus(tmp_path_factory.mktemp("quadrotor_fmus"))
 
 
 @pytest.fixture(scope="session")
 def quadrotor_ssp(quadrotor_fmus, tmp_path_factory) -> Path:
-    from quav_ftc.build import build_ssp
+    from quav_ftc.system.archive import build_ssp
 
     return build_ssp(tmp_path_factory.mktemp("quadrotor_ssp"), quadrotor_fmus)
 

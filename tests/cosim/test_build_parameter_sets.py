@@ -7,10 +7,10 @@ import zipfile
 
 import pytest
 
-from quav_ftc.build import build_ssp
 from quav_ftc.cli import main
 from quav_ftc.cosim.master import CoSimulation
 from quav_ftc.cosim.ssp_files import ssv_text
+from quav_ftc.system.archive import build_ssp
 
 
 def write_set(folder, file_name: str, values: dict):

@@ -73,8 +73,8 @@ def short_custom_scenario(duration=4.0):
 def test_a_scenario_json_run_is_measured_on_its_own_scenario(quadrotor_ssp, tmp_path):
     # The bug: a scenario_json run was filed as paper_constant with the 25 s onset, so its
     # post-fault metrics were null in a short run. The metrics must use the scenario that ran.
-    from quav_ftc.fmu_parameters import scenario_json_parameters
-    from quav_ftc.simulate import simulate_ssp_file, write_outputs
+    from quav_ftc.fmus.parameters import scenario_json_parameters
+    from quav_ftc.paper.simulate import simulate_ssp_file, write_outputs
 
     scenario = short_custom_scenario()
     overrides = {f"Scenario.{k}": v for k, v in scenario_json_parameters(scenario).items()}

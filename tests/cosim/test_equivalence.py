@@ -13,7 +13,7 @@ import pytest
 
 from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
-from quav_ftc.simulate import simulate_ssp_file
+from quav_ftc.paper.simulate import simulate_ssp_file
 
 TOLERANCE = 1e-9
 DURATION, ONSET, WINDOW = 0.6, 0.3, (0.1, 0.45)

@@ -15,8 +15,8 @@ import pytest
 
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.plant import Plant
-from quav_ftc.cosim import engines
 from quav_ftc.cosim.master import CoSimulation
+from quav_ftc.system import engines
 
 STOP, STEP = 0.3, 1e-3
 

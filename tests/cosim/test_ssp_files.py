@@ -7,9 +7,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
+import ssp_generate
 from toy_system import CONNECTIONS, components, make_toy_ssp
 
-from quav_ftc.cosim import quadrotor
 from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
 from quav_ftc.cosim.system import read_system
 
@@ -17,21 +17,21 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_committed_ssp_files_equal_the_generated_ones():
-    generated = quadrotor.generated_files()
+    generated = ssp_generate.generated_files()
     committed = {str(p.relative_to(REPO / "ssp")): p.read_text() for p in (REPO / "ssp").rglob("*.ss[dv]")}
-    assert set(committed) == set(generated), "regenerate with: python3 -m quav_ftc.cosim.quadrotor"
+    assert set(committed) == set(generated), "regenerate with: python3 tools/ssp_generate.py"
     for name, text in generated.items():
-        assert committed[name] == text, f"ssp/{name} is stale: python3 -m quav_ftc.cosim.quadrotor"
+        assert committed[name] == text, f"ssp/{name} is stale: python3 tools/ssp_generate.py"
 
 
 def test_sets_of_a_group_replace_each_other():
     # every set of a group gives the same parameters, so applying one after another replaces it
-    sets = quadrotor.parameter_sets()
-    for group, (names, parts) in quadrotor.GROUPS.items():
+    sets = ssp_generate.parameter_sets()
+    for group, (names, parts) in ssp_generate.GROUPS.items():
         for component in parts:
             keys = {name: set(sets[name][component]) for name in names}
             assert len({frozenset(k) for k in keys.values()}) == 1, (group, component)
-    default = sets[quadrotor.DEFAULT_SET]
+    default = sets[ssp_generate.DEFAULT_SET]
     assert default["Controller"]["controller"] == "cc2" and default["Scenario"]["fault_case"] == "constant"
     assert sets["rigid_body"]["Plant"]["coupling"] == "rigid_body"
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from quav_ftc.fmus import build_fmus
+from quav_ftc.fmus.build import build_fmus
 
 
 @pytest.fixture(scope="session")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from quav_ftc.fmu_test import FmuLogger
+from quav_ftc.cosim.regression import FmuLogger
 
 
 def open_fmu(unzipped_dir, instance_name: str = "test"):

@@ -9,8 +9,8 @@ import pytest
 
 from pyfmu_build.builder import load_slave_class
 from quav_ftc.core.scenario import paper_scenario
-from quav_ftc.fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES
-from quav_ftc.fmus import slave_path
+from quav_ftc.fmus.build import slave_path
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES
 
 OUTPUTS = REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES
 

@@ -13,10 +13,16 @@ from pyfmu_build.builder import load_slave_class
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import PRESET_NAMES, get_preset
 from quav_ftc.core.scenario import FaultProfile, TotalLoss, paper_scenario
-from quav_ftc.fmu_parameters import (SCENARIO_START, controller_parameter_values, plant_parameter_values,
-                                     scenario_document, scenario_json_parameters, scenario_parameter_values)
-from quav_ftc.fmu_test import communication_steps
-from quav_ftc.fmus import FMU_SLAVES, slave_path
+from quav_ftc.cosim.regression import communication_steps
+from quav_ftc.fmus.build import FMU_SLAVES, slave_path
+from quav_ftc.fmus.parameters import (
+    SCENARIO_START,
+    controller_parameter_values,
+    plant_parameter_values,
+    scenario_document,
+    scenario_json_parameters,
+    scenario_parameter_values,
+)
 
 
 def _slave(name):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from quadrotor_fmu_support import initialise, open_fmu, refs
+from reference_traces import DATA_DIR
 
-from quav_ftc.fmu_test import read_trace
-from quav_ftc.reference_traces import DATA_DIR
+from quav_ftc.cosim.regression import read_trace
 
 H = 1e-3
 CASES = {

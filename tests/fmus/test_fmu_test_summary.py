@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import read_model_description
 
-from quav_ftc.fmu_test import compare, Trace
+from quav_ftc.cosim.regression import Trace, compare
 
 
 def _trace(**columns):

@@ -8,13 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_traces import DATA_DIR, MANIFEST, trace_columns
+from reference_traces import TRACES as TRACE_SPECS
 
 from quav_ftc import cli
-from quav_ftc.fmu_test import assert_fmu_matches_reference, read_trace
-from quav_ftc.reference_traces import DATA_DIR, MANIFEST, TRACES as TRACE_SPECS, trace_columns, write_csv
+from quav_ftc.cosim.regression import assert_fmu_matches_reference, read_trace, write_trace
 
 TRACES = json.loads((DATA_DIR / MANIFEST).read_text())
-REGENERATE = "if the core changed on purpose, regenerate with: python3 -m quav_ftc.reference_traces"
+REGENERATE = "if the core changed on purpose, regenerate with: python3 tools/reference_traces.py"
 
 
 @pytest.mark.parametrize("trace", TRACES, ids=[t["name"] for t in TRACES])
@@ -49,7 +50,7 @@ def test_cli_perturbed_reference_fails_naming_the_worst_channel(quadrotor_fmus, 
     reference = read_trace(DATA_DIR / "plant_paper_reference.csv")
     k = 250
     reference.columns["Y"][k] += 1e-6
-    perturbed = write_csv(tmp_path / "perturbed.csv", reference.time, reference.columns)
+    perturbed = write_trace(tmp_path / "perturbed.csv", reference.time, reference.columns)
     status, out, _ = _cli(_plant_args(quadrotor_fmus["QuadrotorPlant"], perturbed), capsys)
     assert status == 1
     assert "MISMATCH" in out and "worst Y at t=0.25" in out and "error 1e-06" in out
@@ -58,7 +59,7 @@ def test_cli_perturbed_reference_fails_naming_the_worst_channel(quadrotor_fmus, 
 def test_cli_loose_tolerance_accepts_the_perturbation(quadrotor_fmus, tmp_path, capsys):
     reference = read_trace(DATA_DIR / "plant_paper_reference.csv")
     reference.columns["Y"][250] += 1e-6
-    perturbed = write_csv(tmp_path / "perturbed.csv", reference.time, reference.columns)
+    perturbed = write_trace(tmp_path / "perturbed.csv", reference.time, reference.columns)
     status, _, _ = _cli([*_plant_args(quadrotor_fmus["QuadrotorPlant"], perturbed), "--atol", "1e-5"], capsys)
     assert status == 0
 
@@ -98,7 +99,7 @@ def test_cli_unknown_columns_and_missing_files(quadrotor_fmus, tmp_path, capsys)
 def test_cli_reports_the_fmus_logged_reason_when_it_fails(quadrotor_fmus, tmp_path, capsys):
     inputs = read_trace(DATA_DIR / "plant_paper_inputs.csv")
     inputs.columns["rho_Z"][3] = 1.25
-    bad_inputs = write_csv(tmp_path / "inputs.csv", inputs.time, inputs.columns)
+    bad_inputs = write_trace(tmp_path / "inputs.csv", inputs.time, inputs.columns)
     argv = [str(quadrotor_fmus["QuadrotorPlant"]), "--inputs", str(bad_inputs),
             "--reference", str(DATA_DIR / "plant_paper_reference.csv")]
     status, _, err = _cli(argv, capsys)

@@ -15,8 +15,8 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from quav_ftc.build import build_ssp
-from quav_ftc.fmus import build_fmus
+from quav_ftc.fmus.build import build_fmus
+from quav_ftc.system.archive import build_ssp
 
 NOTEBOOK_DIR = Path(__file__).resolve().parents[2] / "notebooks"
 #: Seconds a single cell may take before the test fails (a hung kernel must not hang the suite).

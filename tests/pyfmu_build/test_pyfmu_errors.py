@@ -7,7 +7,7 @@ import ctypes
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Terminated, fmi2LastSuccessfulTime, fmi2DoStepStatus
+from fmpy.fmi2 import fmi2DoStepStatus, fmi2LastSuccessfulTime, fmi2Terminated
 from pyfmu_test_support import Recorder, open_slave
 
 ERROR, FATAL, DISCARD = 3, 4, 2

@@ -1,6 +1,6 @@
 """A slave that fails on request: raises in setup or step, refuses a step, logs messages."""
 
-from pyfmu_build import Integer, Real, Slave, Boolean
+from pyfmu_build import Boolean, Integer, Real, Slave
 
 
 class Faulty(Slave):

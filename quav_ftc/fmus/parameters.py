@@ -22,10 +22,11 @@ import dataclasses
 import json
 import math
 
-from .core.params import CHANNELS
-from .core.presets import PRESET_NAMES, get_preset
-from .core.result import STATE_NAMES
-from .fmu_interface import channel_unit
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.presets import PRESET_NAMES, Preset, get_preset
+from quav_ftc.core.result import STATE_NAMES
+from quav_ftc.core.scenario import FAULT_CASES, SINE_TIME_ORIGINS, FaultProfile, paper_scenario
+from quav_ftc.fmus.interface import channel_unit
 
 #: The preset whose values are the controller parameters' start values.
 DEFAULT_PRESET = "paper"
@@ -61,7 +62,6 @@ class PresetParameter:
     ``channel`` >= 0 for per-channel fields; ``gain`` names the field of a per-channel gains
     dataclass (empty for per-channel numbers such as ``input_limits``).
     """
-
     name: str
     field: str
     start: object
@@ -124,7 +124,7 @@ def controller_parameter_values(preset) -> dict:
     return values
 
 
-def resolve_preset(preset_name: str, value_of) -> "Preset":  # noqa: F821 (the core's Preset)
+def resolve_preset(preset_name: str, value_of) -> Preset:
     """The preset ``preset_name`` with every parameter that differs from its start value applied.
 
     Parameters
@@ -210,8 +210,6 @@ def scenario_parameter_values(scenario) -> dict:
         losses, sines with different time origins, or disturbance terms that do not fit
         :data:`DISTURBANCE_SLOTS`.
     """
-    from .core.scenario import FaultProfile, paper_scenario
-
     profiles = scenario.faults.profiles
     kinds = {p.type for p in profiles.values()}
     if not profiles:
@@ -265,8 +263,6 @@ def scenario_json_parameters(scenario) -> dict:
 
 
 def _scenario_start() -> dict:
-    from .core.scenario import paper_scenario
-
     return {**scenario_parameter_values(paper_scenario("constant")), "scenario_json": ""}
 
 
@@ -282,8 +278,6 @@ def scenario_document(value_of) -> dict:
     ValueError
         Unknown choices, ``scenario_json`` that is not a JSON object, or a parameter set besides it.
     """
-    from .core.scenario import FAULT_CASES, SINE_TIME_ORIGINS
-
     text = value_of("scenario_json")
     if text:
         changed = [name for name, start in SCENARIO_START.items()

@@ -8,12 +8,21 @@ ours and why). ecospy and libcosimpy are optional (``pip install -e '.[test]'``)
 
 from __future__ import annotations
 
+import csv
+import os
+import stat
+import subprocess
+import zipfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+from fmpy import read_model_description
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import Parameter, ParameterSet
 
-from ..core.result import STATE_NAMES
-from .system import read_system
+from quav_ftc.core.result import STATE_NAMES
+from quav_ftc.cosim.system import read_system
 
 #: The parameter set every engine is told to apply (the one the SSD binds).
 BOUND_SET = "default"
@@ -22,7 +31,6 @@ BOUND_SET = "default"
 @dataclass
 class EngineStates:
     """Plant states of one engine run: ``states[i]`` at ``t[i]``; ``labels`` are the engine's own times."""
-
     engine: str
     t: np.ndarray
     states: np.ndarray
@@ -36,10 +44,7 @@ def fmpy_parameter_set(ssp):
     the component and cannot set String parameters, so a String binding must equal the FMU's start
     value (true of the ``default`` set: every String there is the paper/cc2/constant default).
     """
-    import zipfile
 
-    from fmpy import read_model_description
-    from fmpy.ssp.ssd import Parameter, ParameterSet
 
     system = read_system(ssp)
     result = ParameterSet(name="bindings")
@@ -64,7 +69,6 @@ def run_fmpy_simulate_ssp(ssp, stop_time: float, step_size: float) -> EngineStat
     Its row labelled ``t`` holds the values after the step from ``t`` to ``t + h``; it is
     relabelled here by its index as ``(i + 1) h``.
     """
-    from fmpy.ssp.simulation import simulate_ssp
 
     rows = simulate_ssp(str(ssp), stop_time=stop_time, step_size=step_size, parameter_set=fmpy_parameter_set(ssp))
     states = np.column_stack([rows[f"Plant.{name}"] for name in STATE_NAMES])
@@ -73,7 +77,7 @@ def run_fmpy_simulate_ssp(ssp, stop_time: float, step_size: float) -> EngineStat
 
 def run_ecospy(ssp, stop_time: float, step_size: float) -> EngineStates:
     """ecos in-process through ecospy, bound set applied by name, states read at full precision each step."""
-    from ecospy.EcosSimulation import EcosSimulation
+    from ecospy.EcosSimulation import EcosSimulation  # optional: the test extra
 
     steps = int(round(stop_time / step_size))
     names = [f"Plant::{name}" for name in STATE_NAMES]
@@ -91,11 +95,7 @@ def run_ecospy(ssp, stop_time: float, step_size: float) -> EngineStates:
 
 def ecos_cli():
     """Path of the ``ecos`` program ecospy ships, made executable (the wheel installs it without the bit)."""
-    import os
-    import stat
-    from pathlib import Path
-
-    import ecospy
+    import ecospy  # optional: the test extra
 
     binary = Path(ecospy.__file__).parent / "binaries" / "ecos"
     if not binary.is_file():
@@ -108,10 +108,6 @@ def ecos_cli():
 def run_ecos_cli(ssp, stop_time: float, step_size: float, workdir) -> EngineStates:
     """The ``ecos simulate`` program, a host without Python (every ``PYTHON*`` variable removed from its
     environment), on the bound set; its CSV (6 decimals) read back."""
-    import csv
-    import os
-    import subprocess
-    from pathlib import Path
 
     environment = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON") and k != "LD_PRELOAD"}
     command = [str(ecos_cli()), "simulate", "--path", str(Path(ssp).resolve()), "--stepSize", repr(step_size),
@@ -128,7 +124,7 @@ def run_ecos_cli(ssp, stop_time: float, step_size: float, workdir) -> EngineStat
 
 def run_libcosim(ssp, stop_time: float, step_size: float) -> EngineStates:
     """libcosim through libcosimpy: integer-nanosecond clock, the SSD's bindings applied on load."""
-    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimExecution import CosimExecution  # optional: the test extra
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 

@@ -1,17 +1,17 @@
-"""``quav-ftc build [--out DIR]``: the three FMUs and the SSP archive of the closed loop.
+"""The quadrotor system archive: the three FMUs and the SSP archive of the closed loop.
 
-Writes into ``--out`` (default ``build``):
+:func:`build_ssp` (behind ``quav-ftc build``) writes into its folder:
 
 - ``fmus/QuadrotorPlant.fmu``, ``fmus/FaultTolerantController.fmu``, ``fmus/Scenario.fmu``
-  (:func:`quav_ftc.fmus.build_fmus`);
+  (:func:`quav_ftc.fmus.build.build_fmus`);
 - ``quav_ftc.ssp``: ``SystemStructure.ssd``, ``resources/<FMU>.fmu`` and every parameter set
   ``resources/<set>.<Component>.ssv``. The SSD binds the default sets ``table1``, ``cc2``,
   ``constant`` (what any SSP engine runs); ``quav-ftc simulate --parameter-set NAME`` applies the
-  others on top (quav_ftc.cosim.quadrotor). One archive holds every set: the FMUs, the bulk of
-  the archive, are not repeated per combination.
+  others on top. One archive holds every set: the FMUs, the bulk of the archive, are not
+  repeated per combination.
 
-The SSD and .ssv texts come from :mod:`quav_ftc.cosim.quadrotor`, the generator of the
-committed ``ssp/`` files (a test checks that they are equal).
+The SSD and .ssv files are the installed copy of the repository's ``ssp/``
+(:func:`quav_ftc.system.quadrotor.system_files`).
 
 ``--parameter-set FILE.ssv ...`` packs a user's own parameter sets too, each file named
 ``<set>.<Component>.ssv`` (Component: ``Scenario``, ``Controller`` or ``Plant``) and stored as
@@ -27,19 +27,16 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from .cli import UserError
+from fmpy import read_model_description
+
+from quav_ftc.cosim.components import settable_variable
+from quav_ftc.cosim.master import CoSimulation
+from quav_ftc.cosim.ssp_files import pack_ssp
+from quav_ftc.cosim.system import read_parameter_file
+from quav_ftc.fmus.build import build_fmus
+from quav_ftc.system.quadrotor import COMPONENT_FMUS, parameter_set_names, system_files
 
 SSP_NAME = "quav_ftc.ssp"
-
-
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser("build", help="build the three FMUs and the .ssp archive",
-                                   description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("build"), help="output folder (default: build)")
-    parser.add_argument("--parameter-set", type=Path, nargs="+", action="extend", default=[], metavar="FILE.ssv",
-                        help="also pack these parameter sets, each named <set>.<Component>.ssv (Component: "
-                             "Scenario, Controller or Plant); quav-ftc simulate --parameter-set <set> applies them")
-    parser.set_defaults(run=run)
 
 
 def build_ssp(out, fmus: dict | None = None, parameter_files=()) -> Path:
@@ -62,18 +59,16 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=()) -> Path:
     ValueError
         A parameter file that does not pass :func:`check_parameter_files` (no archive is left).
     """
-    from .cosim.quadrotor import COMPONENT_FMUS, parameter_set_files, system_ssd
-    from .cosim.ssp_files import pack_ssp
-    from .fmus import build_fmus
-
     out = Path(out)
     if fmus is None:
         fmus = build_fmus(out / "fmus")
     user_sets = check_parameter_files(parameter_files, fmus)
+    described = system_files()
     resources = {f"resources/{name}.fmu": fmus[name] for name in COMPONENT_FMUS.values()}
-    resources.update({f"resources/{name}": text.encode() for name, text in parameter_set_files().items()})
+    resources.update({f"resources/{name[len('parameters/'):]}": data for name, data in described.items()
+                      if name.startswith("parameters/")})
     resources.update({f"resources/{path.name}": path.read_bytes() for path in parameter_files})
-    archive = pack_ssp(out / SSP_NAME, system_ssd(), resources)
+    archive = pack_ssp(out / SSP_NAME, described["SystemStructure.ssd"].decode(), resources)
     try:
         for set_name, files in user_sets.items():
             _check_set_initialises(archive, set_name, files)
@@ -93,13 +88,7 @@ def check_parameter_files(paths, fmus: dict) -> dict:
         component given twice in one set, a schema violation, or a parameter the component's FMU
         does not have as a settable variable of that type; each names the file and the element.
     """
-    from fmpy import read_model_description
-
-    from .cosim.components import settable_variable
-    from .cosim.quadrotor import COMPONENT_FMUS, parameter_sets
-    from .cosim.system import read_parameter_file
-
-    own = parameter_sets()
+    own = parameter_set_names()
     sets: dict = {}
     variables = {}
     for path in map(Path, paths):
@@ -125,30 +114,12 @@ def check_parameter_files(paths, fmus: dict) -> dict:
 
 def _check_set_initialises(archive: Path, set_name: str, files: list) -> None:
     """Initialise the system with the set on top of the SSD's bindings: the FMUs check every value."""
-    from .cosim.master import CoSimulation
-
     try:
         with CoSimulation(archive, [set_name]) as cosim:
             cosim.initialise()
     except ValueError as exc:
         named = ", ".join(str(f) for f in files)
         raise ValueError(f"parameter set {set_name!r} ({named}): {exc}") from None
-
-
-def run(args) -> int:
-    from pyfmu_build.builder import BuildError
-
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        path = build_ssp(out, parameter_files=args.parameter_set)
-    except (BuildError, OSError, ValueError) as exc:
-        raise UserError(f"building into {out}: {exc}") from None
-    added = sorted({p.name.rsplit(".", 2)[0] for p in args.parameter_set})
-    print(f"wrote {out}/fmus/*.fmu and {path}" + (f" (with your parameter sets: {', '.join(added)})" if added else ""))
-    return 0
 
 
 def default_ssp() -> Path:

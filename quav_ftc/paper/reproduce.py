@@ -1,4 +1,4 @@
-"""``quav-ftc reproduce``: the paper's simulations (section 4), its figures and a metrics table.
+"""The paper's simulations (section 4), its figures and a metrics table (``quav-ftc reproduce``).
 
 Runs the three controllers (``adrc``, ``cc1``, ``cc2``) on the three paper scenarios (fault cases
 ``none``, ``constant``, ``time_varying``) for one preset, in parallel processes, and writes into
@@ -8,12 +8,12 @@ Runs the three controllers (``adrc``, ``cc1``, ``cc2``) on the three paper scena
   (:mod:`quav_ftc.core.metrics`; ``null`` where a metric is undefined or the run diverged);
 - ``metrics.md``: the same as tables;
 - ``claims.md`` / ``claims.json``: the paper's section-4 claims, each with a numeric criterion,
-  a verdict and the numbers behind it (:mod:`quav_ftc.claims`);
+  a verdict and the numbers behind it (:mod:`quav_ftc.paper.claims`);
 - ``discretisation.json``: cc2 on the constant-fault case with eq. (15) sampled implicitly and
   explicitly (its figure: ``figures/discretisation_cc2_U.png``);
 - ``runs.json``: per run the status (``ok`` / ``diverged`` and why), the preset, the scenario;
 - ``scenarios/``: the scenario files used (load them with ``quav_ftc.core.scenario.load_scenario``);
-- ``figures/``: PNG figures named after the paper's Figures 3-24 (:mod:`quav_ftc.plots`).
+- ``figures/``: PNG figures named after the paper's Figures 3-24 (:mod:`quav_ftc.paper.plots`).
 
 ``--scenario FILE`` runs one scenario file instead (or a campaign run file, ``*.run.json``: its
 scenario with its preset, ``b0_scale`` and metric settings), for the three controllers or those
@@ -33,18 +33,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from .cli import UserError
-from .claims import claims_markdown, evaluate_claims
-from .core.metrics import MetricSettings, format_metric, run_metrics
-from .core.params import CHANNELS
-from .core.presets import get_preset
-from .core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
-from .metrics_json import finite_or_none
+from tqdm import tqdm
+
+from quav_ftc.campaign.replay import read_scenario_run
+from quav_ftc.core.metrics import MetricSettings, finite_or_none, format_metric, run_metrics
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.presets import get_preset
+from quav_ftc.core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
+from quav_ftc.core.simulator import simulate
+from quav_ftc.errors import UserError
+from quav_ftc.paper import plots
+from quav_ftc.paper.claims import claims_markdown, evaluate_claims
 
 CONTROLLERS = ("adrc", "cc1", "cc2")
 #: Duration [s] of every run under ``--quick``: the 25 s fault onset plus 5 s of recovery.
@@ -56,84 +59,6 @@ TABLE_METRICS = (
     "overshoot", "control_effort", "max_abs_control", "chattering_index", "eso_estimation_error",
 )
 TABLE_CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
-
-
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "reproduce",
-        help="run the paper's simulations and write figures and metrics",
-        description="Run the paper's simulations (section 4: adrc, cc1, cc2 x fault cases none, constant, "
-        "time_varying) and write figures 3-24, metrics.json/md and the claim-by-claim check.",
-    )
-    parser.add_argument("--out", type=Path, default=Path("results"), metavar="DIR",
-                        help="output folder (default: results)")
-    parser.add_argument("--quick", action="store_true", help=f"cut every run to {QUICK_DURATION:g} s (for tests)")
-    parser.add_argument("--preset", default="paper", metavar="NAME",
-                        help="controller/plant preset: paper (default), rigid_body or a literal variant (docs/core.md)")
-    parser.add_argument(
-        "--scenario-dir", type=Path, default=None, metavar="DIR",
-        help="read paper_none.json, paper_constant.json, paper_time_varying.json from this folder "
-        "instead of the shipped ones",
-    )
-    parser.add_argument(
-        "--scenario", type=Path, default=None, metavar="FILE",
-        help="run this one scenario file, or campaign run file (*.run.json: its preset, b0_scale and metric "
-        "settings too), instead of the paper's three cases",
-    )
-    parser.add_argument("--controller", action="append", choices=CONTROLLERS, default=None,
-                        help="with --scenario: run only this controller (repeatable; default: all three)")
-    parser.add_argument(
-        "--discretisation-preset", default=None, metavar="NAME",
-        help="preset whose cc2 is run with both eq. (15) discretisations for the side-by-side "
-        "(default: --preset; e.g. paper_unit_b0 shows the explicit sampling's period-2 chattering)",
-    )
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), metavar="N",
-                        help="parallel processes (default: 2, or 1 on a one-core machine)")
-    parser.add_argument("--no-figures", action="store_true", help="skip the figures (metrics only)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--write-regression", type=Path, default=None, metavar="PATH",
-                        help="also write the metrics as a regression file (see tests/test_reproduce.py)")
-    parser.set_defaults(run=run)
-
-
-def run(args) -> int:
-    if args.scenario is not None:
-        return _run_scenario(args)
-    if args.controller is not None:
-        raise UserError("--controller needs --scenario (the paper's runs are always all three controllers)")
-    summary = reproduce(
-        args.out,
-        preset=args.preset,
-        quick=args.quick,
-        scenario_dir=args.scenario_dir,
-        discretisation_preset=args.discretisation_preset,
-        jobs=args.jobs,
-        figures=not args.no_figures,
-        progress=not args.no_progress,
-    )
-    if args.write_regression is not None:
-        write_regression(summary, args.write_regression)
-    failed = [key for key, info in summary["runs"].items() if info["status"] != "ok"]
-    written = "metrics.json, metrics.md, claims.md, discretisation.json, runs.json, scenarios/"
-    print(f"wrote {args.out}/: {written}" + (", figures/" if not args.no_figures else ""))
-    if failed:
-        print(f"{len(failed)} run(s) did not finish: {', '.join(failed)} (see runs.json)")
-    return 0
-
-
-def _run_scenario(args) -> int:
-    for option, given in (("--scenario-dir", args.scenario_dir), ("--discretisation-preset", args.discretisation_preset),
-                          ("--write-regression", args.write_regression)):
-        if given is not None:
-            raise UserError(f"{option} does not go with --scenario")
-    summary = reproduce_scenario(args.out, args.scenario, preset=args.preset, controllers=args.controller or CONTROLLERS,
-                                 quick=args.quick, jobs=args.jobs, figures=not args.no_figures,
-                                 progress=not args.no_progress)
-    failed = [key for key, info in summary["runs"].items() if info["status"] != "ok"]
-    print(f"wrote {args.out}/: metrics.json, metrics.md, runs.json, scenarios/" + (", figures/" if not args.no_figures else ""))
-    if failed:
-        print(f"{len(failed)} run(s) did not finish: {', '.join(failed)} (see runs.json)")
-    return 0
 
 
 # --------------------------------------------------------------------------------------------
@@ -186,10 +111,6 @@ def _prepare_out_dir(out: Path) -> Path:
 
 def _simulate_run(preset, controller: str, scenario: Scenario):
     """One closed-loop run (in a worker process)."""
-    # imported here, like tqdm and the plots (matplotlib): the CLI imports every subcommand's
-    # module to build its parser, and these would slow down every `quav-ftc ...` call
-    from .core.simulator import simulate
-
     return simulate(scenario, preset, controller)
 
 
@@ -201,8 +122,6 @@ def _pool(jobs: int) -> ProcessPoolExecutor:
 
 def run_simulations(tasks: dict, jobs: int, progress: bool) -> dict:
     """Run ``{key: (preset, controller, scenario)}`` over ``jobs`` processes; returns ``{key: result}``."""
-    from tqdm import tqdm
-
     bar = tqdm(total=len(tasks), unit="run", desc="simulating", disable=not progress)
     results = {}
     try:
@@ -411,8 +330,6 @@ def reproduce_scenario(out, scenario_file, *, preset: str = "paper", controllers
     dict
         ``{"preset", "quick", "scenario", "metrics", "runs"}`` as written to metrics.json and runs.json.
     """
-    from .campaign.replay import read_scenario_run
-
     if jobs < 1:
         raise UserError(f"--jobs must be at least 1, got {jobs}")
     try:
@@ -440,7 +357,6 @@ def reproduce_scenario(out, scenario_file, *, preset: str = "paper", controllers
     (out / "runs.json").write_text(json.dumps(runs, indent=1) + "\n")
     (out / "metrics.md").write_text(metrics_markdown(metrics, runs, chosen.name, quick, replay.settings, window))
     if figures:
-        from . import plots
 
         runs_by_case = {case: {key.split("/", 1)[1]: result for key, result in results.items()}}
         _draw_batches(plots.figure_batches({case: scenario}, runs_by_case, out / "figures"), jobs, progress)
@@ -470,8 +386,6 @@ def _run_record(task, result) -> dict:
 
 def _write_figures(scenarios, results, compared, folder: Path, jobs: int, progress: bool) -> None:
     """Draw every figure, one batch per fault case per worker (a batch pickles its runs once)."""
-    from . import plots
-
     runs = {case: {c: results[f"{case}/{c}"] for c in CONTROLLERS} for case in FAULT_CASES}
     batches = plots.figure_batches(scenarios, runs, folder)
     batches.append([(plots.plot_discretisation, (compared, "cc2", folder / "discretisation_cc2_U.png"))])
@@ -479,10 +393,8 @@ def _write_figures(scenarios, results, compared, folder: Path, jobs: int, progre
 
 
 def _draw_batches(batches: list, jobs: int, progress: bool) -> None:
-    """Draw figure batches (quav_ftc.plots.figure_batches) over ``jobs`` processes, with a progress bar."""
-    from tqdm import tqdm
+    """Draw figure batches (quav_ftc.paper.plots.figure_batches) over ``jobs`` processes, with a progress bar."""
 
-    from . import plots
 
     bar = tqdm(total=sum(len(b) for b in batches), unit="figure", desc="plotting", disable=not progress)
     try:
@@ -514,14 +426,3 @@ def write_regression(summary: dict, path) -> Path:
     return path
 
 
-def main(argv=None) -> int:
-    """``python -m quav_ftc.reproduce ...``: the same as ``quav-ftc reproduce ...``."""
-    from .cli import main as cli_main
-
-    return cli_main(["reproduce", *(argv or [])])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    import sys
-
-    sys.exit(main(sys.argv[1:]))

@@ -1,7 +1,6 @@
-"""``quav-ftc fmu-test``: regression-test one FMU in isolation against a recorded reference trace.
+"""Regression-testing one FMU in isolation against a recorded reference trace.
 
-``quav-ftc fmu-test FMU --inputs CSV --reference CSV [--rtol R] [--atol A] [--parameter NAME=VALUE ...]``
-
+Behind ``quav-ftc fmu-test FMU --inputs CSV --reference CSV [--rtol R] [--atol A] [--parameter NAME=VALUE ...]``.
 The FMU runs alone in FMPy on the recorded inputs. Both CSV files have a ``time`` column and one
 column per FMI variable; their time columns must be equal (these are the communication points).
 The runner initialises the FMU at the first time (parameters set after instantiation, the first
@@ -29,8 +28,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.logging import addLoggerProxy
 
-from .cli import UserError
+from quav_ftc.errors import UserError
 
 DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
@@ -44,7 +52,6 @@ class FmuRunError(UserError):
 @dataclass
 class Trace:
     """A CSV trace: the ``time`` column and the named value columns."""
-
     path: Path
     time: np.ndarray
     columns: dict
@@ -106,6 +113,25 @@ def read_trace(path) -> Trace:
 
 
 # ---------------------------------------------------------------------------- running the FMU
+def write_trace(path, t: np.ndarray, columns: dict) -> Path:
+    """Write a trace :func:`read_trace` reads: ``time`` and the named columns, 17 significant digits.
+
+    Parameters
+    ----------
+    path : path-like
+    t : numpy.ndarray (N,)
+    columns : dict
+        FMI variable name -> numpy.ndarray (N,).
+    """
+    names = ["time", *columns]
+    lines = [",".join(names)]
+    data = np.column_stack([t, *columns.values()]) if columns else np.asarray(t)[:, None]
+    lines += [",".join(repr(float(v)) for v in row) for row in data]
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
 def communication_steps(t: np.ndarray) -> np.ndarray:
     """Step sizes between the communication points ``t``.
 
@@ -123,12 +149,7 @@ def communication_steps(t: np.ndarray) -> np.ndarray:
 
 class FmuLogger:
     """FMI callbacks whose logger keeps the FMU's messages (the reason of an fmi2Error)."""
-
     def __init__(self):
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
-
         self.messages = []
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         libc = ctypes.CDLL(None)
@@ -176,10 +197,7 @@ class FmuRunner:
     fmu : path-like
         The .fmu archive.
     """
-
     def __init__(self, fmu):
-        from fmpy import extract, read_model_description
-
         self.path = Path(fmu)
         if not self.path.is_file():
             raise UserError(f"{self.path}: FMU not found")
@@ -226,8 +244,6 @@ class FmuRunner:
         FmuRunError
             When an FMI call fails; the message quotes the FMU's logged reason and the time.
         """
-        from fmpy.fmi2 import FMU2Slave
-
         input_refs = self._names_of(inputs.names, "input", inputs.path)
         output_refs = self._names_of(outputs, "output", output_path or "reference")
         settings = []
@@ -280,7 +296,6 @@ class FmuRunner:
 @dataclass
 class Comparison:
     """Outcome of comparing an FMU's outputs with a reference trace."""
-
     passed: bool
     channel: str
     time: float
@@ -348,38 +363,5 @@ def assert_fmu_matches_reference(fmu, inputs_csv, reference_csv, *, rtol: float 
     return comparison
 
 
-# ---------------------------------------------------------------------------- CLI
-def _parameter(text: str) -> tuple:
-    name, sep, value = text.partition("=")
-    if not sep or not name.strip():
-        raise UserError(f"--parameter {text!r}: expected NAME=VALUE")
-    return name.strip(), value
-
-
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "fmu-test", help="regression-test one FMU in isolation against a reference trace",
-        description="Run one FMU alone in FMPy on recorded inputs and compare its outputs with a reference trace "
-                    "(CSV files: a 'time' column, then FMI variable names). Exit 0: every sample within "
-                    "atol + rtol |reference|; 1: a mismatch (the worst channel is printed); 2: a bad file or FMU.")
-    parser.add_argument("fmu", metavar="FMU", help="the .fmu to test")
-    parser.add_argument("--inputs", required=True, metavar="CSV", help="input trace: time + input variable columns")
-    parser.add_argument("--reference", required=True, metavar="CSV",
-                        help="reference trace: time + output variable columns")
-    parser.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"relative tolerance (default {DEFAULT_RTOL:g})")
-    parser.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"absolute tolerance (default {DEFAULT_ATOL:g})")
-    parser.add_argument("--parameter", action="append", default=[], metavar="NAME=VALUE",
-                        help="set a parameter before initialisation (repeatable)")
-    parser.set_defaults(run=run)
-
-
-def run(args) -> int:
-    parameters = dict(_parameter(text) for text in args.parameter)
-    comparison = check_fmu(args.fmu, args.inputs, args.reference, rtol=args.rtol, atol=args.atol,
-                           parameters=parameters)
-    print(f"quav-ftc fmu-test: {Path(args.fmu).name}: {comparison.summary()}")
-    return 0 if comparison.passed else 1
-
-
-__all__ = ["assert_fmu_matches_reference", "check_fmu", "compare", "read_trace", "FmuRunner", "FmuRunError",
+__all__ = ["assert_fmu_matches_reference", "check_fmu", "compare", "read_trace", "write_trace", "FmuRunner", "FmuRunError",
            "Comparison", "Trace", "communication_steps", "FmuLogger"]

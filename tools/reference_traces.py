@@ -14,7 +14,7 @@ scenario traces evaluate the paper scenarios on a coarse grid over their full 50
 
 Regenerate the committed traces (tests/fmus/data) with::
 
-    python3 -m quav_ftc.reference_traces [--out DIR]
+    python3 tools/reference_traces.py [--out DIR]
 """
 
 from __future__ import annotations
@@ -26,11 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .core.controllers import make_controller
-from .core.presets import get_preset
-from .core.scenario import paper_scenario
-from .core.simulator import simulate
-from .fmu_interface import (
+from quav_ftc.core.controllers import make_controller
+from quav_ftc.core.presets import get_preset
+from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.simulator import simulate
+from quav_ftc.cosim.regression import write_trace
+from quav_ftc.fmus.interface import (
     ATTITUDE_REFERENCE_NAMES,
     CONTROL_NAMES,
     DISTURBANCE_NAMES,
@@ -157,16 +158,6 @@ def _controller_samples(spec: TraceSpec, result, reference: np.ndarray) -> np.nd
     return samples
 
 
-def write_csv(path: Path, t: np.ndarray, columns: dict) -> Path:
-    """Write ``time`` and the named columns with round-trip (17-digit) precision."""
-    names = ["time", *columns]
-    lines = [",".join(names)]
-    data = np.column_stack([t, *columns.values()]) if columns else t[:, None]
-    lines += [",".join(repr(float(v)) for v in row) for row in data]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
-
-
 def generate(out_dir=DATA_DIR, specs=TRACES) -> Path:
     """Write every trace and the manifest into ``out_dir``; returns the manifest path."""
     out_dir = Path(out_dir)
@@ -174,8 +165,8 @@ def generate(out_dir=DATA_DIR, specs=TRACES) -> Path:
     manifest = []
     for spec in specs:
         t, inputs, reference = trace_columns(spec)
-        write_csv(out_dir / f"{spec.name}_inputs.csv", t, inputs)
-        write_csv(out_dir / f"{spec.name}_reference.csv", t, reference)
+        write_trace(out_dir / f"{spec.name}_inputs.csv", t, inputs)
+        write_trace(out_dir / f"{spec.name}_reference.csv", t, reference)
         manifest.append({"name": spec.name, "fmu": spec.fmu, "description": spec.description,
                          "inputs": f"{spec.name}_inputs.csv", "reference": f"{spec.name}_reference.csv",
                          "parameters": spec.parameters, "rtol": TOLERANCES[spec.fmu][0],
@@ -188,7 +179,7 @@ def generate(out_dir=DATA_DIR, specs=TRACES) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python3 -m quav_ftc.reference_traces",
+    parser = argparse.ArgumentParser(prog="python3 tools/reference_traces.py",
                                      description="Regenerate the FMU reference traces from the core library.")
     parser.add_argument("--out", default=str(DATA_DIR), help=f"output directory (default: {DATA_DIR})")
     args = parser.parse_args(argv)
@@ -201,5 +192,4 @@ if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
 
 
-__all__ = ["TRACES", "TraceSpec", "generate", "short_scenario", "short_scenario_parameters", "trace_columns",
-           "write_csv"]
+__all__ = ["TRACES", "TraceSpec", "generate", "short_scenario", "short_scenario_parameters", "trace_columns"]

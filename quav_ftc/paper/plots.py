@@ -24,8 +24,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from .core.params import ATTITUDE_CHANNELS, CHANNELS
-from .core.result import CONTROL_NAMES, SimulationResult
+from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS
+from quav_ftc.core.result import CONTROL_NAMES, SimulationResult
 
 TRACKED_CHANNELS = ("X", "Y", "Z", "psi")
 CONTROLLER_LABELS = {"adrc": "ADRC", "cc1": "Composite Controller 1", "cc2": "Composite Controller 2"}

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from .core.metrics import MetricSettings, format_metric
+from quav_ftc.core.metrics import MetricSettings, format_metric
 
 TRACKED = ("X", "Y", "Z", "psi")
 #: The channels that start off their references (X 0 vs 0.5 m, psi 59 vs 60 deg).

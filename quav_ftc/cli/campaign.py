@@ -20,14 +20,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..cli import UserError
-from .execute import BackendUnavailable
-from .spec import PARAMETER_BY_NAME, load_campaign
+from quav_ftc.campaign.execute import BackendUnavailable
+from quav_ftc.campaign.plots import write_plots
+from quav_ftc.campaign.replay import replay_run_file
+from quav_ftc.campaign.runner import fmu_archive, run_campaign
+from quav_ftc.campaign.spec import PARAMETER_BY_NAME, load_campaign
+from quav_ftc.campaign.summary import export_run, write_summary
+from quav_ftc.campaign.table import read_table
+from quav_ftc.errors import UserError
 
 
-def add_parser(subparsers) -> None:
+def add_parser(subparsers, help_text: str) -> None:
     parser = subparsers.add_parser(
-        "campaign", help="run a fault campaign on Dask, or replay one of its runs",
+        "campaign", help=help_text,
         description=__doc__.split("\n\n")[0], epilog="See docs/campaign.md for the file format.")
     parser.add_argument("file", type=Path, help="campaign file (JSON), or a run file (*.run.json) to replay")
     parser.add_argument("--out", type=Path, default=None,
@@ -63,11 +68,6 @@ def run(args) -> int:
 
 
 def _run_campaign(spec, args) -> int:
-    from .plots import write_plots
-    from .runner import run_campaign
-    from .summary import write_summary
-    from .table import read_table
-
     if args.map is not None:
         for name in args.map:
             if name not in PARAMETER_BY_NAME:
@@ -92,9 +92,6 @@ def _run_campaign(spec, args) -> int:
 
 
 def _replay_row(spec, run_id: int, out: Path) -> int:
-    from .runner import fmu_archive
-    from .summary import export_run
-
     try:
         row = spec.row(run_id)
         ssp = fmu_archive(spec, out) if row["backend"] == "fmu" else None
@@ -105,8 +102,6 @@ def _replay_row(spec, run_id: int, out: Path) -> int:
 
 
 def _replay_file(run_file: Path, out: Path) -> int:
-    from .replay import replay_run_file
-
     try:
         outcome = replay_run_file(run_file)
     except (ValueError, BackendUnavailable) as exc:

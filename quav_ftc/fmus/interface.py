@@ -18,9 +18,8 @@ import operator
 from typing import Callable
 
 from pyfmu_build import Real
-
-from .core.params import CHANNELS
-from .core.result import CONTROL_NAMES, STATE_NAMES
+from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.result import CONTROL_NAMES, STATE_NAMES
 
 #: Channels with a reference trajectory (eq. 38): the positions and the yaw.
 REFERENCE_CHANNELS = ("X", "Y", "Z", "psi")

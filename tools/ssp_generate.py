@@ -1,4 +1,13 @@
-"""The quadrotor SSP system: wiring, parameter sets generated from the core, results as SimulationResult.
+"""Generate the committed system description ssp/ from the core: the SSD and every parameter set.
+
+    python3 tools/ssp_generate.py [SSP_DIR]     # default: the repository's ssp/
+
+The product never writes into the repository: ``quav-ftc build`` packs the installed copy of
+ssp/ (quav_ftc.system.quadrotor.system_files). This script regenerates those files when the core
+presets, the paper scenarios or the FMU interface change; tests/cosim/test_ssp_files.py fails while
+the committed files differ from what it generates.
+
+The quadrotor SSP system: wiring, parameter sets generated from the core, results as SimulationResult.
 
 System (``ssp/SystemStructure.ssd``): components ``Scenario`` (Scenario.fmu), ``Controller``
 (FaultTolerantController.fmu, annotated as sampled) and ``Plant`` (QuadrotorPlant.fmu); every
@@ -27,22 +36,19 @@ ecos needs: it applies a binding only when asked for its ParameterSet ``name``
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
-import numpy as np
-
-from ..core.presets import get_preset
-from ..core.result import CONTROL_NAMES, STATE_NAMES, SimulationResult
-from ..core.scenario import FAULT_CASES, paper_scenario
-from ..core.plant import total_disturbance
-from ..fmu_parameters import controller_parameter_values, plant_parameter_values, scenario_parameter_values
-from ..fmu_interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES
-from .ssp_files import ssd_text, ssv_text
-from .system import ComponentDescription
+from quav_ftc.core.presets import get_preset
+from quav_ftc.core.result import CONTROL_NAMES, STATE_NAMES
+from quav_ftc.core.scenario import FAULT_CASES, paper_scenario
+from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
+from quav_ftc.cosim.system import ComponentDescription
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_NAMES, REFERENCE_NAMES
+from quav_ftc.fmus.parameters import controller_parameter_values, plant_parameter_values, scenario_parameter_values
+from quav_ftc.system.quadrotor import COMPONENT_FMUS
 
 SYSTEM_NAME = "QuadrotorFTC"
-#: Component name -> FMU name (quav_ftc.fmus.FMU_SLAVES).
-COMPONENT_FMUS = {"Scenario": "Scenario", "Controller": "FaultTolerantController", "Plant": "QuadrotorPlant"}
 #: Parameter-set groups: group -> (sets, components).
 GROUPS = {
     "preset": (("table1", "rigid_body"), ("Plant", "Controller")),
@@ -147,72 +153,15 @@ def write_generated(ssp_dir) -> list:
     return written
 
 
-# --------------------------------------------------------------------------------------------
-# Results
 
 
-def to_simulation_result(run, preset_name: str = "", controller: str = "", scenario: str = "", *,
-                         plant=None, eso_gains=None) -> SimulationResult:
-    """The outputs of a co-simulation of this system as a :class:`SimulationResult` (result.py columns).
-
-    Parameters
-    ----------
-    run : quav_ftc.cosim.master.CoSimulationRun
-    preset_name, controller, scenario : str
-        Labels for ``meta``.
-    plant : quav_ftc.core.plant.Plant, optional
-        The plant the Plant FMU ran (its Table 1 values and coupling), and
-    eso_gains : array_like (6,), optional
-        the Controller's ESO input gains (``Controller.eso_gains`` of its preset): with both,
-        ``total_disturbance`` is the true total disturbance (:func:`true_total_disturbance`);
-        without, NaN (``eso_estimation_error`` is then undefined).
-    """
-    col = run.column
-    state = np.column_stack([col(f"Plant.{n}") for n in STATE_NAMES])
-    reference = np.column_stack([col("Scenario.X_ref"), col("Scenario.Y_ref"), col("Scenario.Z_ref"),
-                                 col("Controller.theta_d"), col("Controller.phi_d"), col("Scenario.psi_ref")])
-    n = run.t.size
-    control = np.column_stack([col(f"Controller.{c}") for c in CONTROL_NAMES]).reshape(n, 7)
-    effectiveness = np.column_stack([col(f"Scenario.{c}") for c in EFFECTIVENESS_NAMES]).reshape(n, 6)
-    disturbance = np.column_stack([col(f"Scenario.{c}") for c in DISTURBANCE_NAMES]).reshape(n, 6)
-    if plant is not None and eso_gains is not None:
-        eso_input = np.column_stack([col(f"Controller.{c}") for c in ESO_INPUT_NAMES]).reshape(n, 6)
-        truth = true_total_disturbance(plant, eso_gains, state, control, effectiveness, disturbance, eso_input)
-    else:
-        truth = np.full((n, 6), np.nan)
-    return SimulationResult(
-        t=run.t.copy(), state=state, reference=reference, control=control, effectiveness=effectiveness,
-        disturbance=disturbance, eso=np.column_stack([col(f"Controller.{c}") for c in ESO_NAMES]).reshape(n, 6, 3),
-        total_disturbance=truth,
-        status="ok" if run.status == "ok" else "diverged", message=run.message,
-        meta={"preset": preset_name, "controller": controller, "scenario": scenario, "sample_time": run.meta["step_size"],
-              "samples": n, **{f"cosim_{k}": v for k, v in run.meta.items()}},
-    )
-
-
-def true_total_disturbance(plant, eso_gains, state, control, effectiveness, disturbance, eso_input) -> np.ndarray:
-    """Row by row, what each ESO's Z3 should equal: :func:`quav_ftc.core.plant.total_disturbance`.
-
-    The core's function on the recorded rows (the state, the held control, rho, F and the input each
-    ESO was fed at that sample), as the reference simulator records it; a row with a non-finite
-    value (the last rows of a failing run) gets NaN.
-
-    Returns
-    -------
-    numpy.ndarray (N, 6)
-    """
-    truth = np.full((state.shape[0], 6), np.nan)
-    finite = np.isfinite(np.hstack([state, control, effectiveness, disturbance, eso_input])).all(axis=1)
-    for k in np.flatnonzero(finite):
-        truth[k] = total_disturbance(plant, state[k], control[k], effectiveness[k], disturbance[k], eso_input[k],
-                                     eso_gains)
-    return truth
-
-
-if __name__ == "__main__":  # pragma: no cover
-    # Regenerate the committed files: python3 -m quav_ftc.cosim.quadrotor [SSP_DIR]
-    import sys
-
-    target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[2] / "ssp"
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    target = Path(argv[0]) if argv else Path(__file__).resolve().parents[1] / "ssp"
     for written in write_generated(target):
         print(written)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

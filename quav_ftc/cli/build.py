@@ -1,0 +1,36 @@
+"""``quav-ftc build [--out DIR] [--parameter-set FILE.ssv ...]``: the three FMUs and the .ssp archive.
+
+What is written and how a user's parameter sets are checked: :mod:`quav_ftc.system.archive`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pyfmu_build.builder import BuildError
+from quav_ftc.errors import UserError
+from quav_ftc.system.archive import build_ssp
+
+
+def add_parser(subparsers, help_text: str) -> None:
+    parser = subparsers.add_parser("build", help=help_text,
+                                   description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("build"), help="output folder (default: build)")
+    parser.add_argument("--parameter-set", type=Path, nargs="+", action="extend", default=[], metavar="FILE.ssv",
+                        help="also pack these parameter sets, each named <set>.<Component>.ssv (Component: "
+                             "Scenario, Controller or Plant); quav-ftc simulate --parameter-set <set> applies them")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        path = build_ssp(out, parameter_files=args.parameter_set)
+    except (BuildError, OSError, ValueError) as exc:
+        raise UserError(f"building into {out}: {exc}") from None
+    added = sorted({p.name.rsplit(".", 2)[0] for p in args.parameter_set})
+    print(f"wrote {out}/fmus/*.fmu and {path}" + (f" (with your parameter sets: {', '.join(added)})" if added else ""))
+    return 0
