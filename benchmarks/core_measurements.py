@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
 
 CHANNEL_COLUMNS = {"X": (0, 1), "Y": (1, 2), "Z": (2, 3), "theta": (3, 4), "phi": (4, 5), "psi": (5, 6)}

@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     # where the delay itself shows most: per state, after 5 s
     import numpy as np
 
-    from quav_ftc.core.result import STATE_NAMES
+    from quav_ftc.core.vocabulary import STATE_NAMES
 
     delay = np.abs(engines.plant_states(ours["jacobi"]) - engines.plant_states(ours["gauss-seidel"]))
     late = ours["jacobi"].t >= 5.0

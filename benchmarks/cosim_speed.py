@@ -49,7 +49,7 @@ def main(argv=None) -> int:
 
     from fmpy.ssp.simulation import simulate_ssp
 
-    from quav_ftc.core.scenario import paper_scenario
+    from quav_ftc.core.scenario_file import paper_scenario
     from quav_ftc.core.simulator import simulate
     from quav_ftc.cosim.master import CoSimulation
     from quav_ftc.system.archive import default_ssp

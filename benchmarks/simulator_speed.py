@@ -36,7 +36,7 @@ from quav_ftc.core.laws import FixedTimeFeedback
 from quav_ftc.core.observers import FixedTimeESO
 from quav_ftc.core.params import FixedTimeFeedbackGains
 from quav_ftc.core.plant import Plant
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
 
 REPOSITORY = Path(__file__).resolve().parents[1]

@@ -21,18 +21,10 @@ from __future__ import annotations
 from math import isfinite
 
 from pyfmu_build import Boolean, Integer, Real, Slave, String
-from quav_ftc.core.controllers import CONTROLLER_NAMES, make_controller
+from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.presets import PRESET_NAMES
-from quav_ftc.fmus.interface import (
-    ATTITUDE_REFERENCE_NAMES,
-    CONTROL_NAMES,
-    ESO_INPUT_NAMES,
-    ESO_NAMES,
-    REFERENCE_NAMES,
-    STATE_NAMES,
-    RealBlock,
-    description_of,
-)
+from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, CONTROLLERS, STATE_NAMES
+from quav_ftc.fmus.interface import ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES, RealBlock, description_of
 from quav_ftc.fmus.parameters import CONTROLLER_PARAMETERS, DEFAULT_PRESET, PresetParameter, resolve_preset
 
 
@@ -83,8 +75,8 @@ class FaultTolerantController(Slave):
         return resolve_preset(self.preset, self.__getattribute__)
 
     def setup(self, start_time):
-        if self.controller not in CONTROLLER_NAMES:
-            raise ValueError(f"parameter controller = {self.controller!r}: choose one of {CONTROLLER_NAMES}")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"parameter controller = {self.controller!r}: choose one of {CONTROLLERS}")
         preset = self.resolved_preset()
         try:
             self._core = make_controller(self.controller, preset)

@@ -13,17 +13,10 @@ import math
 
 from pyfmu_build import Integer, Real, Slave, String
 from quav_ftc.core.params import PlantParameters
-from quav_ftc.core.plant import COUPLINGS, Plant
-from quav_ftc.core.scenario import paper_scenario
-from quav_ftc.fmus.interface import (
-    CONTROL_NAMES,
-    DISTURBANCE_NAMES,
-    EFFECTIVENESS_NAMES,
-    STATE_NAMES,
-    RealBlock,
-    state_description,
-    state_unit,
-)
+from quav_ftc.core.plant import Plant
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import CONTROL_NAMES, COUPLINGS, STATE_NAMES
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, RealBlock, state_description, state_unit
 
 _PLANT_DEFAULTS = PlantParameters()
 _PLANT_PARAMETERS = {

@@ -24,8 +24,8 @@ import warnings
 import numpy as np
 
 from pyfmu_build import Real, Slave, String
-from quav_ftc.core.params import CHANNELS
-from quav_ftc.core.scenario import ScenarioWarning, scenario_from_dict
+from quav_ftc.core.scenario_file import ScenarioWarning, scenario_from_dict
+from quav_ftc.core.vocabulary import CHANNELS
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, RealBlock, channel_unit
 from quav_ftc.fmus.parameters import DISTURBANCE_SLOTS, SCENARIO_START, scenario_document
 

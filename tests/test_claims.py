@@ -5,8 +5,7 @@ import math
 import pytest
 
 from quav_ftc.core.metrics import METRIC_NAMES
-from quav_ftc.core.params import CHANNELS
-from quav_ftc.core.scenario import FAULT_CASES
+from quav_ftc.core.vocabulary import CHANNELS, FAULT_CASES
 from quav_ftc.paper.claims import claims_markdown, evaluate_claims
 
 CONTROLLERS = ("adrc", "cc1", "cc2")

@@ -1,4 +1,4 @@
-"""The FMU interface tables: folding, the README markers, and the README section against the built FMUs."""
+"""The FMU interface tables: folding, the markers, and the section of docs/fmus.md against the built FMUs."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pytest
 from fmpy import read_model_description
 from interface_tables import (
     BEGIN_MARKER,
+    DOC,
     END_MARKER,
     current_section,
     interfaces_markdown,
@@ -16,11 +17,9 @@ from interface_tables import (
     replace_section,
 )
 
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 from quav_ftc.fmus.build import FMU_SLAVES, build_fmus
 from quav_ftc.fmus.tables import CHANNEL_PLACEHOLDER, Row, fold_channels, interface_rows
-
-README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +70,8 @@ def test_the_channel_name_is_replaced_only_as_a_whole_word():
 ])
 def test_bad_markers_are_reported_with_the_file(text, message):
     with pytest.raises(ValueError, match=message) as info:
-        replace_section(text, "table", "README.md")
-    assert str(info.value).startswith("README.md: ")
+        replace_section(text, "table", "docs/fmus.md")
+    assert str(info.value).startswith("docs/fmus.md: ")
 
 
 def test_replace_section_keeps_the_rest_of_the_file_and_round_trips():
@@ -115,20 +114,18 @@ def test_a_missing_fmu_is_named():
 
 
 def test_cli_check_detects_a_stale_section_and_the_rewrite_fixes_it(fmu_dir, tmp_path):
-    readme = tmp_path / "README.md"
-    readme.write_text(f"# x\n\n{BEGIN_MARKER}\nstale\n{END_MARKER}\n")
-    common = ["--fmu-dir", str(fmu_dir), "--readme", str(readme)]
+    doc = tmp_path / "fmus.md"
+    doc.write_text(f"# x\n\n{BEGIN_MARKER}\nstale\n{END_MARKER}\n")
+    common = ["--fmu-dir", str(fmu_dir), "--doc", str(doc)]
     assert main([*common, "--check"]) == 1
     assert main(common) == 0
     assert main([*common, "--check"]) == 0
-    assert current_section(readme.read_text()) == interfaces_markdown(project_fmus(fmu_dir)).strip("\n")
+    assert current_section(doc.read_text()) == interfaces_markdown(project_fmus(fmu_dir)).strip("\n")
 
 
-def test_readme_interface_section_matches_the_built_fmus(fmu_dir):
-    text = README.read_text(encoding="utf-8")
-    if BEGIN_MARKER not in text and END_MARKER not in text:
-        pytest.skip(f"README.md has no {BEGIN_MARKER} ... {END_MARKER} section yet (the lead adds it)")
+def test_docs_interface_section_matches_the_built_fmus(fmu_dir):
+    text = DOC.read_text(encoding="utf-8")
     expected = interfaces_markdown(project_fmus(fmu_dir)).strip("\n")
-    assert current_section(text, str(README)) == expected, (
-        "README.md's FMU interface tables differ from the FMUs; run `python3 tools/interface_tables.py "
-        "--readme README.md`")
+    assert current_section(text, str(DOC)) == expected, (
+        "docs/fmus.md's FMU interface tables differ from the FMUs; run `python3 tools/interface_tables.py "
+        "--doc docs/fmus.md`")

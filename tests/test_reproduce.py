@@ -17,12 +17,12 @@ import pytest
 
 from quav_ftc.cli import main
 from quav_ftc.core.metrics import METRIC_NAMES, run_metrics
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import FAULT_CASES, load_scenario, paper_scenario
+from quav_ftc.core.scenario_file import load_scenario, paper_scenario
 from quav_ftc.core.simulator import simulate
+from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS, FAULT_CASES
 from quav_ftc.paper.plots import _envelope
-from quav_ftc.paper.reproduce import CONTROLLERS, DISCRETISATION_LABELS, QUICK_DURATION, reproduce
+from quav_ftc.paper.reproduce import DISCRETISATION_LABELS, QUICK_DURATION, reproduce
 
 DATA = Path(__file__).parent / "data"
 #: Relative tolerance of pinned metrics (numpy/libm differences are ~1e-15; a loop that amplifies

@@ -1,10 +1,11 @@
 """Write the FMUs' interface tables (:mod:`quav_ftc.fmus.tables`, one per FMU, read from the built
 archives' modelDescription.xml) into the documentation, so it cannot drift from what a host sees.
 
-The README holds the tables between the markers :data:`BEGIN_MARKER` and :data:`END_MARKER`::
+docs/fmus.md (:data:`DOC`) holds the tables between the markers :data:`BEGIN_MARKER` and
+:data:`END_MARKER`::
 
-    python3 tools/interface_tables.py --readme README.md          # rewrite that section
-    python3 tools/interface_tables.py --readme README.md --check  # exit 1 when it is stale
+    python3 tools/interface_tables.py --doc docs/fmus.md          # rewrite that section
+    python3 tools/interface_tables.py --doc docs/fmus.md --check  # exit 1 when it is stale
     python3 tools/interface_tables.py                              # print the tables
 
 Without ``--fmu-dir`` the FMUs are built into a temporary folder first (a few seconds).
@@ -22,7 +23,9 @@ from quav_ftc.fmus.tables import CHANNEL_PLACEHOLDER, interface_table
 
 BEGIN_MARKER = "<!-- fmu-interfaces:begin -->"
 END_MARKER = "<!-- fmu-interfaces:end -->"
-REGENERATE_COMMAND = "python3 tools/interface_tables.py --readme README.md"
+#: The document that holds the tables (tests/test_interface_tables.py checks it against the FMUs).
+DOC = Path(__file__).resolve().parent.parent / "docs" / "fmus.md"
+REGENERATE_COMMAND = "python3 tools/interface_tables.py --doc docs/fmus.md"
 
 
 def interfaces_markdown(fmus, fold: bool = True, heading_level: int = 3) -> str:
@@ -74,40 +77,41 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python3 tools/interface_tables.py",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--fmu-dir", type=Path, help="folder with the three built FMUs (default: build them now)")
-    parser.add_argument("--readme", type=Path, help="rewrite the section between the markers of this file")
+    parser.add_argument("--doc", type=Path, help="rewrite the section between the markers of this file "
+                                                 "(the project's: docs/fmus.md)")
     parser.add_argument("--check", action="store_true",
-                        help="with --readme: change nothing, exit 1 when the section differs from the FMUs'")
+                        help="with --doc: change nothing, exit 1 when the section differs from the FMUs'")
     parser.add_argument("--no-fold", action="store_true", help="one row per variable (no <ch> rows)")
     return parser
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if args.check and args.readme is None:
-        print("interface_tables: error: --check needs --readme", file=sys.stderr)
+    if args.check and args.doc is None:
+        print("interface_tables: error: --check needs --doc", file=sys.stderr)
         return 2
     try:
         with tempfile.TemporaryDirectory(prefix="quav-interfaces-") as tmp:
             if args.fmu_dir is None:
                 build_fmus(tmp)
             section = interfaces_markdown(project_fmus(args.fmu_dir or tmp), fold=not args.no_fold)
-        if args.readme is None:
+        if args.doc is None:
             print(section, end="")
             return 0
-        text = args.readme.read_text(encoding="utf-8")
-        updated = replace_section(text, section, str(args.readme))
+        text = args.doc.read_text(encoding="utf-8")
+        updated = replace_section(text, section, str(args.doc))
     except (ValueError, OSError) as exc:
         print(f"interface_tables: error: {exc}", file=sys.stderr)
         return 2
     if args.check:
         if updated != text:
-            print(f"{args.readme}: the FMU interface section is stale; run `{REGENERATE_COMMAND}`", file=sys.stderr)
+            print(f"{args.doc}: the FMU interface section is stale; run `{REGENERATE_COMMAND}`", file=sys.stderr)
             return 1
-        print(f"{args.readme}: the FMU interface section matches the FMUs")
+        print(f"{args.doc}: the FMU interface section matches the FMUs")
         return 0
     if updated != text:
-        args.readme.write_text(updated, encoding="utf-8")
-    print(f"{args.readme}: FMU interface section {'rewritten' if updated != text else 'already current'}")
+        args.doc.write_text(updated, encoding="utf-8")
+    print(f"{args.doc}: FMU interface section {'rewritten' if updated != text else 'already current'}")
     return 0
 
 
@@ -115,4 +119,4 @@ if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
 
 
-__all__ = ["BEGIN_MARKER", "END_MARKER", "current_section", "interfaces_markdown", "project_fmus", "replace_section"]
+__all__ = ["BEGIN_MARKER", "DOC", "END_MARKER", "current_section", "interfaces_markdown", "project_fmus", "replace_section"]

@@ -28,19 +28,11 @@ import numpy as np
 
 from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
+from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, STATE_NAMES
 from quav_ftc.cosim.regression import write_trace
-from quav_ftc.fmus.interface import (
-    ATTITUDE_REFERENCE_NAMES,
-    CONTROL_NAMES,
-    DISTURBANCE_NAMES,
-    EFFECTIVENESS_NAMES,
-    ESO_INPUT_NAMES,
-    ESO_NAMES,
-    REFERENCE_NAMES,
-    STATE_NAMES,
-)
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "fmus" / "data"
 MANIFEST = "traces.json"

@@ -40,8 +40,8 @@ import sys
 from pathlib import Path
 
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.result import CONTROL_NAMES, STATE_NAMES
-from quav_ftc.core.scenario import FAULT_CASES, paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, CONTROLLERS, FAULT_CASES, STATE_NAMES
 from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
 from quav_ftc.cosim.system import ComponentDescription
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_NAMES, REFERENCE_NAMES
@@ -52,7 +52,7 @@ SYSTEM_NAME = "QuadrotorFTC"
 #: Parameter-set groups: group -> (sets, components).
 GROUPS = {
     "preset": (("table1", "rigid_body"), ("Plant", "Controller")),
-    "controller": (("adrc", "cc1", "cc2"), ("Controller",)),
+    "controller": (CONTROLLERS, ("Controller",)),
     "fault case": (FAULT_CASES, ("Scenario",)),
 }
 #: The sets merged into the ``default`` set the SSD binds (one per group).
@@ -62,7 +62,7 @@ DEFAULT_SET = "default"
 PRESET_OF_SET = {"table1": "paper", "rigid_body": "rigid_body"}
 STOP_TIME = 50.0
 STEP_SIZE = 1e-3
-CONTROLLER_OUTPUTS = CONTROL_NAMES + ("theta_d", "phi_d") + ESO_NAMES
+CONTROLLER_OUTPUTS = CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES
 
 
 def fmu_source(component: str) -> str:

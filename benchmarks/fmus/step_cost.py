@@ -28,7 +28,7 @@ from pyfmu_build.builder import load_slave_class
 from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.fmus.build import build_fmus, slave_path
 
 H = 1e-3

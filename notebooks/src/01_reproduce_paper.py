@@ -42,13 +42,14 @@ from pathlib import Path
 import numpy as np
 from IPython.display import Image, Markdown, display
 
-from quav_ftc.paper import plots
-from quav_ftc.paper.claims import claims_markdown, evaluate_claims
 from quav_ftc.core.metrics import MetricSettings, run_metrics
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import FAULT_CASES, paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
-from quav_ftc.paper.reproduce import CONTROLLERS, initial_tracking_errors, run_simulations, summary_markdown
+from quav_ftc.core.vocabulary import CONTROLLERS, FAULT_CASES, REFERENCE_CHANNELS
+from quav_ftc.paper import plots
+from quav_ftc.paper.claims import claims_markdown, evaluate_claims
+from quav_ftc.paper.reproduce import initial_tracking_errors, run_simulations, summary_markdown
 
 out = Path(OUT) if OUT is not None else Path(tempfile.mkdtemp(prefix="quav-notebook01-"))
 figures = out / "figures"
@@ -85,7 +86,7 @@ for case, scenario in scenarios.items():
 # eq. (37), active inside `DISTURBANCE_WINDOW` (paper: 10 <= t <= 20 s). `quav_ftc.paper.plots` writes each figure as a PNG; the notebook shows the file.
 
 # %%
-for channel in plots.TRACKED_CHANNELS:
+for channel in REFERENCE_CHANNELS:
     display(Image(filename=str(plots.plot_disturbance(scenarios["constant"], channel,
                                                       figures / f"disturbance_{channel}.png"))))
 

@@ -32,7 +32,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from IPython.display import Markdown, display
 
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.cosim.regression import (FmuRunError, FmuRunner, assert_fmu_matches_reference, check_fmu, read_trace,
                                       write_trace)
 from quav_ftc.fmus.build import FMU_SLAVES, build_fmus

@@ -31,15 +31,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from quav_ftc.system.archive import build_ssp
 from quav_ftc.core.metrics import MetricSettings, format_metric, run_metrics
-from quav_ftc.core.params import CHANNELS
-from quav_ftc.core.scenario import load_scenario, paper_scenario
+from quav_ftc.core.scenario_file import load_scenario, paper_scenario
 from quav_ftc.core.simulator import simulate
+from quav_ftc.core.vocabulary import CHANNELS
 from quav_ftc.cosim.ssp_files import ssv_text
 from quav_ftc.cosim.system import read_system
 from quav_ftc.fmus.parameters import scenario_json_parameters
 from quav_ftc.paper.simulate import simulate_ssp_file
+from quav_ftc.system.archive import build_ssp
 
 out = Path(OUT) if OUT is not None else Path(tempfile.mkdtemp(prefix="quav-notebook03-"))
 out.mkdir(parents=True, exist_ok=True)

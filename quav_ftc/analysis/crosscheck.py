@@ -24,9 +24,9 @@ from quav_ftc.analysis.designs import DesignSettings, Reading
 from quav_ftc.analysis.fixed_time import equivalent_design, linear_limit
 from quav_ftc.analysis.ladrc import LinearADRC
 from quav_ftc.analysis.loop import channel_plant, closed_loop
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.simulator import simulate
+from quav_ftc.core.vocabulary import CHANNELS
 
 #: Channels whose reference the scenario sets directly (rows of the simulator's reference).
 REFERENCE_ROWS = {"X": 0, "Y": 1, "Z": 2, "psi": 3}

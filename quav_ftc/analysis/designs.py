@@ -26,8 +26,9 @@ import control
 from quav_ftc.analysis.fixed_time import equivalent_design, linear_limit, matched_ladrc
 from quav_ftc.analysis.ladrc import LinearADRC
 from quav_ftc.analysis.nonlinear import OperatingPoint, linearize_controller
-from quav_ftc.core.params import CHANNELS, FixedTimeESOGains, FixedTimeFeedbackGains
+from quav_ftc.core.params import FixedTimeESOGains, FixedTimeFeedbackGains
 from quav_ftc.core.presets import Preset, get_preset
+from quav_ftc.core.vocabulary import CHANNELS
 
 #: The presets the fixed-time designs are evaluated under, and the one the baseline comes from.
 DEFAULT_READINGS = ("paper", "paper_input_gain", "paper_unit_b0")

@@ -30,7 +30,7 @@ import numpy as np
 from quav_ftc.analysis.describing import numerical_describing_function, power_describing_function
 from quav_ftc.analysis.ladrc import LinearADRC
 from quav_ftc.core.params import FixedTimeESOGains, FixedTimeFeedbackGains
-from quav_ftc.core.presets import CLOSURES
+from quav_ftc.core.vocabulary import CLOSURES
 
 
 def model_gain(eso: FixedTimeESOGains, closure: str) -> float:

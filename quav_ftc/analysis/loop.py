@@ -16,7 +16,8 @@ import numpy as np
 
 from quav_ftc.analysis.ladrc import LinearADRC
 from quav_ftc.core.metrics import finite_or_none
-from quav_ftc.core.params import CHANNELS, PlantParameters
+from quav_ftc.core.params import PlantParameters
+from quav_ftc.core.vocabulary import CHANNELS
 
 #: Frequency grid for disk margins, peak sensitivity and plots [rad/s].
 OMEGA = np.logspace(-3, 5, 2000)

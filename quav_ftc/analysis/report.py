@@ -18,7 +18,7 @@ from quav_ftc.analysis.fixed_time import equivalent_design, equivalent_feedback_
 from quav_ftc.analysis.loop import analyse_loop, channel_plant
 from quav_ftc.analysis.nonlinear import OperatingPoint, eps_study
 from quav_ftc.analysis.plots import write_plots
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 
 SCHEMA = "quav-ftc-analysis/1"
 #: Error amplitudes of the describing-function sweep.

@@ -17,8 +17,8 @@ import numpy as np
 from quav_ftc.campaign.spec import BACKENDS, DivergenceBounds, RunRow, SuccessCriterion
 from quav_ftc.campaign.table import METRICS, metric_column
 from quav_ftc.core import metrics
-from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS
 from quav_ftc.core.simulator import simulate
+from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS
 from quav_ftc.system.run import run_overrides, run_ssp
 
 

@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from quav_ftc.campaign.spec import PARAMETER_BY_NAME, CampaignSpec
 from quav_ftc.campaign.table import metric_column
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 
 MAX_CELLS = 8
 

@@ -35,9 +35,9 @@ from quav_ftc.campaign.spec import (
 )
 from quav_ftc.campaign.table import metric_column
 from quav_ftc.core.metrics import MetricSettings, run_metrics
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import load_scenario
+from quav_ftc.core.scenario_file import load_scenario
+from quav_ftc.core.vocabulary import CHANNELS
 
 RUN_FILE_KEYS = {"scenario", "preset", "controller", "backend", "b0_scale", "ssp", "campaign", "run_id",
                  "metrics", "divergence", "success"}

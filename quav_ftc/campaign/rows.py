@@ -20,15 +20,16 @@ from __future__ import annotations
 
 import dataclasses
 
-from quav_ftc.campaign.spec import PAPER_FAULT_CASES, CampaignSpec, RunRow
-from quav_ftc.core import scenario as scenario_format
-from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
+from quav_ftc.campaign.spec import CampaignSpec, RunRow
+from quav_ftc.core.scenario import FaultProfile, Faults, Scenario, TotalLoss
+from quav_ftc.core.scenario_file import load_scenario, paper_scenario
+from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, FAULT_CASES, POSITION_CHANNELS
 
 #: Field names that hold a controller's assumed input gain, wherever they sit in a preset.
 INPUT_GAIN_FIELDS = ("B0", "b0")
 
 
-def base_scenario(spec: CampaignSpec) -> scenario_format.Scenario:
+def base_scenario(spec: CampaignSpec) -> Scenario:
     """The campaign's base scenario with its timing overrides applied.
 
     Raises
@@ -37,10 +38,10 @@ def base_scenario(spec: CampaignSpec) -> scenario_format.Scenario:
         The base scenario file cannot be read or is malformed (message names the file).
     """
     name = spec.base_scenario
-    if name in PAPER_FAULT_CASES:
-        base = scenario_format.paper_scenario(name)
+    if name in FAULT_CASES:
+        base = paper_scenario(name)
     else:
-        base = scenario_format.load_scenario(spec.resolve(name))
+        base = load_scenario(spec.resolve(name))
     changes = {}
     if spec.duration_s is not None:
         changes["duration"] = float(spec.duration_s)
@@ -49,8 +50,8 @@ def base_scenario(spec: CampaignSpec) -> scenario_format.Scenario:
     return dataclasses.replace(base, **changes) if changes else base
 
 
-def row_scenario(base: scenario_format.Scenario, row: RunRow, campaign_name: str = "campaign"
-                 ) -> scenario_format.Scenario:
+def row_scenario(base: Scenario, row: RunRow, campaign_name: str = "campaign"
+                 ) -> Scenario:
     """The scenario that run ``row`` simulates, derived from ``base`` (see the module docstring)."""
     v = row.values
     initial = base.initial
@@ -75,7 +76,7 @@ def row_scenario(base: scenario_format.Scenario, row: RunRow, campaign_name: str
     )
 
 
-def row_faults(row: RunRow) -> scenario_format.Faults:
+def row_faults(row: RunRow) -> Faults:
     """The effectiveness faults of ``row``: its profile on every channel below level 1, and its
     total-loss interval."""
     v = row.values
@@ -86,13 +87,12 @@ def row_faults(row: RunRow) -> scenario_format.Faults:
             profiles[channel] = _profile(v["fault_profile"], level, v)
     losses = ()
     if v["loss_channel"] != "none" and v["loss_duration_s"] > 0:
-        losses = (scenario_format.TotalLoss(channel=v["loss_channel"], start=v["loss_start_s"],
-                                            end=v["loss_start_s"] + v["loss_duration_s"]),)
-    return scenario_format.Faults(onset=v["fault_onset_s"], profiles=profiles, losses=losses)
+        losses = (TotalLoss(channel=v["loss_channel"], start=v["loss_start_s"],
+                            end=v["loss_start_s"] + v["loss_duration_s"]),)
+    return Faults(onset=v["fault_onset_s"], profiles=profiles, losses=losses)
 
 
-def _profile(kind: str, level: float, v: dict) -> scenario_format.FaultProfile:
-    FaultProfile = scenario_format.FaultProfile
+def _profile(kind: str, level: float, v: dict) -> FaultProfile:
     if kind == "step":
         return FaultProfile(type="step", value=level)
     if kind == "ramp":

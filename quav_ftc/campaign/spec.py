@@ -60,13 +60,10 @@ from typing import Any, Callable
 import numpy as np
 
 from quav_ftc.core.metrics import MetricSettings
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS, FAULT_CASES, FAULT_PROFILES, REFERENCE_CHANNELS
 
-CONTROLLERS = ("adrc", "cc1", "cc2")
-#: "core" is the reference simulator; "fmu" is the FMU co-simulation (issue 4).
+#: "core" is the reference simulator; "fmu" is the FMU co-simulation (quav_ftc.system.run).
 BACKENDS = ("core", "fmu")
-FAULT_PROFILES = ("step", "ramp", "sine", "intermittent")
-PAPER_FAULT_CASES = ("none", "constant", "time_varying")
 FILE_VERSION = 1
 
 
@@ -176,7 +173,7 @@ class SuccessCriterion:
     within ``max_recovery_time_s`` of the fault onset."""
 
     max_recovery_time_s: float = 2.0
-    channels: tuple[str, ...] = ("X", "Y", "Z", "psi")
+    channels: tuple[str, ...] = REFERENCE_CHANNELS
 
 
 @dataclass(frozen=True)
@@ -380,7 +377,7 @@ def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = "."
             fail(key, _number(0.0, low_open=True)(data[key]))
     base = data.get("base_scenario", "none")
     if not isinstance(base, str) or not base:
-        fail("base_scenario", f"{base!r} is neither a paper fault case ({', '.join(PAPER_FAULT_CASES)}) "
+        fail("base_scenario", f"{base!r} is neither a paper fault case ({', '.join(FAULT_CASES)}) "
                               "nor a scenario file path")
     preset = data.get("preset", "paper")
     if not isinstance(preset, str):

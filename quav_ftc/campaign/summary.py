@@ -23,7 +23,8 @@ import numpy as np
 from quav_ftc.campaign.rows import base_scenario, row_scenario
 from quav_ftc.campaign.spec import PARAMETER_BY_NAME, CampaignSpec, RunRow, run_settings_dict
 from quav_ftc.campaign.table import STATUSES, metric_column
-from quav_ftc.core.scenario import save_scenario
+from quav_ftc.core.scenario_file import save_scenario
+from quav_ftc.core.vocabulary import CHANNELS
 
 PERCENTILES = (50, 90, 95, 100)
 SUMMARY_JSON = "summary.json"
@@ -88,7 +89,7 @@ def _describe(row: dict) -> dict:
     return {"run_id": row["run_id"], "status": row["status"], "reason": row["reason"],
             "parameters_changed_from_default": changed,
             "recovery_time_s": {c: row[metric_column("recovery_time_s", c)]
-                                for c in ("X", "Y", "Z", "theta", "phi", "psi")}}
+                                for c in CHANNELS}}
 
 
 def export_run(spec: CampaignSpec, row: RunRow, folder: Path, ssp: str | None = None

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Iterable
 
 from quav_ftc.campaign.spec import PARAMETER_BY_NAME, PARAMETERS
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 
 #: Per-channel metrics recorded for each run (names of quav_ftc.core.metrics).
 METRICS = ("recovery_time_s", "recovery_time_relative_s", "rmse", "max_abs_error", "rmse_post_fault",

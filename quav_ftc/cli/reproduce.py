@@ -8,8 +8,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from quav_ftc.core.vocabulary import CONTROLLERS
 from quav_ftc.errors import UserError
-from quav_ftc.paper.reproduce import CONTROLLERS, QUICK_DURATION, reproduce, reproduce_scenario, write_regression
+from quav_ftc.paper.reproduce import QUICK_DURATION, reproduce, reproduce_scenario, write_regression
 
 
 def add_parser(subparsers, help_text: str) -> None:

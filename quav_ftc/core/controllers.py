@@ -30,10 +30,9 @@ import numpy as np
 from quav_ftc.core.aisc import attitude_inverse, thrust_vector
 from quav_ftc.core.laws import FixedTimeFeedback, TrackingDifferentiator, adrc_law
 from quav_ftc.core.observers import FixedTimeESO, LinearESO
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import Preset, get_preset
+from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS
 
-CONTROLLER_NAMES = ("adrc", "cc1", "cc2")
 _X, _Y, _Z, _THETA, _PHI, _PSI = range(6)
 
 
@@ -129,8 +128,8 @@ class Controller:
     """
 
     def __init__(self, kind: str, preset: Preset):
-        if kind not in CONTROLLER_NAMES:
-            raise ValueError(f"controller must be one of {CONTROLLER_NAMES}, got {kind!r}")
+        if kind not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {kind!r}")
         self.kind = kind
         self.preset = preset
         self.dt = preset.sample_time

@@ -7,12 +7,11 @@ from __future__ import annotations
 import math
 
 from quav_ftc.core.params import FixedTimeFeedbackGains
+from quav_ftc.core.vocabulary import FEEDBACK_DISCRETISATIONS
 
 #: Absolute tolerance on the implicit solution xi2+ [units of xi2]: 1e-14 keeps U exact to
 #: 1e-11 at 1 ms and stops bisecting rounding noise once a channel has converged.
 _V_ABS_TOL = 1e-14
-#: Discretisations of eq. (15) at a sample time dt.
-FEEDBACK_DISCRETISATIONS = ("explicit", "implicit")
 
 
 def _feedback_terms(g: FixedTimeFeedbackGains):

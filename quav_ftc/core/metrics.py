@@ -68,8 +68,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS
-from quav_ftc.core.result import CONTROL_NAMES, SimulationResult
+from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, CONTROL_NAMES
 
 METRIC_NAMES = (
     "rmse",

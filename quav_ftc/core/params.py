@@ -8,11 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-#: The six channels in the order used for every 6-vector in this project.
-CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
-POSITION_CHANNELS = ("X", "Y", "Z")
-ATTITUDE_CHANNELS = ("theta", "phi", "psi")
-
 
 @dataclass(frozen=True)
 class PlantParameters:

@@ -26,8 +26,7 @@ import math
 import numpy as np
 
 from quav_ftc.core.params import PlantParameters
-
-COUPLINGS = ("paper", "rigid_body")
+from quav_ftc.core.vocabulary import COUPLINGS
 
 
 def _as_vector(name: str, value, size: int) -> list[float]:

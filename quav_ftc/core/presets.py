@@ -12,30 +12,21 @@ import math
 from dataclasses import dataclass, field
 
 from quav_ftc.core.params import (
-    CHANNELS,
     ADRCLawGains,
     FixedTimeESOGains,
     FixedTimeFeedbackGains,
     LinearESOGains,
     PlantParameters,
 )
-
-#: How the ESO's Z3 and B0 enter the applied input (eq. 15 contains neither).
-#: ``input_gain``: B0 is the observer's estimate of the channel's input gain, the standard ADRC
-#: closure ``u = (U0 + r'' - Z3) / B0`` and the ESO is fed ``u`` (its ``B0 u`` term models the
-#: input's effect; Z3 absorbs the rest, ``(rho - B0) u``).
-#: ``law_gain``: B0 is the gain from eq. (15)'s output U to the channel's acceleration, so the
-#: applied input is ``u = B0 U0 + r'' - Z3`` (cc2) and the ESO is fed ``U = u / B0`` (its
-#: ``B0 U`` is then exactly the applied input); an ADRC law already yields an acceleration
-#: ``a0``, so cc1 applies ``u = a0 - Z3`` and feeds ``u / B0``.
-CLOSURES = ("input_gain", "law_gain")
-#: Sources of the attitude references' derivatives (theta_d, phi_d come from the AISC).
-ATTITUDE_REFERENCE_MODES = ("tracking_differentiator", "zero")
-#: What the position ESOs are fed as their input: the commanded virtual control, or the one the
-#: thrust actually realises through the measured attitude (rigid_body coupling).
-POSITION_ESO_INPUTS = ("commanded", "realised")
-#: The ADRC law's rate reference: Han's TD output v2 (``td``) or 0 as printed in eq. (10) (``none``).
-ADRC_RATE_REFERENCES = ("td", "none")
+from quav_ftc.core.vocabulary import (
+    ADRC_RATE_REFERENCES,
+    ATTITUDE_REFERENCE_MODES,
+    CHANNELS,
+    CLOSURES,
+    COUPLINGS,
+    FEEDBACK_DISCRETISATIONS,
+    POSITION_ESO_INPUTS,
+)
 
 
 def _six(value):
@@ -120,8 +111,8 @@ class Preset:
 
     def __post_init__(self) -> None:
         choices = {
-            "coupling": ("paper", "rigid_body"),
-            "feedback_discretisation": ("explicit", "implicit"),
+            "coupling": COUPLINGS,
+            "feedback_discretisation": FEEDBACK_DISCRETISATIONS,
             "closure": CLOSURES,
             "adrc_rate_reference": ADRC_RATE_REFERENCES,
             "attitude_reference": ATTITUDE_REFERENCE_MODES,

@@ -18,10 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quav_ftc.core.params import CHANNELS
-
-CONTROL_NAMES = ("U1", "U_X", "U_Y", "U_Z", "U_theta", "U_phi", "U_psi")
-STATE_NAMES = CHANNELS + tuple(f"{c}_dot" for c in CHANNELS)
+from quav_ftc.core.vocabulary import CHANNELS
 
 
 @dataclass

@@ -18,11 +18,8 @@ import operator
 from typing import Callable
 
 from pyfmu_build import Real
-from quav_ftc.core.params import CHANNELS
-from quav_ftc.core.result import CONTROL_NAMES, STATE_NAMES
+from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CHANNELS, CONTROL_NAMES, REFERENCE_CHANNELS, STATE_NAMES
 
-#: Channels with a reference trajectory (eq. 38): the positions and the yaw.
-REFERENCE_CHANNELS = ("X", "Y", "Z", "psi")
 _REFERENCE_ORDERS = (("", "value"), ("_dot", "first derivative"), ("_ddot", "second derivative"))
 #: Reference inputs/outputs in the order of the core's (4, 3) reference rows, flattened row by row.
 REFERENCE_NAMES = tuple(f"{c}_ref{suffix}" for c in REFERENCE_CHANNELS for suffix, _ in _REFERENCE_ORDERS)
@@ -30,7 +27,6 @@ EFFECTIVENESS_NAMES = tuple(f"rho_{c}" for c in CHANNELS)
 DISTURBANCE_NAMES = tuple(f"F_{c}" for c in CHANNELS)
 #: ESO estimates in the core's order: Z1, Z2, Z3 of X, then of Y, ... (``ControllerOutput.eso`` flattened).
 ESO_NAMES = tuple(f"Z{k}_{c}" for c in CHANNELS for k in (1, 2, 3))
-ATTITUDE_REFERENCE_NAMES = ("theta_d", "phi_d")
 #: The input each channel's ESO was fed at the sample (``B0 * eso_input`` is its modelled input effect).
 ESO_INPUT_NAMES = tuple(f"eso_input_{c}" for c in CHANNELS)
 

@@ -22,10 +22,10 @@ import dataclasses
 import json
 import math
 
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import PRESET_NAMES, Preset, get_preset
-from quav_ftc.core.result import STATE_NAMES
-from quav_ftc.core.scenario import FAULT_CASES, SINE_TIME_ORIGINS, FaultProfile, paper_scenario
+from quav_ftc.core.scenario import FaultProfile
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import CHANNELS, FAULT_CASES, SINE_TIME_ORIGINS, STATE_NAMES
 from quav_ftc.fmus.interface import channel_unit
 
 #: The preset whose values are the controller parameters' start values.

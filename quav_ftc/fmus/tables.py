@@ -16,7 +16,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 
 #: Table order of the causalities; any other causality follows in the order met.
 CAUSALITY_ORDER = ("input", "output", "parameter", "calculatedParameter", "local", "independent")

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 
 from quav_ftc.core.metrics import MetricSettings, format_metric
+from quav_ftc.core.vocabulary import REFERENCE_CHANNELS
 
-TRACKED = ("X", "Y", "Z", "psi")
 #: The channels that start off their references (X 0 vs 0.5 m, psi 59 vs 60 deg).
 OFFSET_CHANNELS = ("X", "psi")
 FAULTY_CASES = ("constant", "time_varying")
@@ -50,10 +50,10 @@ def _all_track(metrics, runs, settings):
         for controller, per_channel in per_controller.items():
             status = runs[f"{case}/{controller}"]["status"]
             ok = status == "ok" and all(
-                per_channel[c]["rmse"] is not None and per_channel[c]["rmse"] <= settings.band(c) for c in TRACKED
+                per_channel[c]["rmse"] is not None and per_channel[c]["rmse"] <= settings.band(c) for c in REFERENCE_CHANNELS
             )
             passed.append(ok)
-            worst = ", ".join(f"{c} {_in_units(c, per_channel[c]['rmse'])}" for c in TRACKED)
+            worst = ", ".join(f"{c} {_in_units(c, per_channel[c]['rmse'])}" for c in REFERENCE_CHANNELS)
             lines.append(f"{case}/{controller}: {status}; RMSE {worst}")
     criterion = (f"every run finishes and its RMSE (t >= {settings.transient_end:g} s) is within the band "
                  f"({settings.position_band_m:g} m, {settings.attitude_band_deg:g} deg) in X, Y, Z, psi")
@@ -82,7 +82,7 @@ def _adrc_overshoot(metrics, initial_errors, settings):
 def _adrc_chatters(metrics):
     lines, passed = [], []
     tv, const = metrics["time_varying"], metrics["constant"]
-    for channel in TRACKED:
+    for channel in REFERENCE_CHANNELS:
         a, c = tv["adrc"][channel]["chattering_index_post_fault"], tv["cc2"][channel]["chattering_index_post_fault"]
         a_const = const["adrc"][channel]["chattering_index_post_fault"]
         if None in (a, c):
@@ -97,7 +97,7 @@ def _adrc_chatters(metrics):
     return criterion, passed, lines
 
 
-def _cc2_lowest(metrics, metric: str, what: str, show, channels=TRACKED):
+def _cc2_lowest(metrics, metric: str, what: str, show, channels=REFERENCE_CHANNELS):
     """Is cc2's ``metric`` the lowest (or tied) of the controllers, per fault case and channel?"""
     lines, passed = [], []
     for case, per_controller in metrics.items():
@@ -127,7 +127,7 @@ def _recovers_in_two_seconds(metrics):
     for case in FAULTY_CASES:
         for controller, per_channel in metrics[case].items():
             for key in ("recovery_time_s", "recovery_time_relative_s"):
-                times = {c: per_channel[c][key] for c in TRACKED}
+                times = {c: per_channel[c][key] for c in REFERENCE_CHANNELS}
                 ok = all(v is not None and v <= RECOVERY_LIMIT_S for v in times.values())
                 if controller == "cc2":
                     passed.append(ok)
@@ -141,7 +141,7 @@ def _recovers_in_two_seconds(metrics):
 def _insensitive(metrics, settings, metric, cases, what):
     lines, passed = [], []
     for case in cases:
-        for channel in TRACKED:
+        for channel in REFERENCE_CHANNELS:
             values = {c: metrics[case][c][channel][metric] for c in metrics[case]}
             cc2 = values["cc2"]
             passed.append(cc2 is not None and cc2 <= INSENSITIVE_FRACTION * settings.band(channel))

@@ -24,10 +24,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from quav_ftc.core.params import ATTITUDE_CHANNELS, CHANNELS
-from quav_ftc.core.result import CONTROL_NAMES, SimulationResult
+from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, CONTROL_NAMES, REFERENCE_CHANNELS
 
-TRACKED_CHANNELS = ("X", "Y", "Z", "psi")
 CONTROLLER_LABELS = {"adrc": "ADRC", "cc1": "Composite Controller 1", "cc2": "Composite Controller 2"}
 CONTROLLER_STYLES = {"adrc": {"color": "tab:blue"}, "cc1": {"color": "tab:green"}, "cc2": {"color": "tab:red"}}
 #: Paper figure number of the first figure of each block, per fault case.
@@ -200,8 +199,8 @@ def _plot_per_channel(results: dict, signal, ylabel: str, title: str, path: Path
     The y axes are fitted to ``t >= fit_from``: the first samples' kick would flatten the rest.
     """
     figure = Figure(figsize=(8.0, 7.0))
-    for row, channel in enumerate(TRACKED_CHANNELS):
-        axes = figure.add_subplot(len(TRACKED_CHANNELS), 1, row + 1)
+    for row, channel in enumerate(REFERENCE_CHANNELS):
+        axes = figure.add_subplot(len(REFERENCE_CHANNELS), 1, row + 1)
         for controller, result in results.items():
             axes.plot(*_envelope(result.t, signal(result, channel)), linewidth=0.6, label=_label(controller, result),
                       **CONTROLLER_STYLES.get(controller, {}))
@@ -259,10 +258,10 @@ def plot_discretisation(
     where a period-2 oscillation of the explicit sampling shows.
     """
     figure = Figure(figsize=(10.0, 7.5))
-    for row, channel in enumerate(TRACKED_CHANNELS):
+    for row, channel in enumerate(REFERENCE_CHANNELS):
         column = CONTROL_NAMES.index(f"U_{channel}")
         for side in range(2):
-            axes = figure.add_subplot(len(TRACKED_CHANNELS), 2, 2 * row + side + 1)
+            axes = figure.add_subplot(len(REFERENCE_CHANNELS), 2, 2 * row + side + 1)
             shown = []
             for label, result in results.items():
                 if side == 0:
@@ -282,7 +281,7 @@ def plot_discretisation(
                 span = f"whole run (y fitted to t >= {fit_from:g} s)" if side == 0 else f"{window[0]:g}-{window[1]:g} s"
                 axes.set_title(f"{CONTROLLER_LABELS.get(controller, controller)}: applied U, {span}", fontsize=9)
                 axes.legend(fontsize=7)
-            if row == len(TRACKED_CHANNELS) - 1:
+            if row == len(REFERENCE_CHANNELS) - 1:
                 axes.set_xlabel("t [s]")
     return _save(figure, path)
 
@@ -304,7 +303,7 @@ def figure_batches(scenarios: dict, runs: dict, out_dir: Path) -> list[list[tupl
     disturbed = next(iter(scenarios.values()))
     batches = [[
         (plot_disturbance, (disturbed, channel, out_dir / f"fig{FIRST_DISTURBANCE_FIGURE + offset:02d}_disturbance_{channel}.png"))
-        for offset, channel in enumerate(TRACKED_CHANNELS)
+        for offset, channel in enumerate(REFERENCE_CHANNELS)
     ]]
     for case, results in runs.items():
         numbers = PAPER_FIGURES.get(case)
@@ -314,7 +313,7 @@ def figure_batches(scenarios: dict, runs: dict, out_dir: Path) -> list[list[tupl
             return out_dir / f"{prefix}{case}_{kind}{'_' + channel if channel else ''}.png"
 
         batch = [(plot_trajectory, (results, case, name("trajectory")))]
-        for offset, channel in enumerate(TRACKED_CHANNELS):
+        for offset, channel in enumerate(REFERENCE_CHANNELS):
             batch.append((plot_response, (results, case, channel, name("response", offset, channel))))
             batch.append((plot_error, (results, case, channel, name("error", offset, channel))))
         batch.append((plot_controls, (results, case, out_dir / f"{case}_control.png")))

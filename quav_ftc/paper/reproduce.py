@@ -41,15 +41,15 @@ from tqdm import tqdm
 
 from quav_ftc.campaign.replay import read_scenario_run
 from quav_ftc.core.metrics import MetricSettings, finite_or_none, format_metric, run_metrics
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import FAULT_CASES, Scenario, load_scenario, paper_scenario, save_scenario
+from quav_ftc.core.scenario import Scenario
+from quav_ftc.core.scenario_file import load_scenario, paper_scenario, save_scenario
 from quav_ftc.core.simulator import simulate
+from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS, FAULT_CASES, REFERENCE_CHANNELS
 from quav_ftc.errors import UserError
 from quav_ftc.paper import plots
 from quav_ftc.paper.claims import claims_markdown, evaluate_claims
 
-CONTROLLERS = ("adrc", "cc1", "cc2")
 #: Duration [s] of every run under ``--quick``: the 25 s fault onset plus 5 s of recovery.
 QUICK_DURATION = 30.0
 #: Columns of the markdown table (all metrics are in metrics.json).
@@ -58,7 +58,6 @@ TABLE_METRICS = (
     "settling_time_s",
     "overshoot", "control_effort", "max_abs_control", "chattering_index", "eso_estimation_error",
 )
-TABLE_CHANNELS = ("X", "Y", "Z", "theta", "phi", "psi")
 
 
 # --------------------------------------------------------------------------------------------
@@ -229,7 +228,7 @@ def metrics_markdown(metrics: dict, runs: dict, preset: str, quick: bool, settin
             "| channel | controller | " + " | ".join(TABLE_METRICS) + " |",
             "|---|---|" + "---|" * len(TABLE_METRICS),
         ]
-        for channel in TABLE_CHANNELS:
+        for channel in CHANNELS:
             for controller, per_channel in per_controller.items():
                 row = [format_metric(per_channel[channel][m]) for m in TABLE_METRICS]
                 lines.append(f"| {channel} | {controller} | " + " | ".join(row) + " |")
@@ -244,7 +243,7 @@ def discretisation_markdown(discretisation: dict, preset: str) -> str:
         "| channel | discretisation | " + " | ".join(columns) + " |",
         "|---|---|" + "---|" * len(columns),
     ]
-    for channel in ("X", "Y", "Z", "psi"):
+    for channel in REFERENCE_CHANNELS:
         for label, per_channel in discretisation.items():
             lines.append(f"| {channel} | {label} | " + " | ".join(format_metric(per_channel[channel][m]) for m in columns) + " |")
     return "\n".join(lines) + "\n"
@@ -368,7 +367,7 @@ def initial_tracking_errors(scenario: Scenario) -> dict:
     reference = scenario.reference(0.0)[:, 0]
     state = scenario.initial_state
     return {channel: float(state[CHANNELS.index(channel)] - reference[row])
-            for row, channel in enumerate(("X", "Y", "Z", "psi"))}
+            for row, channel in enumerate(REFERENCE_CHANNELS)}
 
 
 def _run_record(task, result) -> dict:

@@ -36,7 +36,9 @@ from tqdm import tqdm
 from quav_ftc.campaign.replay import read_scenario_run
 from quav_ftc.core.metrics import MetricSettings, finite_or_none, run_metrics
 from quav_ftc.core.result import SimulationResult
-from quav_ftc.core.scenario import FAULT_CASES, Scenario, paper_scenario
+from quav_ftc.core.scenario import Scenario
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import FAULT_CASES
 from quav_ftc.cosim.master import CoSimulationRun
 from quav_ftc.errors import UserError
 from quav_ftc.paper import plots

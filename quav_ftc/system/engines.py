@@ -21,7 +21,7 @@ from fmpy import read_model_description
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
 
-from quav_ftc.core.result import STATE_NAMES
+from quav_ftc.core.vocabulary import STATE_NAMES
 from quav_ftc.cosim.system import read_system
 
 #: The parameter set every engine is told to apply (the one the SSD binds).

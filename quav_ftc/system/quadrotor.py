@@ -14,7 +14,8 @@ from importlib.resources import files
 import numpy as np
 
 from quav_ftc.core.plant import total_disturbance
-from quav_ftc.core.result import CONTROL_NAMES, STATE_NAMES, SimulationResult
+from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.vocabulary import CONTROL_NAMES, STATE_NAMES
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES
 
 #: Component name -> FMU name (a key of quav_ftc.fmus.build.FMU_SLAVES).

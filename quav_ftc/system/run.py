@@ -25,8 +25,10 @@ from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import Preset
-from quav_ftc.core.result import STATE_NAMES, SimulationResult
-from quav_ftc.core.scenario import InitialState, Scenario, scenario_from_dict
+from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.scenario import InitialState, Scenario
+from quav_ftc.core.scenario_file import scenario_from_dict
+from quav_ftc.core.vocabulary import STATE_NAMES
 from quav_ftc.cosim.master import CoSimulation, CoSimulationRun
 from quav_ftc.fmus.parameters import (
     PLANT_TABLE1,

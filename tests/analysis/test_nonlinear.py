@@ -17,8 +17,8 @@ from quav_ftc.analysis.nonlinear import (
 
 # The closure lives in this private class of the core; the test pins the nlsys to it.
 from quav_ftc.core.controllers import _Channel
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.presets import get_preset
+from quav_ftc.core.vocabulary import CHANNELS
 
 POINT = OperatingPoint(tracking_error=0.02, rate_error=-0.05, observer_error=2e-3, reference=0.3)
 PRESETS = ("paper", "paper_input_gain", "paper_unit_b0")

@@ -15,7 +15,7 @@ import pytest
 from quav_ftc.analysis.plots import PLOTTED_CHANNELS
 from quav_ftc.analysis.report import TABLE_COLUMNS
 from quav_ftc.cli import main
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 
 PINNED = Path(__file__).parent / "data" / "analysis_table.json"
 

@@ -20,7 +20,7 @@ from quav_ftc.core.metrics import MetricSettings
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.result import SimulationResult
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 
 
 def _task(preset=None, **values):

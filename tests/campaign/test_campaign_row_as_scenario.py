@@ -13,7 +13,7 @@ from quav_ftc.campaign.spec import load_campaign
 from quav_ftc.campaign.summary import export_run
 from quav_ftc.campaign.table import METRICS, metric_column
 from quav_ftc.cli import main
-from quav_ftc.core.params import CHANNELS
+from quav_ftc.core.vocabulary import CHANNELS
 
 #: One run with what only a run file carries: B0 mismatch, an initial error, the campaign's metric
 #: settings; the fault forms are the scenario format's (intermittent, a total loss).

@@ -10,7 +10,7 @@ import pytest
 from quav_ftc.campaign.rows import base_scenario, row_scenario, scale_input_gains
 from quav_ftc.campaign.spec import parse_campaign
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 
 
 def _row(**values):

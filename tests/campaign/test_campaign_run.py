@@ -10,7 +10,7 @@ from quav_ftc.campaign.runner import run_campaign
 from quav_ftc.campaign.spec import load_campaign
 from quav_ftc.campaign.table import read_table
 from quav_ftc.cli import main
-from quav_ftc.core.scenario import load_scenario
+from quav_ftc.core.scenario_file import load_scenario
 
 CAMPAIGN = {
     "version": 1, "name": "t", "base_scenario": "none", "preset": "paper",

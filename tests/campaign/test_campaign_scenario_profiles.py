@@ -6,15 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from quav_ftc.core.scenario import (
-    FaultProfile,
-    Faults,
-    Scenario,
-    TotalLoss,
-    load_scenario,
-    save_scenario,
-    scenario_from_dict,
-)
+from quav_ftc.core.scenario import FaultProfile, Faults, Scenario, TotalLoss
+from quav_ftc.core.scenario_file import load_scenario, save_scenario, scenario_from_dict
 
 
 def _faults(profiles=None, losses=()):

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from quav_ftc.core import aisc, controllers, laws
-from quav_ftc.core.controllers import CONTROLLER_NAMES, Controller, make_controller
+from quav_ftc.core.controllers import Controller, make_controller
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import CONTROLLERS
 
 SCENARIO = paper_scenario("constant")
 
@@ -25,7 +26,7 @@ def _run(controller, steps, x=None):
     return outputs
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", CONTROLLERS)
 def test_output_shapes_and_reference_columns(name):
     controller = make_controller(name, "paper")
     controller.reset(SCENARIO.initial_state)
@@ -37,7 +38,7 @@ def test_output_shapes_and_reference_columns(name):
 
 
 @pytest.mark.parametrize("preset", ["paper", "rigid_body"])
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", CONTROLLERS)
 def test_state_save_restore_is_bit_for_bit(name, preset):
     a = make_controller(name, preset)
     a.reset(SCENARIO.initial_state)
@@ -123,7 +124,7 @@ def _wandering_run(controller, steps, seed):
 
 
 @pytest.mark.parametrize("preset", [get_preset("paper"), get_preset("rigid_body"), TIGHT])
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", CONTROLLERS)
 def test_the_controllers_aisc_is_attitude_inverse_bit_for_bit(name, preset):
     floor, tan_max = preset.min_vertical_accel, math.tan(preset.max_tilt)
     floored = clamped = 0
@@ -164,7 +165,7 @@ def test_the_adrc_and_cc1_channels_apply_adrc_law_bit_for_bit(name, preset):
         assert limited > 0
 
 
-@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+@pytest.mark.parametrize("name", CONTROLLERS)
 def test_each_sample_calls_attitude_inverse_once_and_adrc_law_per_channel(name, monkeypatch):
     calls = {"aisc": 0, "adrc_law": 0}
 

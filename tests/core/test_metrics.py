@@ -16,9 +16,9 @@ from quav_ftc.core.metrics import (
     time_to_stay_within,
     total_variation_rate,
 )
-from quav_ftc.core.params import CHANNELS
 from quav_ftc.core.result import SimulationResult
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import CHANNELS
 
 DT = 1e-3
 

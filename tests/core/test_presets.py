@@ -1,7 +1,6 @@
 """Presets and the exact time-scaling of the ESO and eq. (15) gains."""
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -9,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from quav_ftc.core.laws import fixed_time_feedback
 from quav_ftc.core.observers import FixedTimeESO
-from quav_ftc.core.params import CHANNELS, FixedTimeESOGains, FixedTimeFeedbackGains
+from quav_ftc.core.params import FixedTimeESOGains, FixedTimeFeedbackGains
 from quav_ftc.core.presets import PRESET_NAMES, Preset, get_preset, with_gains
 
 

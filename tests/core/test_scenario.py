@@ -8,15 +8,14 @@ import warnings
 import numpy as np
 import pytest
 
-from quav_ftc.core.params import CHANNELS
-from quav_ftc.core.scenario import (
-    FAULT_CASES,
+from quav_ftc.core.scenario_file import (
     ScenarioWarning,
     load_scenario,
     paper_scenario,
     save_scenario,
     scenario_from_dict,
 )
+from quav_ftc.core.vocabulary import CHANNELS, FAULT_CASES
 
 CONSTANT_RHO = {"X": 0.5, "Y": 0.4, "Z": 0.6, "theta": 0.7, "phi": 0.8, "psi": 0.8}
 # eq. (42): rho = base + amplitude sin(t)

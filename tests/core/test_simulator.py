@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from quav_ftc.core.presets import get_preset
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate, simulate_continuous_plant
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from quav_ftc.cli import main
 from quav_ftc.core.metrics import run_metrics
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
 
 
@@ -58,7 +58,7 @@ def assert_same_metrics(metrics: dict, expected: dict) -> None:
 def short_custom_scenario(duration=4.0):
     """A scenario outside the Scenario FMU's numeric parameters: a ramp on Z and an intermittent
     fault on X from 2 s, a total loss of psi, the disturbance window at 1-2 s."""
-    from quav_ftc.core.scenario import scenario_from_dict
+    from quav_ftc.core.scenario_file import scenario_from_dict
 
     document = paper_scenario("constant").to_dict()
     document.update(name="custom_ramp", duration=duration)
@@ -92,7 +92,7 @@ def test_simulate_metrics_equal_reproduce_metrics_for_the_same_run(quadrotor_ssp
     # Every metric, eso_estimation_error included, as `quav-ftc reproduce --scenario` computes it
     # on the core reference simulator.
     path = tmp_path / "custom.json"
-    from quav_ftc.core.scenario import save_scenario
+    from quav_ftc.core.scenario_file import save_scenario
 
     save_scenario(short_custom_scenario(6.0), path)
     assert main(["simulate", str(quadrotor_ssp), "--scenario", str(path), "--parameter-set", "adrc",

@@ -11,7 +11,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
 from quav_ftc.paper.simulate import simulate_ssp_file
 

@@ -8,7 +8,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from quadrotor_fmu_support import initialise, logged, open_fmu, refs
 
-from quav_ftc.fmus.interface import CONTROL_NAMES, EFFECTIVENESS_NAMES, STATE_NAMES
+from quav_ftc.core.vocabulary import CONTROL_NAMES, STATE_NAMES
+from quav_ftc.fmus.interface import EFFECTIVENESS_NAMES
 
 
 @pytest.fixture

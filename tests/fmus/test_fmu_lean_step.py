@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pyfmu_build.builder import load_slave_class
-from quav_ftc.core.scenario import paper_scenario
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.fmus.build import slave_path
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES
 

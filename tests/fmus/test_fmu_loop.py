@@ -8,7 +8,8 @@ from quadrotor_fmu_support import initialise, open_fmu, refs
 from reference_traces import short_scenario, short_scenario_parameters
 
 from quav_ftc.core.simulator import simulate
-from quav_ftc.fmus.interface import CONTROL_NAMES, DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, STATE_NAMES
+from quav_ftc.core.vocabulary import CONTROL_NAMES, STATE_NAMES
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES
 
 H = 1e-3
 STEPS = 300  # past the disturbance onset (0.1 s) and the fault onset (0.2 s) of the short scenario

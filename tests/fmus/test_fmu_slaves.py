@@ -12,7 +12,8 @@ from fmpy.validation import validate_fmu
 from pyfmu_build.builder import load_slave_class
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import PRESET_NAMES, get_preset
-from quav_ftc.core.scenario import FaultProfile, TotalLoss, paper_scenario
+from quav_ftc.core.scenario import FaultProfile, TotalLoss
+from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.cosim.regression import communication_steps
 from quav_ftc.fmus.build import FMU_SLAVES, slave_path
 from quav_ftc.fmus.parameters import (
