@@ -15,8 +15,9 @@ __all__ = ["Slave", "Real", "Integer", "Boolean", "String"]
 
 
 def __getattr__(name):
+    # lazy: an FMU bundles only the runtime modules of this package, not the builder
     if name == "build_fmu":
-        from .builder import build_fmu
+        from .builder import build_fmu  # lazy
 
         return build_fmu
     raise AttributeError(f"module 'pyfmu_build' has no attribute {name!r}")

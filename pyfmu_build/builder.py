@@ -32,6 +32,8 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+import fmpy
+
 from .slave import Slave
 from .variables import Real, is_identifier
 
@@ -251,8 +253,6 @@ def _interpreter_record() -> list[str]:
 # ---------------------------------------------------------------------------- compiling
 def fmi2_header_dir() -> Path:
     """The directory of the FMI 2.0 headers FMPy ships (fmpy/c-code)."""
-    import fmpy
-
     directory = Path(fmpy.__file__).parent / "c-code"
     if not (directory / "fmi2Functions.h").is_file():
         raise BuildError(f"FMI 2.0 headers not found in {directory} (is FMPy installed?)")

@@ -125,8 +125,8 @@ def run_ecos_cli(ssp, stop_time: float, step_size: float, workdir) -> EngineStat
 def run_libcosim(ssp, stop_time: float, step_size: float) -> EngineStates:
     """libcosim through libcosimpy: integer-nanosecond clock, the SSD's bindings applied on load."""
     from libcosimpy.CosimExecution import CosimExecution  # optional: the test extra
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # optional
+    from libcosimpy.CosimObserver import CosimObserver  # optional
 
     log_output_level(CosimLogLevel.ERROR)
     step_ns = int(round(step_size * 1e9))
