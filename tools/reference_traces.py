@@ -32,6 +32,7 @@ from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
 from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, STATE_NAMES
 from quav_ftc.cosim.regression import write_trace
+from quav_ftc.fmus.build import CONTROLLER_FMU, PLANT_FMU, SCENARIO_FMU
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "fmus" / "data"
@@ -45,7 +46,7 @@ SCENARIO_TRACE_STEP = 0.1
 #: controller's tolerance is looser on purpose: cc2's implicit eq. (15) is solved to 1e-12 of the
 #: scale of xi2 (quav_ftc.core.laws), i.e. to about 1e-9 in U, and a change of the solver's path
 #: within that accuracy is not a regression.
-TOLERANCES = {"QuadrotorPlant": (1e-9, 1e-12), "FaultTolerantController": (1e-8, 1e-9), "Scenario": (1e-12, 1e-15)}
+TOLERANCES = {PLANT_FMU: (1e-9, 1e-12), CONTROLLER_FMU: (1e-8, 1e-9), SCENARIO_FMU: (1e-12, 1e-15)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,21 +63,21 @@ class TraceSpec:
 
 
 TRACES = (
-    TraceSpec("plant_paper", "QuadrotorPlant", "paper coupling driven by a cc2/paper closed loop, time-varying fault",
+    TraceSpec("plant_paper", PLANT_FMU, "paper coupling driven by a cc2/paper closed loop, time-varying fault",
               {}, preset="paper", controller="cc2"),
-    TraceSpec("plant_rigid_body", "QuadrotorPlant", "rigid_body coupling driven by an adrc/rigid_body closed loop, "
+    TraceSpec("plant_rigid_body", PLANT_FMU, "rigid_body coupling driven by an adrc/rigid_body closed loop, "
               "constant fault", {"coupling": "rigid_body"}, preset="rigid_body", controller="adrc",
               fault_case="constant"),
-    TraceSpec("controller_cc2_paper", "FaultTolerantController", "cc2 with the paper preset, time-varying fault",
+    TraceSpec("controller_cc2_paper", CONTROLLER_FMU, "cc2 with the paper preset, time-varying fault",
               {"controller": "cc2", "preset": "paper"}, preset="paper", controller="cc2"),
-    TraceSpec("controller_cc1_paper", "FaultTolerantController", "cc1 with the paper preset, constant fault",
+    TraceSpec("controller_cc1_paper", CONTROLLER_FMU, "cc1 with the paper preset, constant fault",
               {"controller": "cc1", "preset": "paper"}, preset="paper", controller="cc1", fault_case="constant"),
-    TraceSpec("controller_adrc_rigid_body", "FaultTolerantController", "adrc with the rigid_body preset, "
+    TraceSpec("controller_adrc_rigid_body", CONTROLLER_FMU, "adrc with the rigid_body preset, "
               "time-varying fault", {"controller": "adrc", "preset": "rigid_body"}, preset="rigid_body",
               controller="adrc"),
-    TraceSpec("scenario_constant", "Scenario", "the paper's constant-fault scenario over 50 s",
+    TraceSpec("scenario_constant", SCENARIO_FMU, "the paper's constant-fault scenario over 50 s",
               {"fault_case": "constant"}, fault_case="constant"),
-    TraceSpec("scenario_time_varying", "Scenario", "the paper's time-varying-fault scenario over 50 s",
+    TraceSpec("scenario_time_varying", SCENARIO_FMU, "the paper's time-varying-fault scenario over 50 s",
               {"fault_case": "time_varying"}, fault_case="time_varying"),
 )
 
@@ -109,7 +110,7 @@ def _closed_loop(spec: TraceSpec):
 
 def trace_columns(spec: TraceSpec) -> tuple[np.ndarray, dict, dict]:
     """``(t, inputs, reference)`` of one trace; inputs/reference map variable name -> column."""
-    if spec.fmu == "Scenario":
+    if spec.fmu == SCENARIO_FMU:
         scenario = paper_scenario(spec.fault_case)
         t = np.arange(int(round(scenario.duration / SCENARIO_TRACE_STEP)) + 1) * SCENARIO_TRACE_STEP
         rows = [np.concatenate([scenario.reference(tk).ravel(), scenario.effectiveness(tk), scenario.disturbance(tk)])
@@ -118,7 +119,7 @@ def trace_columns(spec: TraceSpec) -> tuple[np.ndarray, dict, dict]:
         return t, {}, dict(zip(names, np.array(rows).T))
     result = _closed_loop(spec)
     t = result.t
-    if spec.fmu == "QuadrotorPlant":
+    if spec.fmu == PLANT_FMU:
         inputs = np.hstack([result.control, result.effectiveness, result.disturbance])
         return (t, dict(zip(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, inputs.T)),
                 dict(zip(STATE_NAMES, result.state.T)))

@@ -1,4 +1,4 @@
-"""Parameters of the paper's plant and controllers (Table 1, decoded in shared/notes/paper-notes.md).
+"""Parameters of the paper's plant and controllers (Table 1; docs/core.md says how its entries are read).
 
 Every gain and exponent is per channel; the defaults are Table 1's values, which the paper
 gives identically for all six channels.

@@ -13,11 +13,13 @@ from pathlib import Path
 
 from pyfmu_build import build_fmu
 
-#: FMU name (its modelIdentifier and file stem) -> slave file name in fmu_src/.
+#: The three FMUs' names (each FMU's modelIdentifier and file stem).
+PLANT_FMU, CONTROLLER_FMU, SCENARIO_FMU = "QuadrotorPlant", "FaultTolerantController", "Scenario"
+#: FMU name -> slave file name in fmu_src/: the project's FMUs.
 FMU_SLAVES = {
-    "QuadrotorPlant": "quadrotor_plant.py",
-    "FaultTolerantController": "fault_tolerant_controller.py",
-    "Scenario": "scenario.py",
+    PLANT_FMU: "quadrotor_plant.py",
+    CONTROLLER_FMU: "fault_tolerant_controller.py",
+    SCENARIO_FMU: "scenario.py",
 }
 #: The installed slaves (the repository's fmu_src/).
 SLAVE_PACKAGE = "quav_ftc.fmu_src"
@@ -52,4 +54,4 @@ def build_fmus(out_dir, names=None) -> dict:
     return {name: build_fmu(slave_path(name), out_dir) for name in chosen}
 
 
-__all__ = ["FMU_SLAVES", "SLAVE_PACKAGE", "build_fmus", "slave_path"]
+__all__ = ["CONTROLLER_FMU", "FMU_SLAVES", "PLANT_FMU", "SCENARIO_FMU", "SLAVE_PACKAGE", "build_fmus", "slave_path"]

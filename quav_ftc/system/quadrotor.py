@@ -16,10 +16,11 @@ import numpy as np
 from quav_ftc.core.plant import total_disturbance
 from quav_ftc.core.result import SimulationResult
 from quav_ftc.core.vocabulary import CONTROL_NAMES, STATE_NAMES
+from quav_ftc.fmus.build import CONTROLLER_FMU, PLANT_FMU, SCENARIO_FMU
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES
 
-#: Component name -> FMU name (a key of quav_ftc.fmus.build.FMU_SLAVES).
-COMPONENT_FMUS = {"Scenario": "Scenario", "Controller": "FaultTolerantController", "Plant": "QuadrotorPlant"}
+#: Component name -> FMU name, in the SSD's order.
+COMPONENT_FMUS = {"Scenario": SCENARIO_FMU, "Controller": CONTROLLER_FMU, "Plant": PLANT_FMU}
 #: The installed system description (the repository's ssp/).
 SYSTEM_PACKAGE = "quav_ftc.ssp"
 

@@ -1,4 +1,4 @@
-"""Issue 7, part 4: any single row of a campaign runs as a scenario with `quav-ftc reproduce --scenario`
+"""Any single row of a campaign runs as a scenario with `quav-ftc reproduce --scenario`
 (the core simulator) and `quav-ftc simulate SSP --scenario` (the FMUs), and both reproduce the
 metrics the campaign recorded for the row."""
 
