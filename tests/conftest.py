@@ -1,5 +1,5 @@
 """Test-wide set-up: the repository's developer tools (tools/) are importable by the tests that
-check the committed generated files (README tables, reference traces, ssp/) against them."""
+check the committed generated files (the interface tables in docs/fmus.md, reference traces, ssp/) against them."""
 
 import sys
 from pathlib import Path

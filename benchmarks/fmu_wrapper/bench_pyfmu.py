@@ -12,7 +12,7 @@ getReal(12 outputs), driven
   LD_PRELOAD/PYTHONHOME/PYTHONPATH there, set here for it only).
 
 Every (FMU, host) pair runs REPEATS times, interleaved so that machine noise hits all alike; the
-report gives the median per-step time and the ratios the issue asks for.
+report gives the median per-step time and the ratios against pythonfmu and a native C FMU.
 
 Rerun: ``python3 benchmarks/fmu_wrapper/bench_pyfmu.py [--steps 10000] [--repeats 5] [--out FILE.json]``
 """

@@ -1,7 +1,7 @@
 """Describing functions of the nonlinearities in the fixed-time ESO (eq. 11) and law (eq. 15).
 
 For a sine ``X sin(wt)`` through the odd power ``[[x]]^a = |x|^a sgn(x)`` the first harmonic
-has gain (anchors.md; Gelb and Vander Velde 1968)::
+has gain (Gelb and Vander Velde 1968)::
 
     N_a(X) = 2 X^(a-1) Gamma(a/2 + 1) / (sqrt(pi) Gamma(a/2 + 3/2))
 

@@ -201,7 +201,7 @@ def _paper_variants() -> dict:
                 closure="input_gain", feedback_discretisation="explicit"),
         variant("paper_unit_b0", "standard closure with B0 = 1 (the plant's input gain), implicit eq. (15)",
                 unit_b0=True, closure="input_gain"),
-        variant("paper_unit_b0_explicit", "standard closure, B0 = 1, explicit eq. (15) (the notes' chattering case)",
+        variant("paper_unit_b0_explicit", "standard closure, B0 = 1, explicit eq. (15) (the period-2 chattering case of docs/core.md)",
                 unit_b0=True, closure="input_gain", feedback_discretisation="explicit"),
     ]
     return {"paper": paper, **{v.name: v for v in variants}}

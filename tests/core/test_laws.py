@@ -77,7 +77,7 @@ def _sampled_double_integrator(discretisation, dt=1e-3, steps=3000, gains=G):
 def _period_two_amplitude(dt=1e-3, g=G):
     """x2 amplitude A of the explicit period-2 cycle x2 -> -x2: 2 A = dt (l2 A^h2 + l2' A + l2'' A^h2').
 
-    Keeping only the l2 term gives the notes' (dt l2 / 2)^(1 / (1 - h2)) = 1.25^5 ~ 3.05 at 1 ms.
+    Keeping only the l2 term gives (dt l2 / 2)^(1 / (1 - h2)) = 1.25^5 ~ 3.05 at 1 ms.
     """
     lo, hi = 1e-9, 1e3
     for _ in range(200):
