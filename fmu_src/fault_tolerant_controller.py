@@ -11,20 +11,27 @@ preset's sample time, on a second controller built alike, so they do not advance
 
 Parameters: ``controller``, ``preset`` (the defaults) and one parameter per preset field the
 controller uses, per channel for the gains (``eso_M1_X``, ``feedback_l2_psi``, ...;
-:data:`quav_ftc.fmus.parameters.CONTROLLER_PARAMETERS`). A parameter left at its start value (the
-``paper`` preset's value) takes the chosen preset's value; a parameter set to any other value
-overrides it (docs/fmus.md).
+:data:`quav_ftc.fmus.parameters.CONTROLLER_PARAMETERS`). A parameter the host set (before the end
+of initialisation, to any value, its start value too) overrides the chosen preset; one it did not
+set takes the preset's value (docs/fmus.md).
 """
 
 from __future__ import annotations
 
+import operator
 from math import isfinite
 
-from pyfmu_build import Boolean, Integer, Real, Slave, String
+from pyfmu_build import Boolean, Integer, Real, RealBlock, Slave, String, VariableGroup
 from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.presets import PRESET_NAMES
-from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, CONTROLLERS, STATE_NAMES
-from quav_ftc.fmus.interface import ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES, RealBlock, description_of
+from quav_ftc.core.vocabulary import (
+    ATTITUDE_REFERENCE_NAMES,
+    CONTROL_NAMES,
+    CONTROLLERS,
+    REFERENCE_CHANNELS,
+    STATE_NAMES,
+)
+from quav_ftc.fmus.interface import ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES, description_of, unit_of
 from quav_ftc.fmus.parameters import CONTROLLER_PARAMETERS, DEFAULT_PRESET, PresetParameter, resolve_preset
 
 
@@ -46,10 +53,17 @@ def _output_description(name: str) -> str:
     return description_of(name) + (", held over the sample" if name in CONTROL_NAMES else " at this sample")
 
 
-_INPUTS = RealBlock(STATE_NAMES + REFERENCE_NAMES, "input", descriptions=_input_description, starts=[0.0] * 24)
-_OUTPUTS = RealBlock(CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES + ESO_INPUT_NAMES, "output",
+_INPUTS = RealBlock(STATE_NAMES + REFERENCE_NAMES, "input", units=unit_of, descriptions=_input_description, starts=0.0)
+_OUTPUTS = RealBlock(CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES + ESO_INPUT_NAMES, "output", units=unit_of,
                      descriptions=_output_description)
 _read_inputs = _INPUTS.read
+#: The inputs are the measured states, then per reference channel its value, first and second derivative:
+#: ``_reference_rows(inputs)`` are the core's reference rows.
+_STATES = len(STATE_NAMES)
+_ORDERS = len(REFERENCE_NAMES) // len(REFERENCE_CHANNELS)
+_reference_rows = operator.itemgetter(*(slice(start, start + _ORDERS)
+                                         for start in range(_STATES, len(_INPUTS), _ORDERS)))
+_CONTROLLER_PARAMETER_NAMES = frozenset(p.name for p in CONTROLLER_PARAMETERS)
 
 
 class FaultTolerantController(Slave):
@@ -58,21 +72,25 @@ class FaultTolerantController(Slave):
     default_experiment = {"start_time": 0.0, "stop_time": 50.0, "step_size": 1e-3}
     bundle = ("quav_ftc",)
 
-    locals().update(_INPUTS.declare())
-    locals().update(_OUTPUTS.declare())
+    inputs = _INPUTS
+    outputs = _OUTPUTS
     # sampled: the outputs change only at fmi2DoStep, so no input feeds through to them directly
     output_dependencies = {name: () for name in _OUTPUTS.names}
     controller = String("cc2", causality="parameter",
                         description="controller: 'adrc' (linear ESO + ADRC law), 'cc1' (fixed-time ESO + ADRC law) "
                                     "or 'cc2' (fixed-time ESO + fixed-time feedback, the paper's)")
     preset = String(DEFAULT_PRESET, causality="parameter",
-                    description="preset supplying the value of every parameter left at its start value: "
+                    description="preset supplying the value of every parameter the host does not set: "
                                 + ", ".join(PRESET_NAMES))
-    locals().update({p.name: _declaration(p) for p in CONTROLLER_PARAMETERS})
+    preset_parameters = VariableGroup({p.name: _declaration(p) for p in CONTROLLER_PARAMETERS})
+
+    def set_preset_parameters(self) -> dict:
+        """``{name: value}`` of the controller parameters the host set (:meth:`Slave.set_by_host`)."""
+        return {name: self.__dict__[name] for name in self.set_by_host() & _CONTROLLER_PARAMETER_NAMES}
 
     def resolved_preset(self):
-        """The preset named by ``preset`` with every parameter that differs from its start value applied."""
-        return resolve_preset(self.preset, self.__getattribute__)
+        """The preset named by ``preset`` with every controller parameter the host set applied."""
+        return resolve_preset(self.preset, self.set_preset_parameters())
 
     def setup(self, start_time):
         if self.controller not in CONTROLLERS:
@@ -101,12 +119,11 @@ class FaultTolerantController(Slave):
 
     def _publish(self, core, inputs, step_size) -> None:
         """One controller sample on ``core`` (reset first when pending) and its outputs published."""
-        measured = inputs[:12]
+        measured = inputs[:_STATES]
         if self._reset_pending or core is not self._core:
             core.reset(measured)
         core.dt = step_size
-        # the 12 reference inputs as the core's 4 rows (value, first, second derivative)
-        u, theta_d, phi_d, eso, fed = core.step(measured, (inputs[12:15], inputs[15:18], inputs[18:21], inputs[21:24]))
+        u, theta_d, phi_d, eso, fed = core.step(measured, _reference_rows(inputs))
         outputs = u + [theta_d, phi_d] + eso + fed
         # a finite sum proves every output finite: the search for the culprit runs only on failure
         if not isfinite(sum(outputs)):

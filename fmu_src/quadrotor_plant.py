@@ -11,15 +11,27 @@ from __future__ import annotations
 
 import math
 
-from pyfmu_build import Integer, Real, Slave, String
+from pyfmu_build import Integer, Real, RealBlock, Slave, String, VariableGroup
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.plant import Plant
+from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.vocabulary import CONTROL_NAMES, COUPLINGS, STATE_NAMES
-from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, RealBlock, state_description, state_unit
+from quav_ftc.fmus.interface import (
+    DISTURBANCE_NAMES,
+    EFFECTIVENESS_NAMES,
+    description_of,
+    state_description,
+    state_unit,
+    unit_of,
+)
+from quav_ftc.fmus.parameters import DEFAULT_PRESET, PLANT_TABLE1
 
 _PLANT_DEFAULTS = PlantParameters()
-_PLANT_PARAMETERS = {
+#: The coupling and sub-step count start as the default preset's (the controller's start values are its too).
+_DEFAULT_PRESET = get_preset(DEFAULT_PRESET)
+#: Unit and description of each Table 1 parameter (:data:`quav_ftc.fmus.parameters.PLANT_TABLE1`).
+_PLANT_TEXT = {
     "J1": ("kg.m2", "moment of inertia about the body x axis (Table 1)"),
     "J2": ("kg.m2", "moment of inertia about the body y axis (Table 1)"),
     "J3": ("kg.m2", "moment of inertia about the body z axis (Table 1)"),
@@ -31,14 +43,20 @@ _PLANT_PARAMETERS = {
 _INITIAL_STATE = paper_scenario("none").initial_state.tolist()
 
 
-_INPUTS = RealBlock(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, "input",
-                    starts=[0.0] * 7 + [1.0] * 6 + [0.0] * 6)
-_STATES = RealBlock(STATE_NAMES, "output")
+_INPUTS = RealBlock(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, "input", units=unit_of,
+                    descriptions=description_of,
+                    starts=lambda name: 1.0 if name in EFFECTIVENESS_NAMES else 0.0)
+_STATES = RealBlock(STATE_NAMES, "output", units=unit_of, descriptions=description_of)
 _INITIAL = RealBlock([f"initial_{name}" for name in STATE_NAMES], "parameter",
-                     lambda name: state_unit(name[8:]), lambda name: f"initial {state_description(name[8:])}",
+                     units=lambda name: state_unit(name[8:]),
+                     descriptions=lambda name: f"initial {state_description(name[8:])}",
                      starts=_INITIAL_STATE)
 _read_inputs = _INPUTS.read
 _write_states = _STATES.write
+#: The inputs in block order: the controls, the effectiveness rho, the disturbance F.
+_CONTROLS = slice(0, len(CONTROL_NAMES))
+_RHO = slice(_CONTROLS.stop, _CONTROLS.stop + len(EFFECTIVENESS_NAMES))
+_FORCES = slice(_RHO.stop, None)
 
 
 class QuadrotorPlant(Slave):
@@ -47,25 +65,25 @@ class QuadrotorPlant(Slave):
     default_experiment = {"start_time": 0.0, "stop_time": 50.0, "step_size": 1e-3}
     bundle = ("quav_ftc",)
 
-    locals().update(_INPUTS.declare())
-    locals().update(_STATES.declare())
+    inputs = _INPUTS
+    states = _STATES
     # the states at a communication point do not depend on the inputs set there (no feedthrough)
     output_dependencies = {name: () for name in _STATES.names}
-    locals().update(_INITIAL.declare())
-    locals().update({name: Real(getattr(_PLANT_DEFAULTS, name), causality="parameter", unit=unit,
-                                description=description)
-                     for name, (unit, description) in _PLANT_PARAMETERS.items()})
-    coupling = String("paper", causality="parameter",
+    initial_states = _INITIAL
+    table1 = VariableGroup({name: Real(getattr(_PLANT_DEFAULTS, name), causality="parameter",
+                                       unit=_PLANT_TEXT[name][0], description=_PLANT_TEXT[name][1])
+                            for name in PLANT_TABLE1})
+    coupling = String(_DEFAULT_PRESET.coupling, causality="parameter",
                       description="translation coupling: 'paper' (eq. 5 as printed: X, Y, Z driven by U_X, U_Y, "
                                   "U_Z) or 'rigid_body' (driven by the thrust U1 through the attitude)")
-    substeps = Integer(1, causality="parameter",
+    substeps = Integer(_DEFAULT_PRESET.plant_substeps, causality="parameter",
                        description="least number of RK4 sub-steps per communication step (>= 1)")
     max_substep = Real(1e-3, causality="parameter", unit="s",
                        description="longest RK4 sub-step; a longer communication step is split further "
                                    "(0: always exactly 'substeps' sub-steps)")
 
     def setup(self, start_time):
-        params = PlantParameters(**{name: getattr(self, name) for name in _PLANT_PARAMETERS})
+        params = PlantParameters(**{name: getattr(self, name) for name in PLANT_TABLE1})
         if self.coupling not in COUPLINGS:
             raise ValueError(f"parameter coupling = {self.coupling!r}: choose one of {COUPLINGS}")
         self._plant = Plant(params, self.coupling)
@@ -95,11 +113,12 @@ class QuadrotorPlant(Slave):
             bad = _INPUTS.first_non_finite(inputs)
             raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
                              "the step is refused")
-        rho = inputs[7:13]
+        rho = inputs[_RHO]
         if min(rho) < 0.0 or max(rho) > 1.0:
             name, value = next((n, v) for n, v in zip(EFFECTIVENESS_NAMES, rho) if not 0.0 <= v <= 1.0)
             raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; the step is refused")
         if step_size != self._substeps_for:   # the sub-step count of the last step size, kept
             self._substeps_for, self._substeps = step_size, self.substep_count(step_size)
-        self._state = self._plant.advance_fast(self._state, inputs[:7], rho, inputs[13:], step_size, self._substeps)
+        self._state = self._plant.advance_fast(self._state, inputs[_CONTROLS], rho, inputs[_FORCES], step_size,
+                                               self._substeps)
         _write_states(self, self._state)

@@ -11,33 +11,45 @@ initialisation the values at the start time, after ``fmi2DoStep(t, h)`` the valu
 A master must therefore hand the scenario's outputs at ``t_k`` to the controller and the plant
 for the step from ``t_k`` (a sampled-data loop holds ``r(t_k)``, ``rho(t_k)``, ``F(t_k)`` over
 ``[t_k, t_k+1)``, as the reference simulator does): in a Gauss-Seidel sweep the scenario is
-stepped after its consumers (docs/fmus.md). Times within 1e-9 s of the grid ``k * sample_time``
-are served by index from one table of every output, filled once at set-up with the core's
-vectorised traces on that grid (what the reference simulator reads, so both see bit-identical
-values); other times are evaluated by the core directly.
+stepped after its consumers (docs/fmus.md). The outputs at a time are the core scenario's
+``signals(t)``: within 1e-9 s of the grid ``k * sample_time`` row k of the core's table of every
+signal, filled once (at set-up, by the first lookup) with its vectorised traces on that grid (what
+the reference simulator reads, so both see bit-identical values); other times evaluated directly.
 """
 
 from __future__ import annotations
 
 import warnings
 
-import numpy as np
-
-from pyfmu_build import Real, Slave, String
+from pyfmu_build import Real, RealBlock, Slave, String, VariableGroup
 from quav_ftc.core.scenario_file import ScenarioWarning, scenario_from_dict
 from quav_ftc.core.vocabulary import CHANNELS
-from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, REFERENCE_NAMES, RealBlock, channel_unit
-from quav_ftc.fmus.parameters import DISTURBANCE_SLOTS, SCENARIO_START, scenario_document
+from quav_ftc.fmus.interface import (
+    DISTURBANCE_NAMES,
+    EFFECTIVENESS_NAMES,
+    REFERENCE_NAMES,
+    channel_unit,
+    description_of,
+    unit_of,
+)
+from quav_ftc.fmus.parameters import (
+    DISTURBANCE_SLOTS,
+    REFERENCE_KEYS,
+    SCENARIO_START,
+    SINE_FAULT_KEYS,
+    scenario_document,
+)
 
-#: Largest precomputed table (samples) a parameter set may ask for (30 outputs: about 240 MB).
+#: Largest precomputed table (samples) a parameter set may ask for (24 outputs: about 190 MB).
 MAX_TABLE_SAMPLES = 1_000_000
-#: A time this close to ``k * sample_time`` is read from row k of the table (the core's own tolerance).
-GRID_MATCH_S = 1e-9
 #: Start values: the paper's constant-fault scenario (the time-varying fault's sine from its own case).
 _START = SCENARIO_START
+#: Unit and description of each helix field (:data:`quav_ftc.fmus.parameters.REFERENCE_KEYS`).
 _REFERENCE_TEXT = {"radius": ("m", "helix radius"), "angular_rate": ("rad/s", "helix angular rate"),
                    "climb_rate": ("m/s", "climb rate"), "z0": ("m", "initial altitude reference"),
                    "psi_deg": ("deg", "constant yaw reference")}
+#: Unit and description of each sine-fault number (:data:`quav_ftc.fmus.parameters.SINE_FAULT_KEYS`).
+_SINE_TEXT = {"base": ("1", "mean"), "amplitude": ("1", "amplitude"), "frequency": ("rad/s", "angular frequency")}
 
 
 def _parameters() -> dict:
@@ -59,9 +71,10 @@ def _parameters() -> dict:
     for channel in CHANNELS:
         declared[f"fault_value_{channel}"] = real(
             f"fault_value_{channel}", "1", f"constant fault: effectiveness of {channel} after the onset (eq. 39-40)")
-        for key, text in (("base", "mean"), ("amplitude", "amplitude"), ("frequency", "angular frequency")):
+        for key in SINE_FAULT_KEYS:
+            unit, text = _SINE_TEXT[key]
             declared[f"fault_{key}_{channel}"] = real(
-                f"fault_{key}_{channel}", "rad/s" if key == "frequency" else "1",
+                f"fault_{key}_{channel}", unit,
                 f"time-varying fault: {text} of the effectiveness of {channel} (eq. 41-42)")
     for channel in CHANNELS:
         for slot, kind in DISTURBANCE_SLOTS:
@@ -72,7 +85,8 @@ def _parameters() -> dict:
             declared[f"disturbance_{slot}_frequency_{channel}"] = real(
                 f"disturbance_{slot}_frequency_{channel}", "rad/s",
                 f"eq. (37) disturbance of {channel}: angular frequency w of {term}")
-    for key, (unit, text) in _REFERENCE_TEXT.items():
+    for key in REFERENCE_KEYS:
+        unit, text = _REFERENCE_TEXT[key]
         declared[f"reference_{key}"] = real(f"reference_{key}", unit, f"eq. (38) reference: {text}")
     declared["duration"] = real("duration", "s", "scenario duration: values on the grid k * sample_time up to it "
                                 "come from a table filled once (later times are evaluated directly)")
@@ -84,7 +98,10 @@ def _parameters() -> dict:
     return declared
 
 
-_OUTPUTS = RealBlock(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, "output")
+#: In the order of the core scenario's ``signals(t)``.
+_OUTPUTS = RealBlock(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, "output", units=unit_of,
+                     descriptions=description_of)
+_write_outputs = _OUTPUTS.write
 
 
 class Scenario(Slave):
@@ -93,8 +110,8 @@ class Scenario(Slave):
     default_experiment = {"start_time": 0.0, "stop_time": 50.0, "step_size": 1e-3}
     bundle = ("quav_ftc",)
 
-    locals().update(_OUTPUTS.declare())
-    locals().update(_parameters())
+    outputs = _OUTPUTS
+    parameters = VariableGroup(_parameters())
     # no inputs at all: no output depends on one
     output_dependencies = {name: () for name in _OUTPUTS.names}
 
@@ -114,26 +131,10 @@ class Scenario(Slave):
         if self._scenario.sample_count > MAX_TABLE_SAMPLES:
             raise ValueError(f"duration = {self._scenario.duration!r} and sample_time = {self._scenario.sample_time!r} "
                              f"ask for a table of {self._scenario.sample_count} samples (at most {MAX_TABLE_SAMPLES})")
-        self._fill_table()
         self._publish(start_time)
 
-    def _fill_table(self) -> None:
-        """Every output on the grid ``k * sample_time``, one row per sample (outputs in block order)."""
-        s = self._scenario
-        grid = s.times()
-        self._table = np.concatenate([s.reference_trace(grid).reshape(grid.size, -1), s.effectiveness_trace(grid),
-                                      s.disturbance_trace(grid)], axis=1)
-        self._sample_time = s.sample_time
-
-    def _values_at(self, time: float) -> list:
-        k = round(time / self._sample_time)
-        if 0 <= k < self._table.shape[0] and abs(k * self._sample_time - time) <= GRID_MATCH_S:
-            return self._table[k].tolist()
-        s = self._scenario
-        return s.reference(time).ravel().tolist() + s.effectiveness(time).tolist() + s.disturbance(time).tolist()
-
     def _publish(self, time: float) -> None:
-        _OUTPUTS.write(self, self._values_at(time))
+        _write_outputs(self, self._scenario.signals(time).tolist())
 
     def step(self, time, step_size):
         self._publish(time + step_size)
@@ -145,7 +146,5 @@ class Scenario(Slave):
     def restore(self, snapshot) -> None:
         if "document" in snapshot:
             self._scenario = scenario_from_dict(snapshot["document"], "restored Scenario FMU state")
-            self._fill_table()
         else:
-            for name in ("_scenario", "_table", "_sample_time"):
-                self.__dict__.pop(name, None)
+            self.__dict__.pop("_scenario", None)

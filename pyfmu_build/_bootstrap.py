@@ -113,14 +113,46 @@ def _install_package(prefix: str, python_dir: str) -> types.ModuleType:
     return root
 
 
+def _use_bundled_runtime(record: dict, resources_dir: str) -> None:
+    """In a host's interpreter of the build's minor version, make a standalone FMU's own modules importable.
+
+    Its standard-library zip, extension modules and packages go at the end of ``sys.path``, so
+    whatever the host has already wins and the FMU's fill the gaps (a host without numpy, or the
+    interpreter another standalone FMU started with a smaller closure). In an interpreter of another
+    version they are left out, as their compiled parts would not load there.
+    """
+    if sys.version_info[:2] != tuple(int(part) for part in record.get("python_version", "0.0").split(".")):
+        return
+    for path in record["path"]:
+        path = path.replace("$RESOURCES", resources_dir, 1)
+        if path not in sys.path:
+            sys.path.append(path)
+
+
+def _import_slave(prefix: str, record: dict):
+    try:
+        return importlib.import_module(f"{prefix}.{record['slave_module']}")
+    except ModuleNotFoundError as exc:
+        if not exc.name or exc.name.startswith(prefix):
+            raise
+        built = record.get("python_version", "?")
+        running = f"{sys.version_info.major}.{sys.version_info.minor}"
+        where = (f"its own copy is built for Python {built} and this process runs Python {running}"
+                 if record.get("standalone") == "1" and built != running else "it is not bundled")
+        raise ImportError(f"the slave needs the module {exc.name!r}, which this Python {running} cannot import "
+                          f"({where}); install it in this Python or run the FMU in a host without Python") from None
+
+
 def start(resources_dir: str, instance_name: str):
     """Load the FMU's slave class (once per process) and return a new runtime ``Instance``."""
     record = read_record(resources_dir)
     prefix = package_name(record["guid"])
     if prefix not in sys.modules:
+        if record.get("standalone") == "1":
+            _use_bundled_runtime(record, resources_dir)
         _install_package(prefix, os.path.join(resources_dir, "python"))
     runtime = importlib.import_module(f"{prefix}.pyfmu_build.runtime")
-    module = importlib.import_module(f"{prefix}.{record['slave_module']}")
+    module = _import_slave(prefix, record)
     try:
         slave_class = getattr(module, record["slave_class"])
     except AttributeError:

@@ -35,6 +35,7 @@ from xml.sax.saxutils import quoteattr
 import fmpy
 
 from .slave import Slave
+from .standalone import Runtime, StandaloneError, build_runtime
 from .variables import Real, is_identifier
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -129,8 +130,12 @@ def _start_text(variable) -> str | None:
     return str(variable.start)
 
 
-def model_description(slave_class: type, guid: str, model_identifier: str) -> str:
-    """The modelDescription.xml text of ``slave_class``."""
+def model_description(slave_class: type, guid: str, model_identifier: str, standalone: bool = False) -> str:
+    """The modelDescription.xml text of ``slave_class``.
+
+    ``needsExecutionTool`` is true unless the FMU is ``standalone``: a linked FMU needs the Python
+    installation it was built with on the machine that runs it.
+    """
     variables = slave_class.variables()
     description = slave_class.description or (inspect.getdoc(slave_class) or "").split("\n")[0]
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
@@ -140,7 +145,7 @@ def model_description(slave_class: type, guid: str, model_identifier: str) -> st
                  variableNamingConvention="flat", numberOfEventIndicators=0) + ">"]
     capable = "true" if slave_class.can_get_and_set_state else "false"
     lines.append("  <CoSimulation" + _attributes(
-        modelIdentifier=model_identifier, needsExecutionTool="false",
+        modelIdentifier=model_identifier, needsExecutionTool="false" if standalone else "true",
         canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
         maxOutputDerivativeOrder=0, canRunAsynchronuously="false",
         canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
@@ -250,6 +255,25 @@ def _interpreter_record() -> list[str]:
     return lines
 
 
+def standalone_runtime(slave_path: Path, files: dict[str, Path], identity: list[str]) -> Runtime:
+    """Stage the FMU's Python code in a temporary resources/ and assemble the runtime its slave needs."""
+    with tempfile.TemporaryDirectory(prefix="pyfmu_stage_") as stage:
+        resources = Path(stage) / "resources"
+        for archive_name, source in files.items():
+            target = resources / "python" / archive_name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, target)
+        (resources / "pyfmu_record.txt").write_text("\n".join(["guid={probe}", *identity]) + "\n")
+        return build_runtime(resources)
+
+
+def _closure_only(files: dict[str, Path], runtime: Runtime, keep) -> dict[str, Path]:
+    """The bundle without the Python modules the slave never imports (data files stay)."""
+    imported = runtime.bundled_files
+    return {name: path for name, path in files.items()
+            if name in keep or not name.endswith(".py") or name in imported}
+
+
 # ---------------------------------------------------------------------------- compiling
 def fmi2_header_dir() -> Path:
     """The directory of the FMI 2.0 headers FMPy ships (fmpy/c-code)."""
@@ -306,10 +330,13 @@ def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool =
 
 
 # ---------------------------------------------------------------------------- the FMU
-def _guid(interface: str, files: dict[str, Path]) -> str:
+def _guid(interface: str, files: dict[str, Path], runtime_files: dict | None = None) -> str:
     digest = hashlib.sha256(interface.encode())
     for archive_name in sorted(files):
         digest.update(archive_name.encode() + b"\0" + files[archive_name].read_bytes() + b"\0")
+    for archive_name, content in sorted((runtime_files or {}).items()):
+        data = content if isinstance(content, bytes) else Path(content).read_bytes()
+        digest.update(archive_name.encode() + b"\0" + data + b"\0")
     digest.update(_wrapper_digest_input())
     h = digest.hexdigest()
     return "{" + f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}" + "}"
@@ -323,7 +350,7 @@ def _write(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = 
 
 
 def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=(),
-              compiler: str | None = None) -> Path:
+              compiler: str | None = None, standalone: bool = False, license_files=()) -> Path:
     """Build ``<out_dir>/<modelIdentifier>.fmu`` from the slave in ``slave_path``.
 
     Parameters
@@ -338,6 +365,12 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
         Top-level modules/packages to bundle in addition to the class's ``bundle``.
     compiler : str, optional
         C compiler command (default: $CC, else ``cc``).
+    standalone : bool
+        Carry a relocatable Python runtime in the FMU, so that it runs on a machine without
+        Python (:mod:`pyfmu_build.standalone`); default: linked to this interpreter.
+    license_files : iterable of path-like
+        Licence texts of the slave's own code, stored in ``documentation/licenses/`` (beside
+        those of what a standalone FMU bundles).
 
     Returns
     -------
@@ -355,10 +388,23 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
         raise BuildError(f"{slave_path}: {slave_class.__name__} declares no variables")
     names = list(dict.fromkeys([*slave_class.bundle, *bundle]))
     files = _bundle_sources(slave_path, names)
-    guid = _guid(model_description(slave_class, "", model_identifier), files)
-    description = model_description(slave_class, guid, model_identifier)
-    record = [f"guid={guid}", f"slave_module={slave_path.stem}", f"slave_class={slave_class.__name__}",
-              f"model_identifier={model_identifier}", *_interpreter_record()]
+    identity = [f"slave_module={slave_path.stem}", f"slave_class={slave_class.__name__}",
+                f"model_identifier={model_identifier}"]
+    licenses = {f"{Path(p).name}": Path(p).read_bytes() for p in license_files}
+    runtime = None
+    if standalone:
+        try:
+            runtime = standalone_runtime(slave_path, files, identity)
+        except StandaloneError as exc:
+            raise BuildError(f"{slave_path}: {exc}") from None
+        files = _closure_only(files, runtime, keep=(slave_path.name, *(f"pyfmu_build/{m}" for m in RUNTIME_MODULES)))
+        licenses.update(runtime.licenses)
+    interface = model_description(slave_class, "", model_identifier, standalone)
+    guid = _guid(interface, files, runtime.files if runtime else {})
+    description = model_description(slave_class, guid, model_identifier, standalone)
+    interpreter = ([f"python_version={sys.version_info.major}.{sys.version_info.minor}", *runtime.record]
+                   if runtime else _interpreter_record())
+    record = [f"guid={guid}", *identity, *interpreter]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu_path = out_dir / f"{model_identifier}.fmu"
@@ -375,6 +421,11 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
                     + "\n".join(record) + "\n").encode())
             for archive_name in sorted(files):
                 _write(archive, f"resources/python/{archive_name}", files[archive_name].read_bytes())
+            for archive_name, content in sorted((runtime.files if runtime else {}).items()):
+                data = content if isinstance(content, bytes) else Path(content).read_bytes()
+                _write(archive, f"resources/{archive_name}", data, executable=".so" in archive_name)
+            for archive_name, text in sorted(licenses.items()):
+                _write(archive, f"documentation/licenses/{archive_name}", text)
             for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS):
                 _write(archive, f"sources/{path.name}", path.read_bytes())
             for header in FMI2_HEADERS:

@@ -16,14 +16,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--bundle", action="append", default=[], metavar="MODULE",
                         help="top-level module or package to bundle into resources/ (repeatable; adds to "
                              "the class's `bundle`)")
+    parser.add_argument("--standalone", action="store_true",
+                        help="carry a Python runtime in the FMU, so that it runs on a machine without Python "
+                             "(default: linked to this interpreter, which must then be installed where it runs)")
+    parser.add_argument("--license", action="append", default=[], metavar="FILE",
+                        help="licence text of the slave's code, stored in documentation/licenses/ (repeatable)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        path = build_fmu(args.slave, args.out, class_name=args.class_name, bundle=args.bundle)
-    except BuildError as exc:
+        path = build_fmu(args.slave, args.out, class_name=args.class_name, bundle=args.bundle,
+                         standalone=args.standalone, license_files=args.license)
+    except (BuildError, OSError) as exc:
         print(f"pyfmu-build: error: {exc}", file=sys.stderr)
         return 2
     print(path)

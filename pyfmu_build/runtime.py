@@ -10,6 +10,10 @@ Protocol with the C side
   after ``reset``). It keeps the Real/Integer/Boolean values in C arrays and writes the ones the
   host set into ``namespace`` before calling in. After ``step`` it reads back only the
   ``step_written`` variables; after every other method (setup, terminate, reset, set_state) all.
+- Before calling in, the C side also passes the value references the host set (any type) in the
+  states Instantiated and InitializationMode since it last called in, to ``record_set_by_host``:
+  the slave's :meth:`~pyfmu_build.slave.Slave.set_by_host`. A reset starts a fresh record; the
+  FMU state holds it.
 - Every method returns ``None`` when the call succeeded with nothing to log, otherwise a list of
   ``(fmi2Status, category, message)``; methods producing a value return ``(messages, value)``.
   No exception leaves these methods: a slave's exception becomes an fmi2Error (fmi2Fatal when the
@@ -72,6 +76,11 @@ class Instance:
                              f"{type(self.slave).__name__}.{what} raised:\n{error.rstrip()}")])
 
     # ------------------------------------------------------------------ life cycle
+    def record_set_by_host(self, references):
+        """The host set the variables ``references`` (value references) before initialisation ended."""
+        keys = self.keys
+        self.slave._pyfmu_set_by_host.update(keys[reference] for reference in references)
+
     def setup(self, start_time: float):
         try:
             if self.set_up:
@@ -119,18 +128,19 @@ class Instance:
     def get_state(self):
         try:
             values = copy.deepcopy({key: self.namespace[key] for key in self.keys})
-            state = (values, self.set_up, self.slave.snapshot())
+            state = (values, self.set_up, frozenset(self.slave._pyfmu_set_by_host), self.slave.snapshot())
         except BaseException:
             return self._failure("snapshot"), None
         return None, state
 
     def set_state(self, state):
         try:
-            values, set_up, snapshot = state
+            values, set_up, set_by_host, snapshot = state
             if set(values) != set(self.keys):
                 raise ValueError("the FMU state does not match this slave's variables")
             self.slave.restore(snapshot)
             self.namespace.update(copy.deepcopy(values))
+            self.slave._pyfmu_set_by_host = set(set_by_host)
         except BaseException:
             return self._failure("restore")
         self.set_up = set_up

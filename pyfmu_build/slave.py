@@ -43,7 +43,8 @@ Life cycle (what the C wrapper calls)
 -------------------------------------
 - ``fmi2Instantiate``: the class is instantiated (``__init__``), every variable holds its start
   value (zero/False/"" when ``initial='calculated'``).
-- ``fmi2Set*`` before and during initialisation change parameters and inputs (FMI rules apply).
+- ``fmi2Set*`` before and during initialisation change parameters and inputs (FMI rules apply);
+  the slave's ``set_by_host()`` lists the variables so set (whatever their value).
 - ``setup(start_time)``: called at ``fmi2ExitInitializationMode`` and, during initialisation mode,
   before the first ``fmi2Get*`` and before any ``fmi2Get*`` that follows a ``fmi2Set*`` (so the
   host sees consistent initial outputs); a repeated setup is preceded by ``teardown()``.
@@ -58,12 +59,25 @@ Life cycle (what the C wrapper calls)
   after a step (a later fmi2Terminate or fmi2GetFMUstate warns about any that a step assigned).
 - ``teardown()``: at ``fmi2Terminate``, at ``fmi2Reset`` and at ``fmi2FreeInstance`` (once per
   ``setup``).
-- ``fmi2Reset`` builds a fresh instance of the class (start values again).
+- ``fmi2Reset`` builds a fresh instance of the class (start values again, nothing set by the host).
 
 Variables are plain instance attributes: read and assign them like any attribute (a Real takes
 anything ``float()`` accepts, an Integer anything with ``__index__``, a Boolean any truth value,
 a String a ``str``; a wrong type is an fmi2Error naming the variable after the call). Do not
 ``del`` them. Keep the other state in ordinary attributes, created in ``setup``.
+
+Variables that belong together can be declared as one group, a class attribute holding a
+:class:`~pyfmu_build.variables.RealBlock` (Reals read and written at once, the fast way to move
+many values in ``step``) or a :class:`~pyfmu_build.variables.VariableGroup` (any declarations
+under their names); each variable of the group becomes a class attribute of its own name, in the
+group's order at the group's place::
+
+    class Mixer(Slave):
+        inputs = RealBlock(["a", "b", "c"], "input", units="m", descriptions=lambda name: f"input {name}")
+        total = Real(causality="output", unit="m")
+
+        def step(self, time, step_size):
+            self.total = sum(Mixer.inputs.read(self))
 
 State (``fmi2GetFMUstate``/``fmi2SerializeFMUstate``) is every variable value plus a deep copy of
 the instance's other attributes (``snapshot``/``restore``; override them when an attribute cannot
@@ -73,9 +87,22 @@ be deep-copied or pickled).
 from __future__ import annotations
 
 import copy
+import operator
 from pathlib import Path
 
-from .variables import TYPE_ORDER, Boolean, Integer, Real, String, Variable, is_identifier
+from .variables import (
+    SET_INITIALIZATION,
+    SET_INSTANTIATED,
+    TYPE_ORDER,
+    Boolean,
+    Integer,
+    Real,
+    RealBlock,
+    String,
+    Variable,
+    VariableGroup,
+    is_identifier,
+)
 
 _LOG_LEVELS = {"info": 0, "warning": 1}
 
@@ -133,12 +160,12 @@ class Slave:
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        _expand_groups(cls)
         declared = {}
         for klass in reversed(cls.__mro__):
-            for attribute, value in vars(klass).items():
-                if isinstance(value, Variable):
-                    declared.pop(attribute, None)
-                    declared[attribute] = value
+            for attribute, value in _own_declarations(klass):
+                declared.pop(attribute, None)
+                declared[attribute] = value
         by_type = {kind: [] for kind in TYPE_ORDER}
         for variable in declared.values():
             if vars(cls).get(variable.attribute) is variable:
@@ -172,6 +199,8 @@ class Slave:
         self.instance_name = instance_name
         self.resources = resources
         self._pyfmu_log = []
+        #: attribute names of the variables the host set before initialisation ended (set_by_host)
+        self._pyfmu_set_by_host = set()
         self._pyfmu_reset_values()
 
     # ------------------------------------------------------------------ methods to override
@@ -209,6 +238,37 @@ class Slave:
             raise ValueError(f"log level must be one of {sorted(_LOG_LEVELS)}, not {level!r}")
         self._pyfmu_log.append((_LOG_LEVELS[level], str(message)))
 
+    def set_by_host(self) -> frozenset:
+        """Attribute names of the variables the host set before initialisation ended.
+
+        Every variable an ``fmi2Set*`` call changed in the states Instantiated and
+        InitializationMode counts, whatever the value (its start value too); what the host sets
+        while stepping does not. The record starts empty at instantiation and at ``fmi2Reset``
+        and is part of the FMU state. It is complete when ``setup`` runs, so ``setup`` can tell a
+        parameter the host chose from one left at its start value. Outside an FMU,
+        :meth:`apply_host_values` does what the host's ``fmi2Set*`` does.
+        """
+        return frozenset(self._pyfmu_set_by_host)
+
+    def apply_host_values(self, **values) -> None:
+        """Set variables as a host's ``fmi2Set*`` before the end of initialisation does (outside an FMU).
+
+        Each keyword is a variable's attribute name: the value is converted as the wrapper passes
+        it (a Real a float, an Integer an int, a Boolean a bool, a String a str) and the name is
+        recorded in :meth:`set_by_host`. ValueError for a name that is not a variable the host
+        may set before initialisation ends (FMI 2.0: start-valued variables and inputs).
+        """
+        by_attribute = {variable.attribute: variable for variable, _ in type(self)._pyfmu_variables}
+        for name, value in values.items():
+            variable = by_attribute.get(name)
+            if variable is None:
+                raise ValueError(f"{type(self).__name__} has no variable {name!r}")
+            if not variable.settable_in & (SET_INSTANTIATED | SET_INITIALIZATION):
+                raise ValueError(f"{type(self).__name__}.{name} ({variable.causality}, initial={variable.initial!r}) "
+                                 "cannot be set by the host before the end of initialisation")
+            self.__dict__[name] = _HOST_CONVERSION[variable.type_name](value, name)
+            self._pyfmu_set_by_host.add(name)
+
     @classmethod
     def variables(cls) -> list:
         """The declared variables as ``[(variable, value_reference)]`` in value-reference order."""
@@ -219,6 +279,55 @@ class Slave:
         """Give every variable its start value (zero/False/"" when calculated)."""
         for variable, _ in type(self)._pyfmu_variables:
             self.__dict__[variable.attribute] = variable.initial_value
+
+
+def _expand_groups(cls) -> None:
+    """Make every variable of the groups in ``cls``'s own body a class attribute of its name.
+
+    ValueError when a name is defined already: by the class body or by an earlier group.
+    """
+    for attribute, group in list(vars(cls).items()):
+        if not isinstance(group, VariableGroup):
+            continue
+        for name, variable in group.variables.items():
+            if name in vars(cls):
+                raise ValueError(f"{cls.__name__}.{attribute}: variable {name!r} of the {type(group).__name__} is "
+                                 "defined already in the class (by its body or another group)")
+            setattr(cls, name, variable)
+            variable.__set_name__(cls, name)
+
+
+def _own_declarations(klass):
+    """``(attribute, variable)`` declared in ``klass``'s own body, in order, each group's variables at its place."""
+    declared = {}
+    for attribute, value in vars(klass).items():
+        if isinstance(value, VariableGroup):
+            declared.update(value.variables)
+        elif isinstance(value, Variable) and attribute not in declared:
+            # (a group's variable, already listed at the group's place, is also a class attribute)
+            declared[attribute] = value
+    return declared.items()
+
+
+def _float(value, name):
+    return float(value)
+
+
+def _integer(value, name):
+    return operator.index(value)
+
+
+def _boolean(value, name):
+    return bool(value)
+
+
+def _string(value, name):
+    if not isinstance(value, str):
+        raise ValueError(f"String variable {name!r} takes a str, not {type(value).__name__}")
+    return value
+
+
+_HOST_CONVERSION = {"Real": _float, "Integer": _integer, "Boolean": _boolean, "String": _string}
 
 
 def _checked_dependencies(cls, declared: dict) -> dict:
@@ -249,4 +358,4 @@ def _checked_dependencies(cls, declared: dict) -> dict:
     return checked
 
 
-__all__ = ["Slave", "Real", "Integer", "Boolean", "String"]
+__all__ = ["Slave", "Real", "Integer", "Boolean", "String", "RealBlock", "VariableGroup"]

@@ -1,7 +1,10 @@
-"""Variable declarations of a slave: ``Real``, ``Integer``, ``Boolean`` and ``String``.
+"""Variable declarations of a slave: ``Real``, ``Integer``, ``Boolean`` and ``String``, and groups of them.
 
 Each declaration is placed in the class body of a :class:`~pyfmu_build.slave.Slave` subclass and
-records the FMI 2.0 attributes of one scalar variable. On an instance the variable is a plain
+records the FMI 2.0 attributes of one scalar variable. A :class:`VariableGroup` (any variables
+under their own names) or a :class:`RealBlock` (a run of Real variables read and written
+together) assigned to one class attribute declares each of its variables as if it were written
+out in the class body at that place, in the group's order. On an instance the variable is a plain
 instance attribute (``self.u``), as fast to read and write as any attribute. The C wrapper keeps
 the values the host sees in its own arrays, so ``fmi2GetReal``/``fmi2SetReal`` (and the Integer
 and Boolean variants) never enter Python; it copies the inputs the host changed into the
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import keyword
 import math
+import operator
 import re
 
 CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local")
@@ -242,6 +246,129 @@ class String(Variable):
 
 #: Order of the types in the value-reference space: Reals first, then Integers, Booleans, Strings.
 TYPE_ORDER = (Real, Integer, Boolean, String)
+
+
+class VariableGroup:
+    """Variables declared together under one class attribute of a :class:`~pyfmu_build.slave.Slave` subclass.
+
+    The Slave class makes each variable a class attribute of its own name, in the group's order at
+    the place of the group's attribute (so value references follow that order, within each type);
+    the group itself stays a class attribute. A name the class body defines too, or that another
+    group of the class declares, is a ``ValueError`` when the class is defined.
+
+    Parameters
+    ----------
+    variables : dict
+        Attribute name -> :class:`Variable` (a fresh declaration each: a variable object belongs
+        to one class).
+    """
+
+    def __init__(self, variables: dict):
+        self.variables = dict(variables)
+        for name, variable in self.variables.items():
+            if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+                raise ValueError(f"{type(self).__name__}: {name!r} is not an attribute name")
+            if not isinstance(variable, Variable):
+                raise ValueError(f"{type(self).__name__}: {name!r} must be a Real, Integer, Boolean or String "
+                                 f"declaration, not {type(variable).__name__}")
+        #: The attribute names, in the group's order.
+        self.names = tuple(self.variables)
+
+    def __len__(self):
+        return len(self.names)
+
+    def __repr__(self):
+        return f"{type(self).__name__}({list(self.names)!r})"
+
+
+def _per_name(value, names, what: str, single: type) -> list:
+    """``value`` for each of ``names``: None, one ``single`` value for all, a callable of the name, or a sequence."""
+    if value is None or isinstance(value, single):
+        return [value] * len(names)
+    if callable(value):
+        return [value(name) for name in names]
+    values = list(value)
+    if len(values) != len(names):
+        raise ValueError(f"RealBlock: {len(values)} {what} for {len(names)} variables")
+    return values
+
+
+class RealBlock(VariableGroup):
+    """A run of Real variables of one slave, declared, read and written together.
+
+    Assign it to a class attribute of a Slave subclass (see :class:`VariableGroup`); then
+    :meth:`read` and :meth:`write` move all the values at once. They work on the instance's
+    ``__dict__``, where the slave's variables live (:mod:`pyfmu_build.slave`), with one
+    ``operator.itemgetter`` and one generated unpacking assignment: for a run of a few dozen
+    values several times faster than attribute access one by one, and what a slave's
+    ``step`` calls on its hot path.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The attribute names, which are also the FMI names.
+    causality : str
+        Causality of every variable of the block (default "local").
+    units, descriptions : str, sequence of str or callable, optional
+        One for all, one per name, or ``name -> str``; default none (no unit, empty description).
+    starts : float, sequence of float or callable, optional
+        Start values, as for :class:`Real` (inputs and parameters default to 0).
+    variability, initial : str, optional
+        As for :class:`Real`, the same for every variable.
+    """
+
+    def __init__(self, names, causality: str = "local", *, units=None, descriptions=None, starts=None,
+                 variability=None, initial=None):
+        names = tuple(names)
+        if not names:
+            raise ValueError("RealBlock: a block needs at least one name")
+        if len(set(names)) != len(names):
+            twice = next(name for name in names if names.count(name) > 1)
+            raise ValueError(f"RealBlock: {twice!r} is named twice")
+        units = _per_name(units, names, "units", str)
+        descriptions = _per_name(descriptions, names, "descriptions", str)
+        starts = _per_name(starts, names, "start values", (int, float))
+        super().__init__({
+            name: Real(start, causality=causality, variability=variability, initial=initial, name=name,
+                       unit=unit, description=description or "")
+            for name, unit, description, start in zip(names, units, descriptions, starts)})
+        self._get = operator.itemgetter(*names)
+        self._store = _unpacking_store(names)
+        self._single = len(names) == 1
+
+    def read(self, slave) -> tuple:
+        """The block's current values, a tuple in block order."""
+        values = self._get(slave.__dict__)
+        return (values,) if self._single else values
+
+    def write(self, slave, values) -> None:
+        """Set the block's values from a sequence of the block's length (another length: ValueError)."""
+        self._store(slave.__dict__, values)
+
+    def first_non_finite(self, values) -> str | None:
+        """Name of the first variable whose value in ``values`` (block order) is not finite, else None."""
+        # A finite sum proves every term finite; only a non-finite one needs the search.
+        if math.isfinite(sum(values)):
+            return None
+        for name, value in zip(self.names, values):
+            if not math.isfinite(value):
+                return name
+        return None
+
+
+def _unpacking_store(names):
+    """``store(namespace, values)``: one unpacking assignment ``namespace[name_0], ... = values``.
+
+    Generated once per block: it sets a run of dict items about twice as fast as
+    ``dict.update(zip(names, values))`` (measured for 33 values), and it refuses a sequence of
+    another length (ValueError), which ``zip`` would truncate silently. The names are
+    identifiers (checked by :class:`VariableGroup`), written as string literals.
+    """
+    targets = ", ".join(f"namespace[{name!r}]" for name in names)
+    source = f"def store(namespace, values):\n    {targets}, = values\n"
+    code: dict = {}
+    exec(compile(source, f"<RealBlock store of {len(names)} values>", "exec"), code)  # noqa: S102 (names checked)
+    return code["store"]
 
 
 def is_identifier(name: str) -> bool:

@@ -6,7 +6,9 @@ cd "$(dirname "$0")/.."
 SUDO=""
 [ "$(id -u)" = 0 ] || SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive
-APT_PACKAGES="gcc make valgrind libtbb12"
+# debootstrap: the clean roots the standalone-FMU tests run in; the rest: what the FMI tools in
+# ../shared/tools/fmi need (OMSimulator, fmusim, the FMU Compliance Checker)
+APT_PACKAGES="gcc make valgrind libtbb12 debootstrap libcurl4 libicu72 libxml2 libminizip1 libsundials-cvode6 zlib1g"
 missing=""
 for p in $APT_PACKAGES; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
 if [ -n "$missing" ]; then

@@ -8,8 +8,8 @@ repeats of the mean time per step and the ratios to the core call.
 
     python3 benchmarks/fmus/step_cost.py [--steps N] [--repeats R]
 
-It also times the slaves' value blocks (quav_ftc.fmus.interface.RealBlock) on the controller's 24
-inputs and 33 outputs against the plain alternatives (attribute access, ``dict.update(zip(...))``).
+It also times the slaves' value blocks (pyfmu_build.RealBlock) on the controller's 24 inputs and
+33 outputs against the plain alternatives (attribute access, ``dict.update(zip(...))``).
 """
 
 from __future__ import annotations
@@ -125,11 +125,9 @@ def main(argv=None) -> int:
 def _value_blocks(calls: int, repeats: int) -> None:
     """RealBlock.read/write of the controller's blocks against attribute access and update(zip(...))."""
     import operator
-    import sys
 
     slave_class = load_slave_class(slave_path("FaultTolerantController"))
-    module = sys.modules[slave_class.__module__]
-    inputs, outputs = module._INPUTS, module._OUTPUTS
+    inputs, outputs = slave_class.inputs, slave_class.outputs
     slave = slave_class()
     values = [0.5] * len(outputs.names)
     by_attribute = operator.attrgetter(*inputs.names)

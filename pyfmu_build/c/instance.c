@@ -129,9 +129,31 @@ static size_t variable_count(const Instance *inst) {
     return inst->n_reals + inst->n_integers + inst->n_booleans + inst->n_strings;
 }
 
-/* Write the values the host set since the last call into the slave's __dict__. With the GIL. */
+/* Pass the value references the host set before the end of initialisation since the last call to
+ * runtime.record_set_by_host. With the GIL. */
+static fmi2Status push_host_set(Instance *inst) {
+    size_t count = inst->n_host_set;
+    inst->n_host_set = 0;
+    for (size_t i = 0; i < count; ++i) inst->is_host_set[inst->host_set[i]] = 0;
+    PyObject *references = py.PyTuple_New((Py_ssize_t)count);
+    for (size_t i = 0; references && i < count; ++i) {
+        PyObject *number = py.PyLong_FromLong((long)inst->host_set[i]);
+        if (!number || py.PyTuple_SetItem(references, (Py_ssize_t)i, number)) { /* SetItem steals number */
+            decref(references);
+            references = NULL;
+        }
+    }
+    PyObject *callable = references ? py.PyObject_GetAttrString(inst->runtime, "record_set_by_host") : NULL;
+    PyObject *arguments = callable ? py.Py_BuildValue("(O)", references) : NULL;
+    PyObject *result = arguments ? py.PyObject_CallObject(callable, arguments) : NULL;
+    decref(arguments), decref(callable), decref(references);
+    return consume_messages(inst, result, "record_set_by_host");
+}
+
+/* Write the values the host set since the last call into the slave's __dict__ (and report what it
+ * set before the end of initialisation). With the GIL. */
 static fmi2Status push_values(Instance *inst) {
-    fmi2Status status = fmi2OK;
+    fmi2Status status = inst->n_host_set ? push_host_set(inst) : fmi2OK;
     for (size_t i = 0; i < inst->n_changed; ++i) {
         fmi2ValueReference vr = inst->changed[i];
         inst->is_changed[vr] = 0;
@@ -154,6 +176,13 @@ void mark_changed(Instance *inst, fmi2ValueReference vr) {
     if (!inst->is_changed[vr]) {
         inst->is_changed[vr] = 1;
         inst->changed[inst->n_changed++] = vr;
+    }
+}
+
+void mark_host_set(Instance *inst, fmi2ValueReference vr) {
+    if ((inst->state & (S_INSTANTIATED | S_INITIALIZATION)) && !inst->is_host_set[vr]) {
+        inst->is_host_set[vr] = 1;
+        inst->host_set[inst->n_host_set++] = vr;
     }
 }
 
@@ -293,8 +322,10 @@ fmi2Status step_slave(Instance *inst, double t, double h) {
 
 fmi2Status reset_slave(Instance *inst) {
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    inst->n_changed = 0; /* the host's changes die with the old slave object */
+    inst->n_changed = 0; /* the host's changes die with the old slave object, and the record of them */
     memset(inst->is_changed, 0, variable_count(inst));
+    inst->n_host_set = 0;
+    memset(inst->is_host_set, 0, variable_count(inst));
     PyObject *callable = py.PyObject_GetAttrString(inst->runtime, "reset");
     fmi2Status status = consume_messages(inst, callable ? py.PyObject_CallObject(callable, NULL) : NULL, "reset");
     decref(callable);
@@ -346,6 +377,7 @@ static void free_instance_memory(Instance *inst) {
     free(inst->settable);
     free(inst->step_pull), free(inst->step_written);
     free(inst->reals), free(inst->integers), free(inst->booleans), free(inst->changed), free(inst->is_changed);
+    free(inst->host_set), free(inst->is_host_set);
     if (inst->names) free(inst->names[0]);
     free(inst->names);
     free(inst->name);
@@ -440,13 +472,16 @@ static int create_python_side(Instance *inst, const char *resources) {
         inst->settable = malloc(n);
         inst->is_changed = calloc(n, 1);
         inst->changed = calloc(n, sizeof(fmi2ValueReference));
+        inst->is_host_set = calloc(n, 1);
+        inst->host_set = calloc(n, sizeof(fmi2ValueReference));
         inst->step_pull = calloc(n, sizeof(fmi2ValueReference));
         inst->step_written = calloc(n, 1);
         inst->reals = calloc(inst->n_reals + 1, sizeof(double));
         inst->integers = calloc(inst->n_integers + 1, sizeof(int));
         inst->booleans = calloc(inst->n_booleans + 1, sizeof(int));
         inst->string_cache = calloc(inst->n_strings + 1, sizeof(char *));
-        failed = !inst->keys || !inst->settable || !inst->is_changed || !inst->changed || !inst->step_pull || !inst->step_written || !inst->reals ||
+        failed = !inst->keys || !inst->settable || !inst->is_changed || !inst->changed || !inst->is_host_set ||
+                 !inst->host_set || !inst->step_pull || !inst->step_written || !inst->reals ||
                  !inst->integers || !inst->booleans || !inst->string_cache;
         if (failed) LOG_ERROR(inst, "fmi2Instantiate: out of memory");
     }

@@ -7,7 +7,8 @@
  * are read back (pull_values): after fmi2DoStep only those a step may change (outputs, locals,
  * calculated parameters; the runtime's step_written table), after any other call all of them
  * (setup, reset and state restore may change parameters too). fmi2DoStep is thus one Python call
- * plus a few dictionary operations.
+ * plus a few dictionary operations. What the host sets in Instantiated and InitializationMode is
+ * also recorded (mark_host_set) and passed on at the next push, for the slave's set_by_host().
  *
  * Value references are numbered Reals first, then Integers, Booleans, Strings (the runtime's
  * order), so a value reference minus the count of the types before it indexes its type's buffer.
@@ -55,6 +56,11 @@ typedef struct {
     fmi2ValueReference *changed; /* value references the host set since the last push */
     size_t n_changed;
     unsigned char *is_changed;
+    /* value references (any type) the host set in Instantiated or InitializationMode since the last
+     * push: the runtime records them for the slave's set_by_host() */
+    fmi2ValueReference *host_set;
+    size_t n_host_set;
+    unsigned char *is_host_set;
     unsigned char *settable; /* per value reference */
     fmi2ValueReference *step_pull; /* Real/Integer/Boolean value references a step may change */
     size_t n_step_pull;
@@ -115,6 +121,8 @@ fmi2Status pull_values(Instance *inst, const char *checking);
 
 /* Remember that the host set vr, for the next push_values. */
 void mark_changed(Instance *inst, fmi2ValueReference vr);
+/* Remember, before the end of initialisation, that the host set vr (for the slave's set_by_host()). */
+void mark_host_set(Instance *inst, fmi2ValueReference vr);
 /* Log that the slave's variable vr holds value (NULL: was deleted), not what its type needs. With the GIL. */
 fmi2Status bad_value(Instance *inst, fmi2ValueReference vr, PyObject *value, const char *expected);
 

@@ -30,11 +30,16 @@ static int resolve_api(void *handle, char *error, size_t error_size) {
         return -1;
     }
     py.is_finalizing = (int (*)(void))dlsym(handle, "_Py_IsFinalizing");
+    if (!py.is_finalizing) py.is_finalizing = (int (*)(void))dlsym(handle, "Py_IsFinalizing"); /* 3.13 */
     return 0;
 }
 
-/* The compiled-in Python headers and the bundled code fit this minor version only. */
+/* The compiled-in Python headers and the bundled code fit this minor version only. A standalone
+ * FMU in a host's interpreter of another version calls only functions whose signature every
+ * Python 3 keeps (PyConfig is used only to start its own interpreter); whether its code runs there
+ * is the bootstrap's to say, which names what that interpreter cannot import. */
 static int check_version(const Record *rec, char *error, size_t error_size) {
+    if (rec->standalone) return 0;
     const char *running = py.Py_GetVersion();
     size_t n = strlen(rec->python_version);
     if (strncmp(running, rec->python_version, n) != 0 || (running[n] != '.' && running[n] != ' ' && running[n] != '+')) {
@@ -59,6 +64,8 @@ static int initialize_interpreter(const Record *rec, char *error, size_t error_s
     config.module_search_paths_set = 1;
     config.install_signal_handlers = 0;
     config.parse_argv = 0;
+    /* a standalone runtime is precompiled; nothing is written into the host's unpacked FMU */
+    if (rec->standalone) config.write_bytecode = 0;
     for (int i = 0; i < rec->path_count && !py.PyStatus_Exception(status); ++i) {
         wchar_t *wide = py.Py_DecodeLocale(rec->paths[i], NULL);
         if (!wide) {
@@ -96,11 +103,26 @@ int ensure_python(const Record *rec, char *error, size_t error_size) {
             result = -1;
             goto done;
         }
+        /* the libraries the bundled extension modules link against, found by soname from here on */
+        for (int i = 0; i < rec->preload_count; ++i) {
+            if (!dlopen(rec->preloads[i], RTLD_NOW | RTLD_GLOBAL)) {
+                snprintf(error, error_size, "cannot load %s, which this FMU's Python runtime needs: %s",
+                         rec->preloads[i], dlerror());
+                result = -1;
+                goto done;
+            }
+        }
         /* RTLD_GLOBAL: extension modules such as numpy resolve their Py* symbols against it */
         void *handle = dlopen(rec->libpython, RTLD_NOW | RTLD_GLOBAL);
+        if (!handle && rec->standalone) {
+            snprintf(error, error_size, "cannot load this FMU's own Python runtime (%s): %s", rec->libpython, dlerror());
+            result = -1;
+            goto done;
+        }
         if (!handle) {
             snprintf(error, error_size, "cannot load the Python this FMU was built with (%s): %s. Install "
-                     "Python %s there or rebuild the FMU with pyfmu-build", rec->libpython, dlerror(), rec->python_version);
+                     "Python %s there or rebuild the FMU with pyfmu-build --standalone", rec->libpython, dlerror(),
+                     rec->python_version);
             result = -1;
             goto done;
         }

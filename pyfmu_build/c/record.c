@@ -8,6 +8,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* value with a leading $RESOURCES replaced by the resources directory; -1 when it does not fit */
+static int expand(const char *value, const char *resources, char *out, size_t out_size) {
+    size_t token = strlen(PYFMU_RESOURCES_TOKEN);
+    int written = strncmp(value, PYFMU_RESOURCES_TOKEN, token) == 0
+                      ? snprintf(out, out_size, "%s%s", resources, value + token)
+                      : snprintf(out, out_size, "%s", value);
+    return written >= 0 && (size_t)written < out_size ? 0 : -1;
+}
+
 int read_record(const char *resources, Record *rec, char *error, size_t error_size) {
     char path[PYFMU_TEXT + 64];
     snprintf(path, sizeof path, "%s/pyfmu_record.txt", resources);
@@ -46,15 +55,21 @@ int read_record(const char *resources, Record *rec, char *error, size_t error_si
                 break;
             }
             target = rec->paths[rec->path_count++];
-        }
-        /* other keys (slave_module, ...) are the Python bootstrap's */
-        if (target) {
-            if (strlen(value) >= target_size) {
-                snprintf(error, error_size, "%s:%d: value of '%s' too long", path, number, key);
+        } else if (strcmp(key, "preload") == 0) {
+            if (rec->preload_count == PYFMU_MAX_PRELOADS) {
+                snprintf(error, error_size, "%s:%d: more than %d preloaded libraries", path, number, PYFMU_MAX_PRELOADS);
                 status = -1;
                 break;
             }
-            strcpy(target, value);
+            target = rec->preloads[rec->preload_count++];
+        } else if (strcmp(key, "standalone") == 0) {
+            rec->standalone = strcmp(value, "1") == 0;
+        }
+        /* other keys (slave_module, ...) are the Python bootstrap's */
+        if (target && expand(value, resources, target, target_size) != 0) {
+            snprintf(error, error_size, "%s:%d: value of '%s' too long", path, number, key);
+            status = -1;
+            break;
         }
     }
     fclose(file);

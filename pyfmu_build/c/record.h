@@ -1,6 +1,7 @@
 /*
  * record.h - resources/pyfmu_record.txt, which builder.py writes: the GUID and the interpreter the
- * FMU was built with, so that a C host without Python can start that interpreter.
+ * FMU was built with, so that a C host without Python can start that interpreter. A standalone
+ * FMU's paths start with $RESOURCES (its runtime is inside resources/); read_record expands it.
  */
 #ifndef PYFMU_RECORD_H
 #define PYFMU_RECORD_H
@@ -8,6 +9,8 @@
 #include "pyfmu_internal.h"
 
 #define PYFMU_MAX_PATHS 32
+#define PYFMU_MAX_PRELOADS 16
+#define PYFMU_RESOURCES_TOKEN "$RESOURCES"
 
 /* Fixed-size fields: read before any Python exists, and small enough for the stack. */
 typedef struct {
@@ -18,6 +21,11 @@ typedef struct {
     char executable[PYFMU_TEXT];
     char paths[PYFMU_MAX_PATHS][PYFMU_TEXT];
     int path_count;
+    /* shared libraries the runtime's extension modules link against, loaded before libpython */
+    char preloads[PYFMU_MAX_PRELOADS][PYFMU_TEXT];
+    int preload_count;
+    /* the FMU carries its own runtime (standalone=1) */
+    int standalone;
 } Record;
 
 /* Each returns 0, or -1 with the reason in error (read_record) or for the caller to give. */

@@ -91,6 +91,8 @@ static fmi2Status set_strings(Instance *inst, const fmi2ValueReference vr[], siz
         } else if (py.PyDict_SetItem(inst->namespace, inst->keys[vr[i]], text)) {
             log_python_exception(inst, fmi2Error, "fmi2SetString");
             status = fmi2Error;
+        } else {
+            mark_host_set(inst, vr[i]);
         }
         decref(text);
     }
@@ -132,6 +134,7 @@ fmi2Status set_values(Instance *inst, const char *function, ValueType type, cons
         case T_STRING: break; /* above */
         }
         mark_changed(inst, vr[i]);
+        mark_host_set(inst, vr[i]);
     }
     /* setup() reruns before the next Get or the end of initialisation */
     if (status <= fmi2Warning && nvr && inst->state == S_INITIALIZATION) inst->dirty = 1;

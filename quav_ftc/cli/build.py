@@ -1,6 +1,8 @@
-"""``quav-ftc build [--out DIR] [--parameter-set FILE.ssv ...]``: the three FMUs and the .ssp archive.
+"""``quav-ftc build [--out DIR] [--linked] [--parameter-set FILE.ssv ...]``: the three FMUs and the .ssp archive.
 
-What is written and how a user's parameter sets are checked: :mod:`quav_ftc.system.archive`.
+Standalone FMUs by default (they run on a machine without Python; a user hands them on); ``--linked``
+for the small, fast-to-build FMUs that need this Python (quav_ftc.fmus.build). What is written and
+how a user's parameter sets are checked: :mod:`quav_ftc.system.archive`.
 """
 
 from __future__ import annotations
@@ -16,6 +18,11 @@ def add_parser(subparsers, help_text: str) -> None:
     parser = subparsers.add_parser("build", help=help_text,
                                    description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("build"), help="output folder (default: build)")
+    kind = parser.add_mutually_exclusive_group()
+    kind.add_argument("--standalone", dest="standalone", action="store_true", default=True,
+                      help="FMUs that carry their Python runtime and run without Python (the default)")
+    kind.add_argument("--linked", dest="standalone", action="store_false",
+                      help="FMUs linked to this Python: a few MB, built in seconds, run only where it is installed")
     parser.add_argument("--parameter-set", type=Path, nargs="+", action="extend", default=[], metavar="FILE.ssv",
                         help="also pack these parameter sets, each named <set>.<Component>.ssv (Component: "
                              "Scenario, Controller or Plant); quav-ftc simulate --parameter-set <set> applies them")
@@ -28,9 +35,11 @@ def run(args) -> int:
         raise UserError(f"--out {out}: exists and is not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        path = build_ssp(out, parameter_files=args.parameter_set)
+        path = build_ssp(out, parameter_files=args.parameter_set, standalone=args.standalone)
     except (BuildError, OSError, ValueError) as exc:
         raise UserError(f"building into {out}: {exc}") from None
     added = sorted({p.name.rsplit(".", 2)[0] for p in args.parameter_set})
-    print(f"wrote {out}/fmus/*.fmu and {path}" + (f" (with your parameter sets: {', '.join(added)})" if added else ""))
+    kind = "standalone" if args.standalone else "linked"
+    print(f"wrote {out}/fmus/*.fmu ({kind}) and {path}"
+          + (f" (with your parameter sets: {', '.join(added)})" if added else ""))
     return 0

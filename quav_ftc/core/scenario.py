@@ -47,13 +47,17 @@ from functools import cached_property
 
 import numpy as np
 
-from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS
+from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS, REFERENCE_CHANNELS
 
 SCENARIO_VERSION = 1
 #: Slack [s] on window edges and fault onsets (sampled times are k * dt with rounding errors).
 TIME_TOLERANCE = 1e-9
 #: Times within this of a sample instant k * sample_time are served from the precomputed table.
 _GRID_MATCH = 1e-9
+#: The reference's rows (REFERENCE_CHANNELS: X, Y, Z, psi) and columns (value, first, second derivative).
+_REFERENCE_ROWS, _REFERENCE_COLUMNS = len(REFERENCE_CHANNELS), 3
+#: The cached properties of a Scenario, left out of its pickled state.
+_CACHED = frozenset({"sample_count", "_signal_table", "_tables"})
 
 
 # --------------------------------------------------------------------------------------------
@@ -262,7 +266,7 @@ class Scenario:
         onsets += [loss.start for loss in self.faults.losses]
         return min(onsets, default=math.inf)
 
-    @property
+    @cached_property
     def sample_count(self) -> int:
         """Number of sample instants 0, dt, ..., duration (inclusive)."""
         return int(round(self.duration / self.sample_time)) + 1
@@ -283,6 +287,32 @@ class Scenario:
         """(6,): F_i in channel order."""
         return self._sample("disturbance", t)
 
+    def signals(self, t: float) -> np.ndarray:
+        """(24,), read-only: ``reference(t)`` flattened row by row, then ``effectiveness(t)``, ``disturbance(t)``.
+
+        The same values as the three calls (one lookup of the same table on the grid, the same direct
+        evaluation off it), in one vector: for a consumer that takes every signal at each sample. On
+        the grid it is a view of the table, not a copy (copy it to modify it).
+        """
+        k = self.grid_index(t)
+        if k is not None:
+            return self._signal_table[k]
+        values = np.concatenate([self.reference_trace(t)[0].ravel(), self.effectiveness_trace(t)[0],
+                                 self.disturbance_trace(t)[0]])
+        values.flags.writeable = False
+        return values
+
+    def grid_index(self, t: float) -> int | None:
+        """k when ``t`` is within 1e-9 s of the sample instant ``k * sample_time`` (0 <= k < sample_count), else None.
+
+        The per-sample methods serve such a ``t`` from the table of sample k and evaluate any
+        other time directly.
+        """
+        k = round(t / self.sample_time)
+        if 0 <= k < self.sample_count and abs(k * self.sample_time - t) <= _GRID_MATCH:
+            return k
+        return None
+
     # ---- vectorised traces (the one implementation) -------------------------------------
 
     def reference_trace(self, t) -> np.ndarray:
@@ -300,19 +330,34 @@ class Scenario:
     # ---- the per-sample fast path ------------------------------------------------------
 
     @cached_property
-    def _tables(self) -> dict:
+    def _signal_table(self) -> np.ndarray:
+        """Every signal on the sample grid, one row per sample instant (``signals`` order), filled once."""
         grid = self.times()
+        table = np.concatenate([self.reference_trace(grid).reshape(grid.size, -1), self.effectiveness_trace(grid),
+                                self.disturbance_trace(grid)], axis=1)
+        table.flags.writeable = False  # signals() hands out views of its rows
+        return table
+
+    @cached_property
+    def _tables(self) -> dict:
+        """Per quantity, a view of its columns of the signal table (no copy)."""
+        table = self._signal_table
+        n, references = table.shape[0], _REFERENCE_ROWS * _REFERENCE_COLUMNS
         return {
-            "reference": self.reference_trace(grid),
-            "effectiveness": self.effectiveness_trace(grid),
-            "disturbance": self.disturbance_trace(grid),
+            "reference": table[:, :references].reshape(n, _REFERENCE_ROWS, _REFERENCE_COLUMNS),
+            "effectiveness": table[:, references:references + len(CHANNELS)],
+            "disturbance": table[:, references + len(CHANNELS):],
         }
 
+    def __getstate__(self) -> dict:
+        # The cached tables are derived data (and pickling the views would copy them): a pickled or
+        # deep-copied scenario recomputes them on first use.
+        return {key: value for key, value in self.__dict__.items() if key not in _CACHED}
+
     def _sample(self, quantity: str, t: float) -> np.ndarray:
-        table = self._tables[quantity]
-        k = round(t / self.sample_time)
-        if 0 <= k < table.shape[0] and abs(k * self.sample_time - t) <= _GRID_MATCH:
-            return table[k].copy()
+        k = self.grid_index(t)
+        if k is not None:
+            return self._tables[quantity][k].copy()
         return getattr(self, f"{quantity}_trace")(t)[0]
 
     # ---- files --------------------------------------------------------------------------

@@ -3,15 +3,21 @@
 :class:`Component` wraps :class:`fmpy.fmi2.FMU2Slave`: it resolves the SSD connectors to value
 references, applies parameter values with type checks, captures the FMU's log messages, and
 exposes the C functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` (with the ``argtypes`` FMPy
-gives them) so that the master calls them directly on preallocated ctypes arrays.
+gives them) so that the master calls them directly on preallocated ctypes arrays. It is the one
+FMPy host of the package: the co-simulation master and the isolated runs of
+:mod:`quav_ftc.cosim.regression` (``quav-ftc fmu-test``) both instantiate through it.
 """
 
 from __future__ import annotations
 
 import ctypes
+import itertools
+import shutil
+import tempfile
 from collections import deque
+from pathlib import Path
 
-from fmpy import read_model_description
+from fmpy import extract, read_model_description
 from fmpy.fmi1 import printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -23,6 +29,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from quav_ftc.cosim.system import Parameter, ParameterBinding
 from quav_ftc.cosim.values import parse_value
 
 #: FMI 2.0 status codes by value.
@@ -31,39 +38,60 @@ STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal"
 LOG_LINES = 50
 
 
-#: Instance name -> its log. FMPy's C logger proxy (which formats the variadic message) keeps one
-#: Python logger for the whole process, whichever callback structure an FMU was given: so every
-#: instance shares one callback that routes by instance name, and passes the messages of instances
-#: that are not ours to FMPy's default printer, as they would have gone without us.
+#: Component environment -> ``(instance name, log)`` of every live instance. FMPy's C logger proxy
+#: (which formats the variadic message) keeps one Python logger for the whole process, whichever
+#: callback structure an FMU was given: so every instance gets the one router below, and the FMU
+#: hands back the environment of its own callback structure, which tells the instances apart even
+#: when two have the same name (two co-simulations of one system, or a co-simulation and an
+#: ``fmu-test`` run). Messages of instances that are not ours go to FMPy's default printer, as they
+#: would have gone without us.
 _LOGS: dict = {}
-_CALLBACKS = []
+_ENVIRONMENTS = itertools.count(1)  # 0 would reach the logger as NULL
+
+
+def _status_name(status: int) -> str:
+    return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
 
 
 def _route_log_message(env, instance, status, category, message):
-    name = instance.decode("utf-8", "replace") if instance else ""
-    log = _LOGS.get(name)
-    if log is None:
+    entry = _LOGS.get(env)
+    if entry is None:
+        # an FMU that does not hand the environment back: the latest live instance of its name
+        name = instance.decode("utf-8", "replace") if instance else ""
+        entry = next((e for e in reversed(_LOGS.values()) if e[0] == name), None)
+    if entry is None:
         printLogMessage(env, instance, status, category, message)
         return
-    label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-    log.append(f"[{label}] {message.decode('utf-8', 'replace')}")
+    entry[1].append((status, message.decode("utf-8", "replace")))
 
 
-def _callbacks() -> fmi2CallbackFunctions:
-    """The process-wide callback structure, (re)installed as the proxy's logger on every call."""
-    if not _CALLBACKS:
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(_route_log_message)
-        callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        callbacks.freeMemory = defaultCallbacks.freeMemory
-        _CALLBACKS.append(callbacks)
-    # another FMPy user may have installed its own logger since
-    addLoggerProxy(ctypes.byref(_CALLBACKS[0]))
-    return _CALLBACKS[0]
+#: Kept alive here: the FMUs and the proxy hold only its address.
+_ROUTER = fmi2CallbackLoggerTYPE(_route_log_message)
+
+
+def _callbacks(environment: int) -> fmi2CallbackFunctions:
+    """A callback structure of one instance, its logger installed as the proxy's one Python logger.
+
+    A fresh structure each time: the proxy replaces the logger of the structure it is given by its
+    own C function and takes the structure's logger only if it is not that function already, so a
+    structure used before would leave in place a logger another FMPy user installed since.
+    """
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _ROUTER
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    callbacks.componentEnvironment = environment
+    addLoggerProxy(ctypes.byref(callbacks))
+    return callbacks
 
 
 def _article(word: str) -> str:
     return "an" if word[:1] in "aeiou" else "a"
+
+
+def _parameter_type(variable) -> str:
+    """The SSP parameter type of an FMU variable (an Enumeration is set as an Integer)."""
+    return "Integer" if variable.type == "Enumeration" else variable.type
 
 
 def value_references(vrs) -> ctypes.Array:
@@ -95,8 +123,7 @@ def settable_variable(variables: dict, component: str, parameter, where: str):
     if variable.causality not in ("parameter", "input") or variable.variability == "constant":
         raise ValueError(f"{where}: {component}.{parameter.name} is a {variable.variability} {variable.causality}, "
                          "not a settable parameter")
-    expected = "Integer" if variable.type == "Enumeration" else variable.type
-    if parameter.type != expected:
+    if parameter.type != _parameter_type(variable):
         raise ValueError(f"{where}: given as {parameter.type}, but {component}.{parameter.name} is {variable.type}")
     try:
         parse_value(parameter.type, parameter.value)
@@ -111,25 +138,59 @@ class Component:
     Parameters
     ----------
     name : str
-        Instance name (the SSD component name).
+        Instance name (the SSD component name), also the name in every message.
     fmu_path : Path
-        The .fmu file.
-    unzip_dir : Path
-        Where the FMU was extracted.
+        The .fmu file (or its extracted directory).
+    unzip_dir : Path, optional
+        Where the FMU was extracted. Without it the .fmu file is extracted to a temporary
+        directory that :meth:`free` removes.
+    logging_on : bool
+        The ``loggingOn`` argument of ``fmi2Instantiate`` (debug logging; errors are logged either way).
+
+    Raises
+    ------
+    ValueError
+        The file is missing, not a readable FMU, or not an FMI 2.0 co-simulation FMU.
+    RuntimeError
+        ``fmi2Instantiate`` failed (with the FMU's last log line).
     """
 
-    def __init__(self, name: str, fmu_path, unzip_dir):
+    def __init__(self, name: str, fmu_path, unzip_dir=None, *, logging_on: bool = True):
         self.name = name
-        self.model = read_model_description(str(fmu_path), validate=False)
+        self._owned_dir = None
+        self._freed = False
+        if not Path(fmu_path).exists():
+            raise ValueError(f"{fmu_path}: FMU not found")
+        try:
+            self.model = read_model_description(str(fmu_path), validate=False)
+        except Exception as exc:  # FMPy raises bare Exceptions for broken archives
+            raise ValueError(f"{fmu_path}: not a readable FMU ({exc})") from None
         if self.model.fmiVersion != "2.0" or self.model.coSimulation is None:
             raise ValueError(f"{fmu_path}: component {name}: an FMI 2.0 co-simulation FMU is required "
                              f"(fmiVersion {self.model.fmiVersion})")
         self.variables = {v.name: v for v in self.model.modelVariables}
+        if unzip_dir is None:
+            unzip_dir = self._owned_dir = tempfile.mkdtemp(prefix="quav-fmu-")
+            try:
+                extract(str(fmu_path), unzip_dir)
+            except BaseException:
+                self._remove_owned_dir()
+                raise
+        #: The last :data:`LOG_LINES` messages of the FMU, as ``(status, message)``.
         self.log = deque(maxlen=LOG_LINES)
-        _LOGS[name] = self.log
-        self.fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(unzip_dir),
-                             modelIdentifier=self.model.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
+        self._environment = next(_ENVIRONMENTS)
+        _LOGS[self._environment] = (name, self.log)
+        try:
+            self.fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=str(unzip_dir),
+                                 modelIdentifier=self.model.coSimulation.modelIdentifier, instanceName=name)
+            # the FMU may keep a pointer to the structure until it is freed: it lives as long as self
+            self._callbacks = _callbacks(self._environment)
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        except Exception as exc:  # FMPy raises bare Exceptions when loading or instantiating fails
+            _LOGS.pop(self._environment, None)
+            self._remove_owned_dir()
+            reason = self.last_log() if self.log else str(exc)
+            raise RuntimeError(f"{name}: fmi2Instantiate failed: {reason}") from None
         dll = self.fmu.dll
         self.component = self.fmu.component
         # The step loop's three calls go through PyDLL, which keeps the GIL: a Python-slave FMU
@@ -151,11 +212,14 @@ class Component:
 
     def last_log(self) -> str:
         """The last line of the most recent error or warning message (for a traceback: the exception)."""
-        for entry in reversed(self.log):
-            if not entry.startswith("[fmi2OK]"):
-                lines = [line for line in entry.splitlines() if line.strip()]
-                return lines[-1].strip() if len(lines) > 1 else entry
-        return self.log[-1] if self.log else "(the FMU logged nothing)"
+        for status, text in reversed(self.log):
+            if status != 0:
+                lines = [line for line in text.splitlines() if line.strip()]
+                return lines[-1].strip() if len(lines) > 1 else f"[{_status_name(status)}] {text}"
+        if self.log:
+            status, text = self.log[-1]
+            return f"[{_status_name(status)}] {text}"
+        return "(the FMU logged nothing)"
 
     # ----------------------------------------------------------------------------------------
     # Variables
@@ -177,16 +241,23 @@ class Component:
             raise ValueError(f"{where}: {self.name}.{name} is {variable.type}; only Real connectors are supported")
         return variable
 
+    def real_references(self, names, causality: str, where: str) -> ctypes.Array:
+        """The value references of the Real variables ``names``, each checked by :meth:`variable`.
+
+        Returns
+        -------
+        ctypes.Array
+            In the order of ``names``, as :attr:`set_real` and :attr:`get_real` take them.
+        """
+        return value_references([self.variable(name, causality, where).valueReference for name in names])
+
     def apply(self, binding) -> None:
         """Set every parameter of a :class:`~quav_ftc.cosim.system.ParameterBinding` (before initialisation)."""
         for p in binding.parameters:
             where = f"{binding.source}: parameter {p.name!r}"
             variable = settable_variable(self.variables, self.name, p, where)
             vr = [variable.valueReference]
-            try:
-                value = parse_value(p.type, p.value)
-            except ValueError as exc:
-                raise ValueError(f"{where}: {exc}") from None
+            value = parse_value(p.type, p.value)  # settable_variable has parsed it once: it is valid
             try:
                 if p.type == "Real":
                     status = self.fmu.fmi2SetReal(self.component, value_references(vr), 1, (fmi2Real * 1)(value))
@@ -199,6 +270,29 @@ class Component:
                 raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log()}")
             self.applied[p.name] = p.value
 
+    def apply_text(self, values: dict, source: str) -> None:
+        """Set parameters given without a type (``NAME=VALUE`` text): each value is read as its variable's type.
+
+        Parameters
+        ----------
+        values : dict
+            ``{variable name: value}``; a value is used as its text, ``str(value)``.
+        source : str
+            Where the values come from, the start of every message (as an .ssv path is for :meth:`apply`).
+
+        Raises
+        ------
+        ValueError
+            As :meth:`apply`: unknown variable, not settable, not a value of its type, or rejected by the FMU.
+        """
+        parameters = []
+        for name, value in values.items():
+            variable = self.variables.get(name)
+            # an unknown name keeps a placeholder type: settable_variable refuses it by name first
+            kind = _parameter_type(variable) if variable is not None else "String"
+            parameters.append(Parameter(name, kind, str(value)))
+        self.apply(ParameterBinding(source, tuple(parameters)))
+
     def effective_value(self, name: str):
         """The typed value of parameter ``name``: the last one applied, else the FMU's start value."""
         variable = self.variables[name]
@@ -210,10 +304,13 @@ class Component:
     def check(self, status: int, call: str) -> None:
         """Raise RuntimeError with the FMU's last log line if ``status`` is worse than fmi2Warning."""
         if status > 1:
-            raise RuntimeError(f"{self.name}: {call} returned {STATUS_NAMES[status]}: {self.last_log()}")
+            raise RuntimeError(f"{self.name}: {call} returned {_status_name(status)}: {self.last_log()}")
 
     def free(self) -> None:
-        """Terminate and free the instance (ignoring a failure to terminate an errored FMU)."""
+        """Terminate and free the instance (ignoring a failure to terminate an errored FMU); a second call does nothing."""
+        if self._freed:
+            return
+        self._freed = True
         try:
             if not self._terminated:
                 self._terminated = True
@@ -225,5 +322,10 @@ class Component:
                 self.fmu.freeInstance()
             except Exception:
                 pass
-            if _LOGS.get(self.name) is self.log:
-                del _LOGS[self.name]
+            _LOGS.pop(self._environment, None)
+            self._remove_owned_dir()
+
+    def _remove_owned_dir(self) -> None:
+        if self._owned_dir is not None:
+            shutil.rmtree(self._owned_dir, ignore_errors=True)
+            self._owned_dir = None

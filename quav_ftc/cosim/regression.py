@@ -1,10 +1,12 @@
 """Regression-testing one FMU in isolation against a recorded reference trace.
 
 Behind ``quav-ftc fmu-test FMU --inputs CSV --reference CSV [--rtol R] [--atol A] [--parameter NAME=VALUE ...]``.
-The FMU runs alone in FMPy on the recorded inputs. Both CSV files have a ``time`` column and one
+The FMU runs alone on the recorded inputs, hosted as in a co-simulation: by a
+:class:`~quav_ftc.cosim.components.Component`, with its logger, its parameter checks and the raw FMI
+calls of the master's step loop. Both CSV files have a ``time`` column and one
 column per FMI variable; their time columns must be equal (these are the communication points).
-The runner initialises the FMU at the first time (parameters set after instantiation, the first
-inputs row during initialisation), then for every row k sets the inputs of row k and calls
+The runner initialises the FMU at the first time (parameters set after instantiation, with the
+checks of SSP parameter values; the first inputs row during initialisation), then for every row k sets the inputs of row k and calls
 ``fmi2DoStep(t[k], h[k])`` (``h[k] = t[1] - t[0]`` on a uniform grid ``t[k] = t[0] + k h``,
 else ``t[k+1] - t[k]``). The outputs it reads after initialisation and after each
 step are compared with the reference rows: a sample passes when
@@ -22,22 +24,12 @@ from __future__ import annotations
 import csv
 import ctypes
 import math
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
-from fmpy.logging import addLoggerProxy
 
+from quav_ftc.cosim.components import Component
 from quav_ftc.errors import UserError
 
 DEFAULT_RTOL = 1e-9
@@ -147,71 +139,42 @@ def communication_steps(t: np.ndarray) -> np.ndarray:
     return np.diff(t)
 
 
-class FmuLogger:
-    """FMI callbacks whose logger keeps the FMU's messages (the reason of an fmi2Error)."""
-    def __init__(self):
-        self.messages = []
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
-        libc = ctypes.CDLL(None)
-        self._calloc = fmi2CallbackAllocateMemoryTYPE(libc.calloc)
-        self._free = fmi2CallbackFreeMemoryTYPE(libc.free)
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._logger
-        self.callbacks.allocateMemory = self._calloc
-        self.callbacks.freeMemory = self._free
-        addLoggerProxy(ctypes.byref(self.callbacks))
-
-    def _log(self, environment, instance_name, status, category, message):
-        self.messages.append((status, message.decode(errors="replace")))
-
-    def reason(self) -> str:
-        """The last error-level message in one line (its last line: a traceback's exception line)."""
-        errors = [text for status, text in self.messages if status >= 3] or [text for _, text in self.messages]
-        if not errors:
-            return "no message logged"
-        lines = [line.strip() for line in errors[-1].strip().splitlines() if line.strip()]
-        return lines[-1] if lines else "empty message"
-
-
-def _parameter_value(variable, text):
-    kind = variable.type
-    try:
-        if kind == "Real":
-            return float(text)
-        if kind in ("Integer", "Enumeration"):
-            return int(text)
-    except ValueError:
-        raise UserError(f"parameter {variable.name}: {text!r} is not a valid {kind}") from None
-    if kind == "Boolean":
-        if text.lower() not in ("true", "false", "1", "0"):
-            raise UserError(f"parameter {variable.name}: {text!r} is not a Boolean (true/false)")
-        return text.lower() in ("true", "1")
-    return str(text)
-
-
 class FmuRunner:
-    """One FMU opened with FMPy for isolated runs on recorded inputs.
+    """One FMU hosted by a :class:`~quav_ftc.cosim.components.Component` for isolated runs on recorded inputs.
+
+    The instance the constructor creates (which checks the file) serves the first :meth:`run`;
+    every later run gets a fresh instance, so that no run starts from the state another left.
 
     Parameters
     ----------
     fmu : path-like
         The .fmu archive.
+
+    Raises
+    ------
+    UserError
+        The file is missing, not a readable FMU, or not an FMI 2.0 co-simulation FMU.
+    FmuRunError
+        The FMU cannot be instantiated (with its logged reason).
     """
     def __init__(self, fmu):
         self.path = Path(fmu)
-        if not self.path.is_file():
-            raise UserError(f"{self.path}: FMU not found")
+        self._component = self._instantiate()
+        self._fresh = True
+        self.description = self._component.model
+        self.variables = self._component.variables
+
+    def _instantiate(self) -> Component:
         try:
-            self.description = read_model_description(str(self.path))
-        except Exception as exc:  # fmpy raises bare Exceptions for broken archives
-            raise UserError(f"{self.path}: not a readable FMU ({exc})") from None
-        if self.description.coSimulation is None:
-            raise UserError(f"{self.path}: not a co-simulation FMU")
-        self.variables = {v.name: v for v in self.description.modelVariables}
-        self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="quav_fmu_test_"))
+            # debug logging off, as a master would run it: the FMU logs its errors either way
+            return Component(self.path.stem, self.path, logging_on=False)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        except RuntimeError as exc:
+            raise FmuRunError(f"{self.path.name} failed during instantiation: {exc}") from None
 
     def close(self) -> None:
-        shutil.rmtree(self._unzipped, ignore_errors=True)
+        self._component.free()
 
     def __enter__(self):
         return self
@@ -219,76 +182,94 @@ class FmuRunner:
     def __exit__(self, *exc):
         self.close()
 
-    def _names_of(self, names, causality: str, path) -> list:
-        for name in names:
-            variable = self.variables.get(name)
-            if variable is None:
-                raise UserError(f"{path}: column {name!r} is not a variable of {self.path.name}")
-            if variable.causality != causality:
-                raise UserError(f"{path}: column {name!r} is not an {causality} of {self.path.name} "
-                                f"(its causality is {variable.causality})")
-            if variable.type != "Real":
-                raise UserError(f"{path}: column {name!r} is a {variable.type} variable (traces hold Reals)")
-        return [self.variables[name].valueReference for name in names]
+    def _references(self, names, causality: str, where: str) -> ctypes.Array:
+        try:
+            return self._component.real_references(names, causality, where)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
 
     def check_columns(self, inputs: Trace, reference: Trace) -> None:
         """Every input column must be a Real input of the FMU, every reference column a Real output."""
-        self._names_of(inputs.names, "input", inputs.path)
-        self._names_of(reference.names, "output", reference.path)
+        # the names are the header, line 1 of the file (as read_trace names lines)
+        self._references(inputs.names, "input", f"{inputs.path}: line 1")
+        self._references(reference.names, "output", f"{reference.path}: line 1")
 
     def run(self, inputs: Trace, outputs: list, parameters: dict | None = None, output_path=None) -> np.ndarray:
         """Run the FMU on ``inputs`` and return the ``outputs`` (names) at every trace time, (N, len(outputs)).
 
+        Parameters
+        ----------
+        inputs : Trace
+            Real inputs of the FMU, one row per communication point.
+        outputs : list of str
+            Real outputs of the FMU to read.
+        parameters : dict, optional
+            ``{name: value}`` set after instantiation, each read as its variable's type with the
+            checks of the SSP parameter values (:meth:`Component.apply_text`).
+        output_path : path-like, optional
+            Where ``outputs`` come from, for the messages.
+
         Raises
         ------
+        UserError
+            An input, output or parameter the FMU does not have as such, or a value not of its type.
         FmuRunError
             When an FMI call fails; the message quotes the FMU's logged reason and the time.
         """
-        input_refs = self._names_of(inputs.names, "input", inputs.path)
-        output_refs = self._names_of(outputs, "output", output_path or "reference")
-        settings = []
-        for name, text in (parameters or {}).items():
-            variable = self.variables.get(name)
-            if variable is None or variable.causality != "parameter":
-                raise UserError(f"{name!r} is not a parameter of {self.path.name}")
-            settings.append((variable, _parameter_value(variable, str(text))))
-        logger = FmuLogger()
-        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self._unzipped,
-                          modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName="fmu_test")
-        t = inputs.time
-        table = np.column_stack(list(inputs.columns.values())) if input_refs else np.zeros((t.size, 0))
-        result = np.empty((t.size, len(outputs)))
-        when = "instantiation"
+        if not self._fresh:
+            self._component = self._instantiate()
+        self._fresh = False
+        component = self._component
         try:
-            slave.instantiate(callbacks=logger.callbacks)
-            when = "setting the parameters"
-            for variable, value in settings:
-                setter = {"Real": slave.setReal, "Integer": slave.setInteger, "Enumeration": slave.setInteger,
-                          "Boolean": slave.setBoolean, "String": slave.setString}[variable.type]
-                setter([variable.valueReference], [value])
-            when = "initialisation"
-            slave.setupExperiment(startTime=float(t[0]))
-            slave.enterInitializationMode()
-            if input_refs:
-                slave.setReal(input_refs, table[0].tolist())
-            slave.exitInitializationMode()
-            result[0] = slave.getReal(output_refs)
+            input_refs = self._references(inputs.names, "input", f"{inputs.path}: line 1")
+            output_refs = self._references(outputs, "output", f"{output_path}: line 1" if output_path else "outputs")
+            try:
+                component.apply_text(parameters or {}, self.path.name)
+            except ValueError as exc:
+                raise UserError(str(exc)) from None
+            return self._steps(component, inputs, input_refs, output_refs)
+        finally:
+            component.free()
+
+    def _steps(self, component: Component, inputs: Trace, input_refs, output_refs) -> np.ndarray:
+        # the raw calls of the master's step loop (components.py): the FMU is driven as a co-simulation drives it
+        t = inputs.time
+        n_in, n_out = ctypes.c_size_t(len(input_refs)), ctypes.c_size_t(len(output_refs))
+        in_values = (ctypes.c_double * max(1, n_in.value))()
+        out_values = (ctypes.c_double * max(1, n_out.value))()
+        in_np = np.ctypeslib.as_array(in_values)[:n_in.value]
+        out_np = np.ctypeslib.as_array(out_values)[:n_out.value]
+        table = np.column_stack(list(inputs.columns.values())) if n_in.value else np.zeros((t.size, 0))
+        result = np.empty((t.size, n_out.value))
+        handle, t_c, h_c = component.handle, ctypes.c_double(), ctypes.c_double()
+
+        def set_inputs(k):
+            if n_in.value:
+                in_np[:] = table[k]
+                component.check(component.set_real(handle, input_refs, n_in, in_values), "fmi2SetReal")
+
+        def get_outputs(k):
+            if n_out.value:
+                component.check(component.get_real(handle, output_refs, n_out, out_values), "fmi2GetReal")
+                result[k] = out_np
+
+        when = "initialisation"
+        try:
+            component.fmu.setupExperiment(startTime=float(t[0]))
+            component.fmu.enterInitializationMode()
+            set_inputs(0)
+            component.fmu.exitInitializationMode()
+            get_outputs(0)
             steps = communication_steps(t)
             for k in range(t.size - 1):
                 when = f"the step from t={float(t[k])!r}"
-                if input_refs:
-                    slave.setReal(input_refs, table[k].tolist())
-                slave.doStep(float(t[k]), float(steps[k]))
-                result[k + 1] = slave.getReal(output_refs)
-        except Exception as exc:
-            reason = logger.reason() if logger.messages else str(exc)
+                set_inputs(k)
+                t_c.value, h_c.value = t[k], steps[k]
+                component.check(component.do_step(handle, t_c, h_c, 1), "fmi2DoStep")
+                get_outputs(k + 1)
+        except Exception as exc:  # FMPy raises FMICallException, Component.check RuntimeError
+            reason = component.last_log() if component.log else str(exc)
             raise FmuRunError(f"{self.path.name} failed during {when}: {reason}") from None
-        finally:
-            try:
-                slave.terminate()
-            except Exception:  # already in error: freeing is what matters
-                pass
-            slave.freeInstance()
         return result
 
 
@@ -364,4 +345,4 @@ def assert_fmu_matches_reference(fmu, inputs_csv, reference_csv, *, rtol: float 
 
 
 __all__ = ["assert_fmu_matches_reference", "check_fmu", "compare", "read_trace", "write_trace", "FmuRunner", "FmuRunError",
-           "Comparison", "Trace", "communication_steps", "FmuLogger"]
+           "Comparison", "Trace", "communication_steps"]

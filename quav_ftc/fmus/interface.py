@@ -1,4 +1,4 @@
-"""The variable names, units and value-buffer blocks shared by the three quadrotor FMUs.
+"""The variable names, units and descriptions shared by the three quadrotor FMUs.
 
 The names are the FMUs' public interface (docs/fmus.md lists them; the SSP system wires them):
 every connection of the loop joins two variables of the same name,
@@ -8,16 +8,12 @@ every connection of the loop joins two variables of the same name,
 - FaultTolerantController ``U1``, ``U_X`` .. ``U_psi`` -> QuadrotorPlant,
 - QuadrotorPlant ``X`` .. ``psi_dot`` (the 12 states) -> FaultTolerantController.
 
-A slave declares, reads and writes each group of Real variables as one :class:`RealBlock`.
+Names, units and descriptions only (no FMI library): the slaves in ``fmu_src/`` declare each group
+of Real variables as one ``pyfmu_build.RealBlock`` with the units and descriptions given here.
 """
 
 from __future__ import annotations
 
-import math
-import operator
-from typing import Callable
-
-from pyfmu_build import Real
 from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CHANNELS, CONTROL_NAMES, REFERENCE_CHANNELS, STATE_NAMES
 
 _REFERENCE_ORDERS = (("", "value"), ("_dot", "first derivative"), ("_ddot", "second derivative"))
@@ -133,78 +129,7 @@ def description_of(name: str) -> str:
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
-class RealBlock:
-    """A run of Real variables of one slave, read and written together.
-
-    Parameters
-    ----------
-    names : sequence of str
-        FMI names (they become class attributes of the same name).
-    causality : str
-        Causality of every variable of the block.
-    units, descriptions : callable, optional
-        ``name -> str``; default :func:`unit_of` and :func:`description_of`.
-    starts : sequence of float, optional
-        Start values (inputs and parameters).
-    """
-
-    def __init__(self, names, causality: str, units=None, descriptions=None, starts=None):
-        units = units or unit_of
-        descriptions = descriptions or description_of
-        self.names = tuple(names)
-        self.variables = {}
-        for i, name in enumerate(self.names):
-            extra = {} if starts is None else {"start": starts[i]}
-            self.variables[name] = Real(causality=causality, unit=units(name),
-                                        description=descriptions(name), **extra)
-        # Slave variables are plain instance attributes (pyfmu_build keeps every one in the instance
-        # __dict__): the per-step read and write go to that dict directly, which skips the class
-        # lookup of each attribute access.
-        self._get = operator.itemgetter(*self.names)
-        self._store = _unpacking_store(self.names)
-
-    def declare(self) -> dict:
-        """The variables to place in a Slave class body (``locals().update(block.declare())``)."""
-        return dict(self.variables)
-
-    def read(self, slave) -> tuple:
-        """The block's current values, a tuple in block order."""
-        values = self._get(slave.__dict__)
-        return values if len(self.names) > 1 else (values,)
-
-    def write(self, slave, values) -> None:
-        """Set the block's values from a sequence of floats of the block's length."""
-        self._store(slave.__dict__, values)
-
-    def first_non_finite(self, values) -> str | None:
-        """Name of the first variable whose value in ``values`` is not finite, else None."""
-        # A finite sum proves every term finite; only a non-finite one needs the search.
-        if math.isfinite(sum(values)):
-            return None
-        for name, value in zip(self.names, values):
-            if not math.isfinite(value):
-                return name
-        return None
-
-
-def _unpacking_store(names) -> "Callable":
-    """``store(namespace, values)``: one unpacking assignment ``namespace[name_i], ... = values``.
-
-    Generated once per block: it sets a run of dict items about twice as fast as
-    ``dict.update(zip(names, values))`` (measured for the 33 controller outputs), and it refuses a
-    sequence of another length (ValueError), which ``zip`` would truncate silently.
-    """
-    for name in names:
-        if not name.isidentifier():
-            raise ValueError(f"{name!r} is not a variable name")
-    targets = ", ".join(f"namespace[{name!r}]" for name in names)
-    source = f"def store(namespace, values):\n    {targets}, = values\n"
-    code: dict = {}
-    exec(compile(source, f"<RealBlock store of {len(names)} values>", "exec"), code)  # noqa: S102 (names checked)
-    return code["store"]
-
-
 __all__ = [
     "CHANNELS", "CONTROL_NAMES", "STATE_NAMES", "REFERENCE_CHANNELS", "REFERENCE_NAMES", "EFFECTIVENESS_NAMES",
-    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "RealBlock", "unit_of", "description_of",
+    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "unit_of", "description_of",
 ]

@@ -7,7 +7,8 @@ parameter values for them (SSP parameter sets, tests):
   one parameter per preset field the controller reads, per channel for the gains
   (``eso_M1_X``, ``feedback_l2_psi``, ``leso_wo_Z``, ``adrc_R_theta``, ``input_limits_phi``, ...).
   :func:`controller_parameter_values` gives a preset's values, :func:`resolve_preset` builds a
-  preset back from values (the defaults rule of docs/fmus.md).
+  preset back from the parameters a host set (the defaults rule of docs/fmus.md: a parameter the
+  host set counts, whatever its value; one it did not set takes the value of the named preset).
 - :func:`plant_parameter_values`, :func:`scenario_parameter_values` and :func:`scenario_document`
   do the same for the plant and the scenario; :func:`scenario_json_parameters` passes any core
   scenario whole through the Scenario FMU's ``scenario_json`` parameter.
@@ -22,8 +23,9 @@ import dataclasses
 import json
 import math
 
+from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.presets import PRESET_NAMES, Preset, get_preset
-from quav_ftc.core.scenario import FaultProfile
+from quav_ftc.core.scenario import PROFILE_KEYS, FaultProfile, HelixReference
 from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.vocabulary import CHANNELS, FAULT_CASES, SINE_TIME_ORIGINS, STATE_NAMES
 from quav_ftc.fmus.interface import channel_unit
@@ -124,15 +126,24 @@ def controller_parameter_values(preset) -> dict:
     return values
 
 
-def resolve_preset(preset_name: str, value_of) -> Preset:
-    """The preset ``preset_name`` with every parameter that differs from its start value applied.
+def resolve_preset(preset_name: str, set_parameters) -> Preset:
+    """The preset ``preset_name`` with every controller parameter the host set applied (the defaults rule).
 
     Parameters
     ----------
     preset_name : str
         The ``preset`` parameter.
-    value_of : callable
-        ``parameter name -> current value``.
+    set_parameters : mapping
+        ``{parameter name: value}`` of the parameters the host set, and only those: each
+        controller parameter among them (:data:`CONTROLLER_PARAMETERS`) replaces the preset's
+        value, whatever its value (the preset's own, or the start value, too). Other names (the
+        FMU's ``preset`` and ``controller``, its inputs) are ignored.
+
+    Returns
+    -------
+    Preset
+        ``get_preset(preset_name)`` itself when the parameters change nothing, else a copy named
+        ``<preset_name>+fmu_parameters``.
 
     Raises
     ------
@@ -144,9 +155,9 @@ def resolve_preset(preset_name: str, value_of) -> Preset:
     base = get_preset(preset_name)
     changes, per_channel = {}, {}
     for p in CONTROLLER_PARAMETERS:
-        value = value_of(p.name)
-        if value == p.start:
+        if p.name not in set_parameters:
             continue
+        value = set_parameters[p.name]
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError(f"parameter {p.name} = {value!r} is not finite")
         if p.field == "plant":
@@ -167,13 +178,16 @@ def resolve_preset(preset_name: str, value_of) -> Preset:
     if not changes:
         return base
     try:
-        return dataclasses.replace(base, name=f"{base.name}+fmu_parameters", **changes)
+        resolved = dataclasses.replace(base, **changes)
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
+    return base if resolved == base else dataclasses.replace(resolved, name=f"{base.name}+fmu_parameters")
 
 
 # ---------------------------------------------------------------------------- plant
-PLANT_TABLE1 = ("J1", "J2", "J3", "KF", "M", "G")
+#: The plant's Table 1 parameters (the fields of :class:`~quav_ftc.core.params.PlantParameters`), FMU parameters
+#: of the same names.
+PLANT_TABLE1 = tuple(field.name for field in dataclasses.fields(PlantParameters))
 
 
 def plant_parameter_values(preset, initial_state) -> dict:
@@ -192,6 +206,11 @@ def plant_parameter_values(preset, initial_state) -> dict:
 # ---------------------------------------------------------------------------- scenario
 #: Slots of eq. (37) per channel, in the order the terms are summed: a sgn(sin(w t)) term and two cosines.
 DISTURBANCE_SLOTS = (("sign", "sign_sin"), ("cos1", "cos"), ("cos2", "cos"))
+#: The helix reference's fields (eq. 38), Scenario FMU parameters ``reference_<key>``.
+REFERENCE_KEYS = tuple(field.name for field in dataclasses.fields(HelixReference))
+#: The sine fault's numbers (eq. 41-42), Scenario FMU parameters ``fault_<key>_<channel>`` (its ``time`` is
+#: the one ``fault_time_origin``).
+SINE_FAULT_KEYS = tuple(key for key in PROFILE_KEYS["sine"] if key != "time")
 #: Fault profiles the Scenario FMU expresses, per fault case.
 _CASE_PROFILE = {"constant": "step", "time_varying": "sine"}
 
@@ -240,7 +259,7 @@ def scenario_parameter_values(scenario) -> dict:
               "disturbance_end": float(scenario.disturbances.end)}
     for channel in CHANNELS:
         values[f"fault_value_{channel}"] = float(step[channel].value)
-        for key in ("base", "amplitude", "frequency"):
+        for key in SINE_FAULT_KEYS:
             values[f"fault_{key}_{channel}"] = float(getattr(sine[channel], key))
     for channel in CHANNELS:
         terms = list(scenario.disturbances.channels.get(channel, ()))
@@ -253,7 +272,7 @@ def scenario_parameter_values(scenario) -> dict:
                              f"{[kind for _, kind in DISTURBANCE_SLOTS]} of the Scenario FMU")
     reference = scenario.reference_spec
     values.update({f"reference_{key}": float(getattr(reference, key))
-                   for key in ("radius", "angular_rate", "climb_rate", "z0", "psi_deg")})
+                   for key in REFERENCE_KEYS})
     return values
 
 
@@ -305,7 +324,7 @@ def scenario_document(value_of) -> dict:
             profiles[channel] = {"type": "step", "value": value_of(f"fault_value_{channel}")}
         else:
             profiles[channel] = {"type": "sine", "time": origin,
-                                 **{key: value_of(f"fault_{key}_{channel}") for key in ("base", "amplitude", "frequency")}}
+                                 **{key: value_of(f"fault_{key}_{channel}") for key in SINE_FAULT_KEYS}}
     disturbances = {}
     for channel in CHANNELS:
         terms = [{"type": kind, "amplitude": value_of(f"disturbance_{slot}_amplitude_{channel}"),
@@ -319,7 +338,7 @@ def scenario_document(value_of) -> dict:
         "duration": value_of("duration"),
         "sample_time": value_of("sample_time"),
         "reference": {"type": "helix", **{key: value_of(f"reference_{key}")
-                                          for key in ("radius", "angular_rate", "climb_rate", "z0", "psi_deg")}},
+                                          for key in REFERENCE_KEYS}},
         "disturbances": {"start": value_of("disturbance_start"), "end": value_of("disturbance_end"),
                          "channels": disturbances},
         "faults": {"onset": value_of("fault_onset"), "profiles": profiles},
@@ -329,6 +348,6 @@ def scenario_document(value_of) -> dict:
 #: Start values of the Scenario FMU parameters: the paper's constant-fault scenario, no scenario_json.
 SCENARIO_START = _scenario_start()
 
-__all__ = ["CONTROLLER_PARAMETERS", "SCENARIO_START", "scenario_json_parameters", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX", "NOT_CONTROLLER_FIELDS",
+__all__ = ["CONTROLLER_PARAMETERS", "REFERENCE_KEYS", "SINE_FAULT_KEYS", "SCENARIO_START", "scenario_json_parameters", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX", "NOT_CONTROLLER_FIELDS",
            "PresetParameter", "controller_parameter_values", "plant_parameter_values", "resolve_preset",
            "scenario_document", "scenario_parameter_values"]

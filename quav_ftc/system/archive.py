@@ -39,7 +39,7 @@ from quav_ftc.system.quadrotor import COMPONENT_FMUS, parameter_set_names, syste
 SSP_NAME = "quav_ftc.ssp"
 
 
-def build_ssp(out, fmus: dict | None = None, parameter_files=()) -> Path:
+def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: bool = False) -> Path:
     """Pack ``<out>/quav_ftc.ssp`` from the FMUs ``{FMU name: path}`` (built into ``<out>/fmus`` if None).
 
     Parameters
@@ -48,6 +48,8 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=()) -> Path:
     fmus : dict, optional
     parameter_files : sequence of path-like
         A user's own ``<set>.<Component>.ssv`` files to pack as well (module docstring).
+    standalone : bool
+        Build standalone FMUs (:mod:`quav_ftc.fmus.build`) when ``fmus`` is None.
 
     Returns
     -------
@@ -61,7 +63,7 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=()) -> Path:
     """
     out = Path(out)
     if fmus is None:
-        fmus = build_fmus(out / "fmus")
+        fmus = build_fmus(out / "fmus", standalone=standalone)
     user_sets = check_parameter_files(parameter_files, fmus)
     described = system_files()
     resources = {f"resources/{name}.fmu": fmus[name] for name in COMPONENT_FMUS.values()}

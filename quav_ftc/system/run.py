@@ -6,7 +6,9 @@ the archive with :class:`quav_ftc.cosim.master.CoSimulation` and reads back what
 components' effective parameters (the last value applied, else the FMU's start value): the core
 scenario of the Scenario FMU's parameters (:func:`quav_ftc.fmus.parameters.scenario_document`, the
 function the slave itself reads them with) with the Plant's initial state, the Controller's preset
-and controller, and the Plant's Table 1 values and coupling. The true total disturbance (for
+(:func:`quav_ftc.fmus.parameters.resolve_preset` of its ``preset`` and of every parameter the master
+applied to it, as the slave resolves it from the parameters its host set) and controller, and the
+Plant's Table 1 values and coupling. The true total disturbance (for
 ``eso_estimation_error``) comes from the Controller's ``eso_input_*`` outputs through
 :func:`quav_ftc.core.plant.total_disturbance` with that plant and preset.
 
@@ -98,7 +100,9 @@ def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size
         scenario = _scenario_with_initial_state(
             scenario_from_dict(scenario_document(scenario_of), "the Scenario component's parameters"),
             [plant_of(f"initial_{name}") for name in STATE_NAMES])
-        preset = resolve_preset(controller_of("preset"), controller_of)
+        # the parameters the master set, as the Controller FMU records them (set_by_host): each counts
+        preset = resolve_preset(controller_of("preset"),
+                                {name: controller_of(name) for name in cosim.components["Controller"].applied})
         plant = Plant(PlantParameters(**{name: plant_of(name) for name in PLANT_TABLE1}), plant_of("coupling"))
         controller = controller_of("controller")
     result = to_simulation_result(run, preset.name, controller, scenario.name, plant=plant,

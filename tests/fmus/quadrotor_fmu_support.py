@@ -1,22 +1,23 @@
-"""Helpers of the FMU tests: open an extracted FMU in FMPy with a recording logger."""
+"""Helpers of the FMU tests: open an extracted FMU in FMPy, hosted by the co-simulation's Component (its logger)."""
 
 from __future__ import annotations
 
-from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave
+from types import SimpleNamespace
 
-from quav_ftc.cosim.regression import FmuLogger
+from quav_ftc.cosim.components import Component
 
 
 def open_fmu(unzipped_dir, instance_name: str = "test"):
-    """An instantiated ``FMU2Slave`` with ``.vr`` (name -> value reference) and ``.logger``."""
-    description = read_model_description(str(unzipped_dir))
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=str(unzipped_dir),
-                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName=instance_name)
-    slave.logger = FmuLogger()
-    slave.instantiate(callbacks=slave.logger.callbacks)
-    slave.vr = {variable.name: variable.valueReference for variable in description.modelVariables}
-    slave.description = description
+    """An instantiated ``FMU2Slave`` with ``.vr`` (name -> value reference) and ``.logger.messages``.
+
+    The instance is a :class:`Component`'s, with debug logging off, so that its messages take the
+    one logger path of the package; ``.logger.messages`` is the component's log of ``(status, text)``.
+    """
+    component = Component(instance_name, unzipped_dir, unzipped_dir, logging_on=False)
+    slave = component.fmu
+    slave.logger = SimpleNamespace(messages=component.log)
+    slave.vr = {name: variable.valueReference for name, variable in component.variables.items()}
+    slave.description = component.model
     return slave
 
 

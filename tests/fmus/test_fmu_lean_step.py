@@ -1,6 +1,6 @@
-"""The slaves' lean per-step paths keep the behaviour of the checked ones: the Scenario's table read
-by index equals the core at grid times and falls back to the core off the grid, and a non-finite
-value in or out of a step is still refused with the variable named."""
+"""The slaves' lean per-step paths keep the behaviour of the checked ones: the Scenario's outputs, the
+core scenario's table read by index, equal the core at grid times and fall back to the core off
+the grid, and a non-finite value in or out of a step is still refused with the variable named."""
 
 import math
 
@@ -36,6 +36,24 @@ def test_scenario_steps_equal_the_core_on_and_off_the_grid(case):
     for t, h in [(24.998, 1e-3), (24.999, 1e-3), (25.0, 1e-3), (12.3456, 0.00037), (49.9999, 0.0001)]:
         fmu.step(t, h)
         assert [getattr(fmu, n) for n in OUTPUTS] == core_values(scenario, t + h), (t, h)
+
+
+def test_the_scenario_slave_reads_the_cores_own_table():
+    fmu = slave("Scenario", fault_case="time_varying")
+    core = fmu._scenario
+    assert "_signal_table" in vars(core)          # filled at set-up, by the first lookup (the start time)
+    assert not any(isinstance(value, np.ndarray) for value in vars(fmu).values())  # no table of its own
+    fmu.step(0.0, 1e-3)
+    np.testing.assert_array_equal([getattr(fmu, n) for n in OUTPUTS], core._signal_table[1])
+
+
+@pytest.mark.parametrize("t", [0.0, 1e-3, 25.0, 25.0 + 1e-10, 12.3456, 49.9999, 50.0, 50.001, -1e-3])
+def test_core_signals_are_the_three_per_sample_values_in_one_vector(t):
+    scenario = paper_scenario("time_varying")
+    values = scenario.signals(t)
+    assert values.tolist() == core_values(scenario, t) and not values.flags.writeable
+    on_grid = scenario.grid_index(t)
+    assert on_grid == (round(t / 1e-3) if abs(round(t / 1e-3) * 1e-3 - t) <= 1e-9 and 0 <= t <= 50.0 else None)
 
 
 def test_scenario_table_is_rebuilt_on_restore():

@@ -20,6 +20,7 @@ from quav_ftc.fmus.parameters import (
     SCENARIO_START,
     controller_parameter_values,
     plant_parameter_values,
+    resolve_preset,
     scenario_document,
     scenario_json_parameters,
     scenario_parameter_values,
@@ -63,18 +64,45 @@ def test_plant_long_communication_step_equals_the_cores_substepped_rk4():
     assert [slave.X, slave.Z, slave.theta, slave.Z_dot] == [expected[0], expected[2], expected[3], expected[8]]
 
 
-def test_controller_parameters_left_at_start_take_the_presets_values():
+def test_controller_parameters_the_host_did_not_set_take_the_presets_values():
     slave = _slave("FaultTolerantController")
-    slave.preset = "rigid_body"
+    slave.apply_host_values(preset="rigid_body")
     assert slave.resolved_preset() == get_preset("rigid_body")
-    slave.eso_K_X = 0.25
-    slave.closure = "input_gain"
+    slave.apply_host_values(eso_K_X=0.25, closure="input_gain")
     resolved = slave.resolved_preset()
     expected = get_preset("rigid_body")
     eso = list(expected.eso)
     eso[0] = dataclasses.replace(eso[0], K=0.25)
     assert resolved.eso == tuple(eso) and resolved.closure == "input_gain"
     assert resolved.feedback == expected.feedback
+
+
+def test_a_controller_parameter_the_host_set_counts_even_at_its_start_value():
+    """closure's start value is the paper preset's law_gain; paper_input_gain's is input_gain."""
+    assert get_preset("paper").closure == "law_gain" and get_preset("paper_input_gain").closure == "input_gain"
+    slave = _slave("FaultTolerantController")
+    slave.apply_host_values(preset="paper_input_gain")
+    assert slave.resolved_preset() == get_preset("paper_input_gain")
+    slave.closure = "law_gain"  # assigned, not set by a host: the preset's value stays
+    assert slave.resolved_preset().closure == "input_gain"
+    slave.apply_host_values(closure="law_gain")
+    assert slave.set_preset_parameters() == {"closure": "law_gain"}
+    resolved = slave.resolved_preset()
+    assert resolved == dataclasses.replace(get_preset("paper_input_gain"), closure="law_gain",
+                                           name="paper_input_gain+fmu_parameters")
+
+
+def test_resolve_preset_applies_every_set_parameter_and_ignores_other_names():
+    paper = get_preset("paper")
+    assert resolve_preset("paper", {}) == paper
+    # the preset's own values change nothing: the preset itself, under its own name
+    assert resolve_preset("paper", controller_parameter_values("paper")) == paper
+    assert resolve_preset("rigid_body", controller_parameter_values("rigid_body")) == get_preset("rigid_body")
+    assert resolve_preset("rigid_body", {"controller": "adrc", "X": 1.0, "preset": "paper"}) == get_preset("rigid_body")
+    with pytest.raises(ValueError, match="parameter eso_K_X = nan is not finite"):
+        resolve_preset("paper", {"eso_K_X": float("nan")})
+    with pytest.raises(ValueError, match="choose one of"):
+        resolve_preset("fast", {})
 
 
 def test_controller_parameters_cover_every_gain_of_every_channel():
@@ -157,9 +185,8 @@ def test_scenario_json_with_other_parameters_or_bad_text_is_refused():
 @pytest.mark.parametrize("preset", PRESET_NAMES)
 def test_controller_parameter_values_reproduce_each_preset(preset):
     slave = _slave("FaultTolerantController")
-    for name, value in controller_parameter_values(preset).items():
-        setattr(slave, name, value)
-    assert dataclasses.replace(slave.resolved_preset(), name=preset) == get_preset(preset)
+    slave.apply_host_values(**controller_parameter_values(preset))
+    assert slave.resolved_preset() == get_preset(preset)
 
 
 def test_plant_parameter_values_follow_the_preset():

@@ -86,9 +86,9 @@ def test_cli_bad_reference_file_is_one_line_error(quadrotor_fmus, tmp_path, caps
 def test_cli_unknown_columns_and_missing_files(quadrotor_fmus, tmp_path, capsys):
     fmu = quadrotor_fmus["QuadrotorPlant"]
     status, _, err = _cli(_plant_args(fmu, _bad_csv(tmp_path, "time,U1\n0,1\n")), capsys)
-    assert status == 2 and "column 'U1' is not an output of QuadrotorPlant.fmu (its causality is input)" in err
+    assert status == 2 and "bad.csv: line 1: QuadrotorPlant.U1 is an input, not an output" in err
     status, _, err = _cli(_plant_args(fmu, _bad_csv(tmp_path, "time,nonsense\n0,1\n")), capsys)
-    assert status == 2 and "'nonsense' is not a variable of QuadrotorPlant.fmu" in err
+    assert status == 2 and "bad.csv: line 1: QuadrotorPlant has no variable 'nonsense'" in err
     status, _, err = _cli(_plant_args(tmp_path / "missing.fmu"), capsys)
     assert status == 2 and "missing.fmu: FMU not found" in err
     not_an_fmu = shutil.copy(DATA_DIR / "plant_paper_inputs.csv", tmp_path / "fake.fmu")
@@ -112,9 +112,9 @@ def test_cli_parameters_are_applied(quadrotor_fmus, capsys):
     status, out, _ = _cli([*argv, "--parameter", "coupling=rigid_body"], capsys)
     assert status == 1 and "MISMATCH" in out
     status, _, err = _cli([*argv, "--parameter", "nonsense=1"], capsys)
-    assert status == 2 and "'nonsense' is not a parameter" in err
+    assert status == 2 and "QuadrotorPlant.fmu: parameter 'nonsense': QuadrotorPlant has no variable of that name" in err
     status, _, err = _cli([*argv, "--parameter", "M=heavy"], capsys)
-    assert status == 2 and "parameter M: 'heavy' is not a valid Real" in err
+    assert status == 2 and "QuadrotorPlant.fmu: parameter 'M': 'heavy' is not a valid Real" in err
 
 
 def test_reference_trace_times_are_the_simulator_grid():

@@ -24,6 +24,7 @@ SLAVE_FILES = {
     "TwinA": SLAVES / "twin_a" / "model.py",
     "TwinB": SLAVES / "twin_b" / "model.py",
     "PackageUser": SLAVES / "package_user" / "user.py",
+    "HostSet": SLAVES / "host_set.py",
 }
 
 
