@@ -97,8 +97,9 @@ def main(argv=None) -> int:
             row = {kind: {"zipped_mb": fmus[kind][name].stat().st_size / 1e6,
                           "instantiate_s": statistics.median(instantiate[kind]),
                           "step_us": 1e6 * statistics.median(per_step[kind])} for kind in KINDS}
-            row["step_ratio"] = row["standalone"]["step_us"] / row["linked"]["step_us"]
+            # the ratio within each repeat (the two kinds ran back to back), then the median of those
             row["step_ratios_per_repeat"] = [s / lk for s, lk in zip(per_step["standalone"], per_step["linked"])]
+            row["step_ratio"] = statistics.median(row["step_ratios_per_repeat"])
             report["fmus"][name] = row
     print(f"{'FMU':<24} {'kind':<11} {'zipped MB':>9} {'instantiate s':>13} {'us/step':>8}")
     for name, row in report["fmus"].items():
@@ -106,7 +107,7 @@ def main(argv=None) -> int:
             values = row[kind]
             print(f"{name:<24} {kind:<11} {values['zipped_mb']:>9.2f} {values['instantiate_s']:>13.3f} "
                   f"{values['step_us']:>8.2f}")
-        print(f"{'':<24} standalone/linked per step: {row['step_ratio']:.3f} "
+        print(f"{'':<24} standalone/linked per step, median of the per-repeat ratios: {row['step_ratio']:.3f} "
               f"(per repeat {min(row['step_ratios_per_repeat']):.3f}-{max(row['step_ratios_per_repeat']):.3f})")
     print(f"build time, all three: linked {build_s['linked']:.1f} s, standalone {build_s['standalone']:.1f} s")
     if args.json:

@@ -10,38 +10,11 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from fmpy import read_model_description
-from pyfmu_test_support import HERE, open_slave
+from host_support import fmpy_outputs, host_command, host_outputs
+from pyfmu_test_support import HERE
 
 ENV_WITHOUT_PYTHON = {key: value for key, value in os.environ.items()
                       if not key.startswith("PYTHON") and key not in ("LD_PRELOAD", "LD_LIBRARY_PATH")}
-
-
-def _host_command(c_host, unzipped_dir, steps, inputs, outputs, h=1e-3):
-    description = read_model_description(str(unzipped_dir))
-    vr = {v.name: v.valueReference for v in description.modelVariables}
-    return [str(c_host), str(unzipped_dir), description.coSimulation.modelIdentifier, description.guid,
-            str(steps), repr(h), ",".join(str(vr[n]) for n in inputs) or "-", ",".join(str(vr[n]) for n in outputs)]
-
-
-def _host_outputs(stdout: str) -> list[float]:
-    return [float(line.split()[2]) for line in stdout.splitlines() if line.startswith("output ")]
-
-
-def _fmpy_outputs(unzipped_dir, steps, inputs, outputs, h=1e-3) -> list[float]:
-    """The C host's input pattern, driven through FMPy in this process."""
-    slave = open_slave(unzipped_dir)
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    vrs_in = [slave.vr[n] for n in inputs]
-    for step in range(steps):
-        slave.setReal(vrs_in, [((step + k) % 5) * 0.5 for k in range(len(inputs))])
-        slave.doStep(step * h, h)
-    values = slave.getReal([slave.vr[n] for n in outputs])
-    slave.terminate()
-    slave.freeInstance()
-    return values
 
 
 @pytest.mark.parametrize("name, inputs, outputs", [
@@ -49,10 +22,10 @@ def _fmpy_outputs(unzipped_dir, steps, inputs, outputs, h=1e-3) -> list[float]:
     ("Oscillators", ["u0", "u1", "u2"], ["x0", "x1", "x2", "energy"]),
 ])
 def test_c_host_without_python_matches_fmpy_bit_for_bit(c_host, unzipped, name, inputs, outputs):
-    result = subprocess.run(_host_command(c_host, unzipped[name], 500, inputs, outputs),
+    result = subprocess.run(host_command(c_host, unzipped[name], 500, inputs, outputs),
                             capture_output=True, text=True, env=ENV_WITHOUT_PYTHON, timeout=120)
     assert result.returncode == 0, result.stderr
-    assert _host_outputs(result.stdout) == _fmpy_outputs(unzipped[name], 500, inputs, outputs)
+    assert host_outputs(result.stdout)[""] == fmpy_outputs(unzipped[name], 500, inputs, outputs)
 
 
 def test_c_host_reports_a_missing_recorded_python(c_host, unzipped, tmp_path):
@@ -62,7 +35,7 @@ def test_c_host_reports_a_missing_recorded_python(c_host, unzipped, tmp_path):
     lines = [("libpython=/nonexistent/libpython3.so" if line.startswith("libpython=") else line)
              for line in record.read_text().splitlines()]
     record.write_text("\n".join(lines) + "\n")
-    result = subprocess.run(_host_command(c_host, broken, 10, ["u"], ["y"]), capture_output=True, text=True,
+    result = subprocess.run(host_command(c_host, broken, 10, ["u"], ["y"]), capture_output=True, text=True,
                             env=ENV_WITHOUT_PYTHON, timeout=60)
     assert result.returncode == 1
     assert "cannot load the Python this FMU was built with (/nonexistent/libpython3.so)" in result.stderr
@@ -73,7 +46,7 @@ def test_c_host_under_valgrind_has_no_invalid_access(c_host, unzipped):
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is not installed (tools/setup.sh installs it)")
     command = ["valgrind", "--error-exitcode=99", f"--suppressions={HERE / 'valgrind.supp'}",
-               *_host_command(c_host, unzipped["Oscillators"], 50, ["u0", "u1", "u2"], ["x0", "energy"])]
+               *host_command(c_host, unzipped["Oscillators"], 50, ["u0", "u1", "u2"], ["x0", "energy"])]
     result = subprocess.run(command, capture_output=True, text=True, env=ENV_WITHOUT_PYTHON, timeout=600)
     assert result.returncode == 0, result.stderr[-4000:]
     assert "Invalid read" not in result.stderr and "Invalid write" not in result.stderr
@@ -100,7 +73,7 @@ def test_ecos_engine_without_python_runs_the_numpy_fmu(fmus, unzipped, tmp_path)
         rows = list(csv.DictReader(handle, skipinitialspace=True))
     assert len(rows) >= 500
     last = rows[-1]
-    expected = _fmpy_outputs(unzipped["Oscillators"], int(last["iterations"]), [], ["x0", "energy"])
+    expected = fmpy_outputs(unzipped["Oscillators"], int(last["iterations"]), [], ["x0", "energy"])
     assert float(last["instance::x0[REAL]"]) == pytest.approx(expected[0], abs=1e-6)  # CSV keeps 6 decimals
     assert float(last["instance::energy[REAL]"]) == pytest.approx(expected[1], abs=1e-6)
 
@@ -138,4 +111,4 @@ def test_libcosim_engine_runs_the_numpy_fmu(fmus, unzipped):
     references = {variable.name.decode(): variable.reference for variable in execution.slave_variables(index)}
     execution.simulate_until(target_time=500_000_000)
     got = observer.last_real_values(slave_index=index, variable_references=[references["x0"], references["energy"]])
-    assert got == pytest.approx(_fmpy_outputs(unzipped["Oscillators"], 50, [], ["x0", "energy"], h=0.01), rel=1e-12)
+    assert got == pytest.approx(fmpy_outputs(unzipped["Oscillators"], 50, [], ["x0", "energy"], h=0.01), rel=1e-12)

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from host_support import fmpy_outputs, host_command, host_outputs, value_references
 from pyfmu_test_support import HERE, SLAVE_FILES
 from rootfs_support import has_python, install_file, install_fmu, run_in
-from test_pyfmu_hosts import _fmpy_outputs, _host_command, _host_outputs
 
 from pyfmu_build import build_fmu
 
@@ -36,11 +36,6 @@ def standalone_unzipped(standalone, tmp_path_factory) -> dict[str, Path]:
         with zipfile.ZipFile(fmu) as archive:
             archive.extractall(root / name)
     return {name: root / name for name in standalone}
-
-
-def _vrs(unzipped_dir: Path, names) -> str:
-    vr = {v.name: v.valueReference for v in read_model_description(str(unzipped_dir)).modelVariables}
-    return ",".join(str(vr[n]) for n in names) or "-"
 
 
 def test_a_standalone_fmu_names_no_path_of_the_build_machine(standalone, tmp_path):
@@ -84,11 +79,11 @@ def test_in_a_root_without_python_outputs_equal_fmpy_in_process_bit_for_bit(name
     inputs, outputs = DRIVEN[name]
     unzipped = standalone_unzipped[name]
     inside = install_fmu(bookworm_root, standalone[name], name)
-    command = _host_command(c_host, unzipped, STEPS, inputs, outputs)
+    command = host_command(c_host, unzipped, STEPS, inputs, outputs)
     command[0], command[1] = install_file(bookworm_root, c_host), inside
     result = run_in(bookworm_root, *command)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert _host_outputs(result.stdout) == _fmpy_outputs(unzipped, STEPS, inputs, outputs)
+    assert host_outputs(result.stdout)[""] == fmpy_outputs(unzipped, STEPS, inputs, outputs)
 
 
 def test_several_standalone_fmus_run_in_one_host_process_without_python(standalone, standalone_unzipped, c_host,
@@ -99,7 +94,7 @@ def test_several_standalone_fmus_run_in_one_host_process_without_python(standalo
         unzipped = standalone_unzipped[name]
         description = read_model_description(str(unzipped))
         groups.append([install_fmu(bookworm_root, standalone[name], name), name, description.guid,
-                       _vrs(unzipped, inputs), _vrs(unzipped, outputs)])
+                       value_references(unzipped, inputs), value_references(unzipped, outputs)])
     first, rest = groups[0], groups[1:]
     command = [host, first[0], first[1], first[2], str(STEPS), "0.001", first[3], first[4], "1",
                *[part for group in rest for part in group]]
@@ -111,7 +106,7 @@ def test_several_standalone_fmus_run_in_one_host_process_without_python(standalo
             _, identifier, vr, value = line.split()
             got.setdefault(identifier, []).append(float(value))
     for name, (inputs, outputs) in DRIVEN.items():
-        assert got[name] == _fmpy_outputs(standalone_unzipped[name], STEPS, inputs, outputs), name
+        assert got[name] == fmpy_outputs(standalone_unzipped[name], STEPS, inputs, outputs), name
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +122,7 @@ def _ctypes_host(python, unzipped: Path, inputs, outputs) -> subprocess.Complete
     description = read_model_description(str(unzipped))
     return subprocess.run([str(python), str(HERE / "ctypes_host.py"), str(unzipped),
                            description.coSimulation.modelIdentifier, description.guid, str(STEPS), "0.001",
-                           _vrs(unzipped, inputs), _vrs(unzipped, outputs)],
+                           value_references(unzipped, inputs), value_references(unzipped, outputs)],
                           capture_output=True, text=True, timeout=600, env={"PATH": "/usr/bin:/bin"})
 
 
@@ -137,7 +132,7 @@ def test_a_python_of_the_build_version_without_numpy_runs_them_in_process(name, 
     inputs, outputs = DRIVEN[name]
     result = _ctypes_host(python_without_numpy, standalone_unzipped[name], inputs, outputs)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert _host_outputs(result.stdout) == _fmpy_outputs(standalone_unzipped[name], STEPS, inputs, outputs)
+    assert host_outputs(result.stdout)[""] == fmpy_outputs(standalone_unzipped[name], STEPS, inputs, outputs)
 
 
 def test_a_python_of_another_minor_version_runs_a_stdlib_slave_and_refuses_a_numpy_one_cleanly(
@@ -150,10 +145,10 @@ def test_a_python_of_another_minor_version_runs_a_stdlib_slave_and_refuses_a_num
         description = read_model_description(str(unzipped))
         inside = install_fmu(trixie_python_root, standalone[name], name)
         result = run_in(trixie_python_root, "python3", host, inside, name, description.guid, str(STEPS), "0.001",
-                        _vrs(unzipped, inputs), _vrs(unzipped, outputs))
+                        value_references(unzipped, inputs), value_references(unzipped, outputs))
         if name == "Lag":
             assert result.returncode == 0, result.stderr[-3000:]
-            assert _host_outputs(result.stdout) == _fmpy_outputs(unzipped, STEPS, inputs, outputs)
+            assert host_outputs(result.stdout)[""] == fmpy_outputs(unzipped, STEPS, inputs, outputs)
         else:
             assert result.returncode == 1, result.stdout + result.stderr
             assert "fmi2Instantiate failed" in result.stderr
@@ -206,11 +201,11 @@ def test_standalone_fmus_built_by_different_interpreters_share_one_host_process(
         unzipped[name] = tmp_path / f"{name}_unzipped"
         with zipfile.ZipFile(fmu) as archive:
             archive.extractall(unzipped[name])
-    expected = {name: _fmpy_outputs(unzipped[name], 200, *DRIVEN[name]) for name in other}
+    expected = {name: fmpy_outputs(unzipped[name], 200, *DRIVEN[name]) for name in other}
     for order in (("Lag", "Oscillators"), ("Oscillators", "Lag")):
         groups = [[install_fmu(bookworm_root, other[name], f"{name}_other"), name,
-                   read_model_description(str(unzipped[name])).guid, _vrs(unzipped[name], DRIVEN[name][0]),
-                   _vrs(unzipped[name], DRIVEN[name][1])] for name in order]
+                   read_model_description(str(unzipped[name])).guid, value_references(unzipped[name], DRIVEN[name][0]),
+                   value_references(unzipped[name], DRIVEN[name][1])] for name in order]
         first, second = groups
         result = run_in(bookworm_root, host, first[0], first[1], first[2], "200", "0.001", first[3], first[4], "1",
                         *second)
