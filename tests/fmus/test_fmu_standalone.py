@@ -4,7 +4,9 @@ the linked FMUs and of our master."""
 
 from __future__ import annotations
 
+import re
 import zipfile
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -87,3 +89,18 @@ def test_the_compliance_checker_and_fmusim_run_each_standalone_fmu_cleanly(name,
                          "--output-file", str(tmp_path / "fmusim.csv"), str(standalone_fmus[name]))
     assert simulated.returncode == 0, simulated.stderr[-2000:]
     assert len((tmp_path / "fmusim.csv").read_text().splitlines()) == 1 + 1001
+
+
+def test_in_another_python_the_quadrotor_fmus_fail_at_instantiation_naming_numpy(standalone_fmus, standalone_unzipped,
+                                                                            trixie_python_root):
+    # the quadrotor slaves import numpy through the core; Debian 13's Python has none, and the FMU's
+    # own numpy is built for the build's Python: one clear line, no crash, nothing else refused
+    host = install_file(trixie_python_root, Path(__file__).resolve().parents[1] / "pyfmu_build" / "ctypes_host.py")
+    for name, (inputs, outputs) in DRIVEN.items():
+        unzipped = standalone_unzipped[name]
+        result = run_in(trixie_python_root, "python3", host, install_fmu(trixie_python_root, standalone_fmus[name], name),
+                        name, read_model_description(str(unzipped)).guid, "10", "0.001",
+                        value_references(unzipped, inputs), value_references(unzipped, outputs))
+        assert result.returncode == 1, result.stdout + result.stderr
+        assert re.search(r"the slave needs the module 'numpy', which this Python 3\.\d+ cannot import \(its own "
+                         r"copy is built for Python 3\.\d+", result.stderr), (name, result.stderr[-2000:])
