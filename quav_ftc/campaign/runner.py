@@ -24,6 +24,7 @@ from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
 from quav_ftc.campaign.execute import BackendUnavailable, RunTask, execute_run, require_backend
+from quav_ftc.campaign.lock import output_lock
 from quav_ftc.campaign.rows import base_scenario, row_scenario, scale_input_gains
 from quav_ftc.campaign.spec import CampaignSpec, parse_campaign
 from quav_ftc.campaign.table import ResultsTable, read_table, recorded_ids
@@ -170,7 +171,8 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
     Raises
     ------
     ValueError
-        Unusable output folder, base scenario or preset; mismatching campaign on resume.
+        Unusable output folder, base scenario or preset; mismatching campaign on resume;
+        another run into the same folder (:class:`~quav_ftc.campaign.lock.OutputBusy`).
     BackendUnavailable
         A run asks for a backend that is not available (checked before anything is written).
     """
@@ -183,20 +185,21 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
     backends = {task.row["backend"] for task in tasks}
     for backend in sorted(backends):
         require_backend(backend)
-    done = prepare_output(spec, out_dir, resume)
-    ssp = fmu_archive(spec, out_dir) if "fmu" in backends else None
-    if ssp is not None:
-        tasks = build_tasks(spec, ssp)
-    pending = [task for task in tasks if task.row.run_id not in done]
-    if limit is not None:
-        pending = pending[:limit]
-    statuses: Counter = Counter()
-    table_path = out_dir / TABLE_NAME
-    with ResultsTable(table_path) as table:
-        if pending:
-            with dask_client(scheduler, workers) as client:
-                execute_tasks(client, pending, table.append, statuses, progress=progress,
-                              label=spec.name)
+    with output_lock(out_dir):
+        done = prepare_output(spec, out_dir, resume)
+        ssp = fmu_archive(spec, out_dir) if "fmu" in backends else None
+        if ssp is not None:
+            tasks = build_tasks(spec, ssp)
+        pending = [task for task in tasks if task.row.run_id not in done]
+        if limit is not None:
+            pending = pending[:limit]
+        statuses: Counter = Counter()
+        table_path = out_dir / TABLE_NAME
+        with ResultsTable(table_path) as table:
+            if pending:
+                with dask_client(scheduler, workers) as client:
+                    execute_tasks(client, pending, table.append, statuses, progress=progress,
+                                  label=spec.name)
     return CampaignProgress(table=table_path, total=len(tasks), skipped=len(done),
                             done=sum(statuses.values()), statuses=dict(statuses), ssp=ssp)
 
