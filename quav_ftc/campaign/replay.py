@@ -30,10 +30,10 @@ from quav_ftc.campaign.spec import (
     DivergenceBounds,
     RunRow,
     SuccessCriterion,
-    read_json,
     read_run_settings,
 )
 from quav_ftc.campaign.table import metric_column
+from quav_ftc.core.json_files import read_json
 from quav_ftc.core.metrics import MetricSettings, run_metrics
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario_file import load_scenario

@@ -59,6 +59,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from quav_ftc.core.json_files import read_json
 from quav_ftc.core.metrics import MetricSettings
 from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS, FAULT_CASES, FAULT_PROFILES, REFERENCE_CHANNELS
 
@@ -341,16 +342,6 @@ def load_campaign(path: str | Path) -> CampaignSpec:
     """
     path = Path(path)
     return parse_campaign(read_json(path, "campaign file"), source=str(path), base_dir=str(path.parent))
-
-
-def read_json(path: Path, what: str) -> Any:
-    """The parsed content of a JSON file; ValueError naming the file when it cannot be read."""
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read {what}: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON: {exc}") from exc
 
 
 def parse_campaign(data: Any, *, source: str = "<campaign>", base_dir: str = ".") -> CampaignSpec:

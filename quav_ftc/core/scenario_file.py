@@ -36,6 +36,7 @@ import math
 import warnings
 from pathlib import Path
 
+from quav_ftc.core.json_files import read_json
 from quav_ftc.core.scenario import (
     PROFILE_KEYS,
     SCENARIO_VERSION,
@@ -297,15 +298,7 @@ def load_scenario(path) -> Scenario:
         the element.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read scenario file ({exc.strerror or exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-    return scenario_from_dict(data, str(path))
+    return scenario_from_dict(read_json(path, "scenario file"), str(path))
 
 
 def save_scenario(scenario: Scenario, path) -> Path:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from array import array
 
@@ -94,6 +95,46 @@ def _rows(buffer: array, m: int, width: int) -> np.ndarray:
     return np.frombuffer(buffer, count=m * width).reshape(m, width)
 
 
+#: Memory a run holds per sample [bytes]: 1.8 kB measured for 10 s and 50 s runs at 1 ms (the
+#: scenario's tables, the flat lists the loop slices, the recorded arrays and the result); stated
+#: with margin.
+BYTES_PER_SAMPLE = 2048
+
+
+def available_memory() -> int:
+    """Bytes of memory this machine can give a new run now (``MemAvailable``, else the free pages)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def run_memory(scenario, preset) -> float:
+    """The memory [bytes] :func:`simulate` needs for ``scenario``: its samples times :data:`BYTES_PER_SAMPLE`."""
+    preset = _resolve_preset(preset)
+    dt = float(getattr(scenario, "sample_time", None) or preset.sample_time)
+    return (float(scenario.duration) / dt + 1.0) * BYTES_PER_SAMPLE
+
+
+def check_memory(need: float, what: str, runs: int = 1) -> None:
+    """Refuse, before any work, ``runs`` runs of ``need`` bytes each that this machine cannot hold.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what``, the need and what the machine has.
+    """
+    available = available_memory()
+    if not math.isfinite(need) or need * runs > available:
+        raise ValueError(f"{what}: {runs} run(s) of about {need / 2**30:.3g} GiB each (the samples of the "
+                         f"duration at the sample time) do not fit in the {available / 2**30:.1f} GiB of memory "
+                         "this machine has available; shorten the duration or raise the sample time")
+
+
 def simulate(scenario, preset, controller_name: str, *, progress=None) -> SimulationResult:
     """Run one closed-loop scenario (module docstring).
 
@@ -114,6 +155,11 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     SimulationResult
         ``meta`` holds preset, controller, scenario name, sample time, plant sub-steps, coupling,
         wall time and the number of samples.
+
+    Raises
+    ------
+    ValueError
+        A bad scenario, or one whose samples do not fit in this machine's memory (:func:`check_memory`).
     """
     preset = _resolve_preset(preset)
     dt = float(getattr(scenario, "sample_time", None) or preset.sample_time)
@@ -122,6 +168,7 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     duration = float(scenario.duration)
     if not (math.isfinite(duration) and duration >= dt):
         raise ValueError(f"scenario duration {duration!r} must be >= the sample time {dt!r}")
+    check_memory(run_memory(scenario, preset), f"scenario {getattr(scenario, 'name', '?')}")
     n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
     ref, rho, dist = _scenario_series(scenario, t)

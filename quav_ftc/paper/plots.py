@@ -71,7 +71,7 @@ def _new_axes(title: str, xlabel: str, ylabel: str, size=(7.0, 3.6)):
 def _label(controller: str, result: SimulationResult) -> str:
     label = CONTROLLER_LABELS.get(controller, controller)
     if result.status != "ok":
-        label += f" (diverged at {result.t[-1]:.2f} s)"
+        label += f" (diverged at {result.t[-1]:.2f} s)" if result.t.size else " (diverged at the start)"
     return label
 
 
@@ -129,11 +129,12 @@ def plot_trajectory(results: dict, fault_case: str, path: Path) -> Path:
                   label=_label(controller, result), **CONTROLLER_STYLES.get(controller, {}))
     finished = [r.state[:, :3] for r in results.values() if r.status == "ok"] + [reference[:, :3]]
     points = np.vstack(finished)
-    low, high = points.min(axis=0), points.max(axis=0)
-    margin = 0.05 * np.maximum(high - low, 1e-6)
-    axes.set_xlim(low[0] - margin[0], high[0] + margin[0])
-    axes.set_ylim(low[1] - margin[1], high[1] + margin[1])
-    axes.set_zlim(low[2] - margin[2], high[2] + margin[2])
+    if points.size:  # every run diverged at its first sample: nothing to scale to
+        low, high = points.min(axis=0), points.max(axis=0)
+        margin = 0.05 * np.maximum(high - low, 1e-6)
+        axes.set_xlim(low[0] - margin[0], high[0] + margin[0])
+        axes.set_ylim(low[1] - margin[1], high[1] + margin[1])
+        axes.set_zlim(low[2] - margin[2], high[2] + margin[2])
     axes.set_xlabel("X [m]")
     axes.set_ylabel("Y [m]")
     axes.set_zlabel("Z [m]")

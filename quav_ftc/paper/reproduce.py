@@ -34,6 +34,7 @@ import dataclasses
 import json
 import math
 import multiprocessing
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -44,7 +45,7 @@ from quav_ftc.core.metrics import MetricSettings, finite_or_none, format_metric,
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import Scenario
 from quav_ftc.core.scenario_file import load_scenario, paper_scenario, save_scenario
-from quav_ftc.core.simulator import simulate
+from quav_ftc.core.simulator import check_memory, run_memory, simulate
 from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS, FAULT_CASES, REFERENCE_CHANNELS
 from quav_ftc.errors import UserError
 from quav_ftc.paper import plots
@@ -113,14 +114,33 @@ def _simulate_run(preset, controller: str, scenario: Scenario):
     return simulate(scenario, preset, controller)
 
 
+def _ignore_interrupts() -> None:
+    # A Ctrl-C reaches the whole process group: the parent reports "interrupted" and stops the
+    # pool; workers printing their own KeyboardInterrupt tracebacks would only bury that line.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _pool(jobs: int) -> ProcessPoolExecutor:
     # forkserver, not fork: a caller with threads (a Dask client, a test session) must not hand
     # their held locks to the workers; the workers start from a clean single-threaded server
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("forkserver"))
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("forkserver"),
+                               initializer=_ignore_interrupts)
 
 
 def run_simulations(tasks: dict, jobs: int, progress: bool) -> dict:
-    """Run ``{key: (preset, controller, scenario)}`` over ``jobs`` processes; returns ``{key: result}``."""
+    """Run ``{key: (preset, controller, scenario)}`` over ``jobs`` processes; returns ``{key: result}``.
+
+    Raises
+    ------
+    UserError
+        A run that would not fit in memory, beside the others running at once (before any starts).
+    """
+    at_once = max(1, min(jobs, len(tasks)))
+    for key, (preset, _, scenario) in tasks.items():
+        try:
+            check_memory(run_memory(scenario, preset), f"run {key}", runs=at_once)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
     bar = tqdm(total=len(tasks), unit="run", desc="simulating", disable=not progress)
     results = {}
     try:
@@ -343,9 +363,15 @@ def reproduce_scenario(out, scenario_file, *, preset: str = "paper", controllers
     if quick:
         scenario = dataclasses.replace(scenario, duration=min(scenario.duration, QUICK_DURATION),
                                        description=f"{scenario.description} [--quick: cut to {QUICK_DURATION:g} s]")
+    controllers = tuple(dict.fromkeys(controllers))
+    try:
+        check_memory(run_memory(scenario, chosen), f"{scenario_file}: duration {scenario.duration:g} s at "
+                     f"sample_time {scenario.sample_time:g} s", runs=max(1, min(jobs, len(controllers))))
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     out = _prepare_out_dir(out)
     case = scenario.name
-    tasks = {f"{case}/{controller}": (chosen, controller, scenario) for controller in dict.fromkeys(controllers)}
+    tasks = {f"{case}/{controller}": (chosen, controller, scenario) for controller in controllers}
     results = run_simulations(tasks, jobs, progress)
     metrics = finite_or_none({case: {key.split("/", 1)[1]: run_metrics(result, scenario, replay.settings)
                                      for key, result in results.items()}})

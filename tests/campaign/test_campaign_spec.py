@@ -122,7 +122,7 @@ def test_unreadable_files(tmp_path):
         load_campaign(tmp_path / "missing.json")
     bad = tmp_path / "bad.json"
     bad.write_text("{")
-    with pytest.raises(ValueError, match=r"bad\.json: not valid JSON"):
+    with pytest.raises(ValueError, match=r"bad\.json: campaign file is not valid JSON \(line 1"):
         load_campaign(bad)
 
 

@@ -254,7 +254,7 @@ def test_unreadable_and_invalid_json(tmp_path):
         load_scenario(tmp_path / "missing.json")
     broken = tmp_path / "broken.json"
     broken.write_text('{"version": 1,,}')
-    with pytest.raises(ValueError, match=r"broken.json: not valid JSON \(line 1"):
+    with pytest.raises(ValueError, match=r"broken.json: scenario file is not valid JSON \(line 1"):
         load_scenario(broken)
 
 
