@@ -29,6 +29,7 @@ from quav_ftc.campaign.rows import base_scenario, row_scenario, scale_input_gain
 from quav_ftc.campaign.spec import CampaignSpec, parse_campaign
 from quav_ftc.campaign.table import ResultsTable, read_table, recorded_ids
 from quav_ftc.core.presets import get_preset
+from quav_ftc.cosim.master import CoSimulation
 from quav_ftc.system.archive import SSP_NAME, build_ssp
 
 #: The campaign file shipped with the package (docs/campaign.md walks through it).
@@ -76,13 +77,19 @@ def build_tasks(spec: CampaignSpec, ssp: str | None = None) -> list[RunTask]:
     Raises
     ------
     ValueError
-        The base scenario or the preset is not usable (message names the file or the name).
+        The base scenario or the preset is not usable, or the metric windows start after the
+        runs end (message names the file and the element).
     """
     base = base_scenario(spec)
     try:
         preset = get_preset(spec.preset)
     except ValueError as exc:
         raise ValueError(f"{spec.source}: preset: {exc}") from None
+    transient_end = spec.metric_settings.transient_end
+    if transient_end >= base.duration:
+        # every metric window would be empty while the success rate still counted the runs
+        raise ValueError(f"{spec.source}: metrics.transient_end_s = {transient_end:g} is not before the end of "
+                         f"the runs ({base.duration:g} s): every metric would be empty")
     return [RunTask(row=row, scenario=row_scenario(base, row, spec.name),
                     preset=scale_input_gains(preset, row["b0_scale"]), criterion=spec.success,
                     metric_settings=spec.metric_settings, divergence=spec.divergence,
@@ -113,6 +120,22 @@ def fmu_archive(spec: CampaignSpec, out_dir: Path) -> str:
             raise BackendUnavailable(f"building the FMU system for backend 'fmu' into {out_dir / 'fmu'} "
                                      f"failed: {exc}") from exc
     return str(built.resolve())
+
+
+def check_archive(ssp: str) -> None:
+    """Instantiate and initialise the archive's FMUs once, so that a broken archive stops the
+    campaign before its first run instead of failing every run (and --resume then skipping them).
+
+    Raises
+    ------
+    BackendUnavailable
+        The archive or one of its FMUs cannot be read, loaded or initialised; the reason is given.
+    """
+    try:
+        with CoSimulation(ssp) as cosim:
+            cosim.initialise()
+    except Exception as exc:  # a zip, an FMU, a library: whatever it is, no fmu run can start
+        raise BackendUnavailable(f"{ssp}: the FMU system cannot run: {exc}") from None
 
 
 def prepare_output(spec: CampaignSpec, out_dir: Path, resume: bool) -> set[int]:
@@ -189,6 +212,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
         done = prepare_output(spec, out_dir, resume)
         ssp = fmu_archive(spec, out_dir) if "fmu" in backends else None
         if ssp is not None:
+            check_archive(ssp)
             tasks = build_tasks(spec, ssp)
         pending = [task for task in tasks if task.row.run_id not in done]
         if limit is not None:

@@ -1,5 +1,5 @@
-"""One campaign run per output folder: a second run is refused with a clear message while the first
-holds the folder, and a lock left behind by a killed run does not block the next one."""
+"""What a campaign refuses before its first run, in one line: a folder another run holds (a lock
+left behind by a killed run does not count), a broken FMU archive, metric windows after the runs end."""
 
 from __future__ import annotations
 
@@ -72,3 +72,22 @@ def test_the_lock_is_released_when_a_run_fails(campaign_file, tmp_path):
     started = time.monotonic()
     with output_lock(out):
         assert time.monotonic() - started < 1.0
+
+
+def test_a_broken_archive_for_the_fmu_backend_stops_the_campaign_before_any_run(tmp_path, capsys):
+    broken = tmp_path / "broken.ssp"
+    broken.write_bytes(b"PK\x03\x04 not really a zip")
+    path = tmp_path / "fmu.json"
+    path.write_text(json.dumps({**CAMPAIGN, "ssp": "broken.ssp", "parameters": {"backend": {"grid": ["fmu"]}}}))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and f"{broken}: the FMU system cannot run" in error[0]
+    assert not (tmp_path / "out" / "results.csv").exists()
+
+
+def test_metric_windows_after_the_end_of_the_runs_are_refused(tmp_path, capsys):
+    path = tmp_path / "late.json"
+    path.write_text(json.dumps({**CAMPAIGN, "metrics": {"transient_end_s": 5.0}}))
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "metrics.transient_end_s = 5 is not before the end of the runs (0.2 s)" in error
