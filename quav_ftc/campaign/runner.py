@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import logging
+import signal
 from collections import Counter
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -229,6 +230,25 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
 
 
 @contextmanager
+def _workers_ignore_interrupts():
+    """Start worker processes that ignore SIGINT (they inherit it), keeping this process's handler.
+
+    A Ctrl-C reaches the whole process group: the client stops the cluster and the CLI reports
+    "interrupted" in one line; the workers' own KeyboardInterrupt tracebacks (about 100 lines for
+    two workers) would bury it.
+    """
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: its handler is not ours to change
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
 def dask_client(scheduler: str | None = None, workers: int = 2):
     """A Dask client: on a new LocalCluster of ``workers`` single-threaded worker processes
     (closed on exit), or on the existing cluster at ``scheduler``.
@@ -242,8 +262,9 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
     if scheduler is None:
         # ":0": the scheduler's HTTP endpoint on a free port, so that clusters of other programs
         # on the default port 8787 neither clash nor warn.
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
+        with _workers_ignore_interrupts():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
     try:
         client = Client(cluster) if cluster is not None else Client(scheduler, timeout="20s")
     except OSError as exc:

@@ -1,0 +1,51 @@
+"""A Ctrl-C is "interrupted", exit status 130, one line: sent to the whole process group, as a
+terminal does, while the workers (Dask's, reproduce's process pool) are busy."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+CAMPAIGN = {"version": 1, "name": "interrupt", "base_scenario": "none", "preset": "paper", "duration_s": 50.0,
+            "sample_time_s": 0.001, "samples": 10, "seed": 1, "parameters": {"controller": {"grid": ["adrc", "cc2"]}}}
+
+
+def _interrupt_when(argv, cwd: Path, ready, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    quav = Path(sys.executable).parent / "quav-ftc"
+    process = subprocess.Popen([str(quav), *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True)
+    deadline = time.monotonic() + timeout
+    while not ready() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert process.poll() is None, "the command ended before it could be interrupted"
+    os.killpg(process.pid, signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    return subprocess.CompletedProcess(argv, process.returncode, out, err)
+
+
+def test_ctrl_c_during_a_campaign_is_one_line_and_loses_no_recorded_run(tmp_path):
+    (tmp_path / "c.json").write_text(json.dumps(CAMPAIGN))
+    table = tmp_path / "out" / "results.csv"
+    result = _interrupt_when(["campaign", "c.json", "--out", "out", "--quiet", "--no-plots"], tmp_path,
+                             lambda: table.is_file() and len(table.read_text().splitlines()) >= 2)
+    assert result.returncode == 130
+    assert result.stderr.strip().splitlines() == ["quav-ftc campaign: interrupted"]
+    rows = table.read_text().splitlines()[1:]
+    assert rows and len({row.split(",")[0] for row in rows}) == len(rows)
+
+
+def test_ctrl_c_during_reproduce_is_one_line(tmp_path):
+    started = time.monotonic()
+    result = _interrupt_when(["reproduce", "--quick", "--out", "out", "--no-progress", "--no-figures"], tmp_path,
+                             lambda: time.monotonic() - started > 4.0)
+    if result.returncode == 0:
+        pytest.skip("reproduce --quick finished within 4 s on this machine; nothing was left to interrupt")
+    assert result.returncode == 130
+    assert result.stderr.strip().splitlines() == ["quav-ftc reproduce: interrupted"]
