@@ -11,6 +11,7 @@ else is a bug and keeps its traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 
@@ -22,8 +23,16 @@ SUBCOMMANDS = {
     "campaign": ("campaign", "run a fault campaign on Dask, or replay one of its runs"),
     "analyze": ("analyze", "linearise each channel: LADRC vs the fixed-time design (python-control)"),
     "fmu-test": ("fmu_test", "regression-test one FMU in isolation against a reference trace"),
+    "conformance": ("conformance", "write the FMUs' conformance evidence in the FMI cross-check layout"),
     "build": ("build", "build the three FMUs and the .ssp archive"),
     "simulate": ("simulate", "co-simulate an .ssp with the FMPy master"),
+}
+
+
+#: What a full disk leaves behind, per command (the default: :data:`KEPT`).
+KEPT = "the files written before it are kept; free some space and run the command again"
+KEPT_ON_FULL_DISK = {
+    "campaign": "results.csv keeps every run recorded before it; free some space and continue with --resume",
 }
 
 
@@ -48,6 +57,15 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.run(args) or 0)
     except UserError as exc:
         print(f"quav-ftc {command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT):
+            raise
+        # every output is written in whole files or appended row by row (a campaign's table), so
+        # what stands on disk before the failed write is complete
+        where = f" writing {exc.filename}" if exc.filename else ""
+        print(f"quav-ftc {command}: error: no space left on the device{where}; {KEPT_ON_FULL_DISK.get(command, KEPT)}",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"quav-ftc {command or ''}: interrupted".replace("  ", " "), file=sys.stderr)

@@ -1,5 +1,6 @@
-"""A Ctrl-C is "interrupted", exit status 130, one line: sent to the whole process group, as a
-terminal does, while the workers (Dask's, reproduce's process pool) are busy."""
+"""The commands' two failures that are nobody's mistake, each one line: a Ctrl-C ("interrupted",
+exit status 130; sent to the whole process group as a terminal does, while the workers of Dask or
+reproduce's process pool are busy) and a full disk (exit 2, saying what was kept)."""
 
 from __future__ import annotations
 
@@ -49,3 +50,21 @@ def test_ctrl_c_during_reproduce_is_one_line(tmp_path):
         pytest.skip("reproduce --quick finished within 4 s on this machine; nothing was left to interrupt")
     assert result.returncode == 130
     assert result.stderr.strip().splitlines() == ["quav-ftc reproduce: interrupted"]
+
+
+@pytest.mark.parametrize("command", ["reproduce", "campaign"])
+def test_a_full_disk_is_one_line_saying_what_was_kept(command, tmp_path, capsys, monkeypatch):
+    from quav_ftc import cli
+
+    def no_space(*args, **kwargs):
+        raise OSError(28, "No space left on device", str(tmp_path / "out" / "results.csv"))
+
+    module = cli.importlib.import_module(f"quav_ftc.cli.{command}")
+    monkeypatch.setattr(module, "run", no_space)
+    (tmp_path / "c.json").write_text(json.dumps(CAMPAIGN))
+    argv = {"reproduce": ["reproduce", "--quick", "--out", str(tmp_path / "out")],
+            "campaign": ["campaign", str(tmp_path / "c.json"), "--out", str(tmp_path / "out")]}[command]
+    assert cli.main(argv) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith(f"quav-ftc {command}: error: no space left on the device writing ")
+    assert ("--resume" in error[0]) == (command == "campaign")
