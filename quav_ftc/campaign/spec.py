@@ -53,6 +53,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -108,8 +109,9 @@ def _number(low: float = -np.inf, high: float = np.inf, *, low_open: bool = Fals
     def check(value: Any) -> str | None:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"{value!r} is not a number"
-        if not np.isfinite(value):
-            return f"{value!r} is not finite"
+        # math, not numpy: a Python int beyond 64 bits is a number too (numpy refuses its type)
+        if isinstance(value, float) and not math.isfinite(value) or abs(value) > 1e300:
+            return f"{value!r} is not a finite number of a usable size"
         if integer and value != int(value):
             return f"{value!r} is not an integer"
         if value < low or (low_open and value == low) or value > high:
