@@ -80,7 +80,7 @@ def main(argv=None) -> int:
             times["baseline archive: our FMPy master"].append(time.perf_counter() - started)
             times["baseline archive: our step loop only"].append(baseline.meta["wall_time_s"])
 
-        if args.controller == "cc2":  # simulate_ssp runs the SSD's default set (it cannot set the controller String)
+        if args.controller == "cc2":  # simulate_ssp runs the set the SSD binds, whose controller is cc2
             started = time.perf_counter()
             simulate_ssp(str(ssp), stop_time=args.duration, step_size=1e-3, parameter_set=fmpy_parameters)
             times["fmpy simulate_ssp"].append(time.perf_counter() - started)

@@ -13,7 +13,13 @@ Parameters: ``controller``, ``preset`` (the defaults) and one parameter per pres
 controller uses, per channel for the gains (``eso_M1_X``, ``feedback_l2_psi``, ...;
 :data:`quav_ftc.fmus.parameters.CONTROLLER_PARAMETERS`). A parameter the host set (before the end
 of initialisation, to any value, its start value too) overrides the chosen preset; one it did not
-set takes the preset's value (docs/fmus.md).
+set takes the preset's value (docs/fmus.md). The choices (``controller``, ``preset``, ``closure``,
+...) are FMI Enumerations (:data:`quav_ftc.fmus.parameters.SELECTORS`): the host sets an item's
+value, the slave reads its name.
+
+Initial outputs: the probe's first sample reads every input (the measured states and the
+reference), so ``initial_dependencies`` lists all of them; after initialisation no output depends
+on an input set at a communication point (``output_dependencies``).
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from __future__ import annotations
 import operator
 from math import isfinite
 
-from pyfmu_build import Boolean, Integer, Real, RealBlock, Slave, String, VariableGroup
+from pyfmu_build import Boolean, Enumeration, Integer, Real, RealBlock, Slave, VariableGroup
 from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.presets import PRESET_NAMES
 from quav_ftc.core.vocabulary import (
@@ -32,14 +38,26 @@ from quav_ftc.core.vocabulary import (
     STATE_NAMES,
 )
 from quav_ftc.fmus.interface import ESO_INPUT_NAMES, ESO_NAMES, REFERENCE_NAMES, description_of, unit_of
-from quav_ftc.fmus.parameters import CONTROLLER_PARAMETERS, DEFAULT_PRESET, PresetParameter, resolve_preset
+from quav_ftc.fmus.parameters import (
+    CONTROLLER_PARAMETERS,
+    DEFAULT_PRESET,
+    SELECTORS,
+    PresetParameter,
+    Selector,
+    resolve_preset,
+)
+
+
+def _choice(start: str, selector: Selector, description: str) -> Enumeration:
+    return Enumeration(start, items=selector.items, declared_type=selector.type_name, causality="parameter",
+                       description=description)
 
 
 def _declaration(p: PresetParameter):
     if isinstance(p.start, bool):
         return Boolean(p.start, causality="parameter", description=p.description)
-    if isinstance(p.start, str):
-        return String(p.start, causality="parameter", description=p.description)
+    if p.selector is not None:
+        return _choice(p.start, p.selector, p.description)
     if isinstance(p.start, int):
         return Integer(p.start, causality="parameter", description=p.description)
     return Real(float(p.start), causality="parameter", unit=p.unit or "1", description=p.description)
@@ -76,12 +94,13 @@ class FaultTolerantController(Slave):
     outputs = _OUTPUTS
     # sampled: the outputs change only at fmi2DoStep, so no input feeds through to them directly
     output_dependencies = {name: () for name in _OUTPUTS.names}
-    controller = String("cc2", causality="parameter",
-                        description="controller: 'adrc' (linear ESO + ADRC law), 'cc1' (fixed-time ESO + ADRC law) "
-                                    "or 'cc2' (fixed-time ESO + fixed-time feedback, the paper's)")
-    preset = String(DEFAULT_PRESET, causality="parameter",
-                    description="preset supplying the value of every parameter the host does not set: "
-                                + ", ".join(PRESET_NAMES))
+    # but the initial outputs are the probe's first sample of every input (setup)
+    initial_dependencies = {name: _INPUTS.names for name in _OUTPUTS.names}
+    controller = _choice("cc2", SELECTORS["controller"],
+                         "controller: 'adrc' (linear ESO + ADRC law), 'cc1' (fixed-time ESO + ADRC law) "
+                         "or 'cc2' (fixed-time ESO + fixed-time feedback, the paper's)")
+    preset = _choice(DEFAULT_PRESET, SELECTORS["preset"],
+                     "preset supplying the value of every parameter the host does not set: " + ", ".join(PRESET_NAMES))
     preset_parameters = VariableGroup({p.name: _declaration(p) for p in CONTROLLER_PARAMETERS})
 
     def set_preset_parameters(self) -> dict:

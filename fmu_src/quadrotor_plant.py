@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from pyfmu_build import Integer, Real, RealBlock, Slave, String, VariableGroup
+from pyfmu_build import Enumeration, Integer, Real, RealBlock, Slave, VariableGroup
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import get_preset
@@ -25,7 +25,7 @@ from quav_ftc.fmus.interface import (
     state_unit,
     unit_of,
 )
-from quav_ftc.fmus.parameters import DEFAULT_PRESET, PLANT_TABLE1
+from quav_ftc.fmus.parameters import DEFAULT_PRESET, PLANT_TABLE1, SELECTORS
 
 _PLANT_DEFAULTS = PlantParameters()
 #: The coupling and sub-step count start as the default preset's (the controller's start values are its too).
@@ -67,15 +67,17 @@ class QuadrotorPlant(Slave):
 
     inputs = _INPUTS
     states = _STATES
-    # the states at a communication point do not depend on the inputs set there (no feedthrough)
+    # the states at a communication point do not depend on the inputs set there (no feedthrough), nor
+    # (initial_dependencies, from these) the initial states on any input: they are the initial_* parameters
     output_dependencies = {name: () for name in _STATES.names}
     initial_states = _INITIAL
     table1 = VariableGroup({name: Real(getattr(_PLANT_DEFAULTS, name), causality="parameter",
                                        unit=_PLANT_TEXT[name][0], description=_PLANT_TEXT[name][1])
                             for name in PLANT_TABLE1})
-    coupling = String(_DEFAULT_PRESET.coupling, causality="parameter",
-                      description="translation coupling: 'paper' (eq. 5 as printed: X, Y, Z driven by U_X, U_Y, "
-                                  "U_Z) or 'rigid_body' (driven by the thrust U1 through the attitude)")
+    coupling = Enumeration(_DEFAULT_PRESET.coupling, items=SELECTORS["coupling"].items,
+                           declared_type=SELECTORS["coupling"].type_name, causality="parameter",
+                           description="translation coupling: 'paper' (eq. 5 as printed: X, Y, Z driven by U_X, U_Y, "
+                                       "U_Z) or 'rigid_body' (driven by the thrust U1 through the attitude)")
     substeps = Integer(_DEFAULT_PRESET.plant_substeps, causality="parameter",
                        description="least number of RK4 sub-steps per communication step (>= 1)")
     max_substep = Real(1e-3, causality="parameter", unit="s",

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import warnings
 
-from pyfmu_build import Real, RealBlock, Slave, String, VariableGroup
+from pyfmu_build import Enumeration, Real, RealBlock, Slave, String, VariableGroup
 from quav_ftc.core.scenario_file import ScenarioWarning, scenario_from_dict
 from quav_ftc.core.vocabulary import CHANNELS
 from quav_ftc.fmus.interface import (
@@ -36,6 +36,7 @@ from quav_ftc.fmus.parameters import (
     DISTURBANCE_SLOTS,
     REFERENCE_KEYS,
     SCENARIO_START,
+    SELECTORS,
     SINE_FAULT_KEYS,
     scenario_document,
 )
@@ -56,15 +57,18 @@ def _parameters() -> dict:
     def real(name, unit, description):
         return Real(_START[name], causality="parameter", unit=unit, description=description)
 
+    def choice(name, description):
+        selector = SELECTORS[name]
+        return Enumeration(_START[name], items=selector.items, declared_type=selector.type_name,
+                           causality="parameter", description=description)
+
     declared = {
-        "fault_case": String(_START["fault_case"], causality="parameter",
-                             description="effectiveness fault: 'none', 'constant' (eq. 39-40, fault_value_*) or "
-                                         "'time_varying' (eq. 41-42, fault_base_* + fault_amplitude_* "
-                                         "sin(fault_frequency_* t))"),
+        "fault_case": choice("fault_case", "effectiveness fault: 'none', 'constant' (eq. 39-40, fault_value_*) or "
+                                           "'time_varying' (eq. 41-42, fault_base_* + fault_amplitude_* "
+                                           "sin(fault_frequency_* t))"),
         "fault_onset": real("fault_onset", "s", "time the effectiveness fault starts (rho = 1 before)"),
-        "fault_time_origin": String(_START["fault_time_origin"], causality="parameter",
-                                    description="time-varying fault: sin of 'absolute' time (eq. 42 as printed) "
-                                                "or of the time 'since_onset'"),
+        "fault_time_origin": choice("fault_time_origin", "time-varying fault: sin of 'absolute' time (eq. 42 as "
+                                                         "printed) or of the time 'since_onset'"),
         "disturbance_start": real("disturbance_start", "s", "start of the disturbance window (eq. 37)"),
         "disturbance_end": real("disturbance_end", "s", "end of the disturbance window (eq. 37)"),
     }
@@ -112,7 +116,7 @@ class Scenario(Slave):
 
     outputs = _OUTPUTS
     parameters = VariableGroup(_parameters())
-    # no inputs at all: no output depends on one
+    # no inputs at all: no output depends on one, at initialisation (initial_dependencies, from these) neither
     output_dependencies = {name: () for name in _OUTPUTS.names}
 
     def scenario_document(self) -> dict:

@@ -9,9 +9,9 @@ not import the builder eagerly.
 """
 
 from .slave import Slave
-from .variables import Boolean, Integer, Real, RealBlock, String, VariableGroup
+from .variables import Boolean, Enumeration, Integer, Real, RealBlock, String, VariableGroup
 
-__all__ = ["Slave", "Real", "Integer", "Boolean", "String", "RealBlock", "VariableGroup"]
+__all__ = ["Slave", "Real", "Integer", "Enumeration", "Boolean", "String", "RealBlock", "VariableGroup"]
 
 
 def __getattr__(name):

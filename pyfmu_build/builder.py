@@ -34,9 +34,9 @@ from xml.sax.saxutils import quoteattr
 
 import fmpy
 
-from .slave import Slave
+from .slave import Slave, is_initial_unknown
 from .standalone import Runtime, StandaloneError, build_runtime
-from .variables import Real, is_identifier
+from .variables import Enumeration, Real, is_identifier
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 WRAPPER_DIR = PACKAGE_DIR / "c"
@@ -127,7 +127,24 @@ def _start_text(variable) -> str | None:
         return _number(variable.start)
     if variable.type_name == "Boolean":
         return "true" if variable.start else "false"
+    if isinstance(variable, Enumeration):
+        return str(variable.value_of(variable.start))
     return str(variable.start)
+
+
+def _initial_dependencies(slave_class, variables, position_of) -> dict:
+    """``{attribute: (indices, kinds)}`` of the InitialUnknowns that declare their dependencies.
+
+    FMI 2.0's Knowns in initialisation mode are the inputs and the variables with initial="exact"
+    (and the time): an unknown's list is its declared inputs plus every exact variable, since
+    ``setup`` may read any parameter; each enters as "dependent" (no particular structure).
+    """
+    knowns = [position_of[variable.attribute] for variable, _ in variables if variable.initial == "exact"]
+    result = {}
+    for attribute, inputs in slave_class._pyfmu_initial_dependencies.items():
+        indices = sorted({*knowns, *(position_of[name] for name in inputs)} - {position_of[attribute]})
+        result[attribute] = (" ".join(map(str, indices)), " ".join(["dependent"] * len(indices)))
+    return result
 
 
 def model_description(slave_class: type, guid: str, model_identifier: str, standalone: bool = False) -> str:
@@ -158,6 +175,14 @@ def model_description(slave_class: type, guid: str, model_identifier: str, stand
         lines.append("  <UnitDefinitions>")
         lines += [f"    <Unit{_attributes(name=unit)}/>" for unit in units]
         lines.append("  </UnitDefinitions>")
+    if slave_class._pyfmu_enumeration_types:
+        lines.append("  <TypeDefinitions>")
+        for type_name, items in slave_class._pyfmu_enumeration_types.items():
+            lines += [f"    <SimpleType{_attributes(name=type_name)}>", "      <Enumeration>"]
+            lines += [f"        <Item{_attributes(name=item, value=value)}/>"
+                      for value, item in enumerate(items, start=1)]
+            lines += ["      </Enumeration>", "    </SimpleType>"]
+        lines.append("  </TypeDefinitions>")
     lines.append("  <LogCategories>")
     lines += [f"    <Category{_attributes(name=name, description=text)}/>" for name, text in LOG_CATEGORIES]
     lines.append("  </LogCategories>")
@@ -173,27 +198,30 @@ def model_description(slave_class: type, guid: str, model_identifier: str, stand
     # ScalarVariable indices count from 1 in value-reference order
     position_of = {variable.attribute: position for position, (variable, _) in enumerate(variables, start=1)}
     dependencies = slave_class._pyfmu_output_dependencies
+    initial_dependencies = _initial_dependencies(slave_class, variables, position_of)
     for position, (variable, value_reference) in enumerate(variables, start=1):
         lines.append("    <ScalarVariable" + _attributes(
             name=variable.name, valueReference=value_reference,
             description=variable.description or None, causality=variable.causality,
             variability=variable.variability, initial=variable.initial) + ">")
         lines.append(f"      <{variable.type_name}" + _attributes(
-            start=_start_text(variable), unit=getattr(variable, "unit", None)) + "/>")
+            declaredType=getattr(variable, "declared_type", None), start=_start_text(variable),
+            unit=getattr(variable, "unit", None)) + "/>")
         lines.append("    </ScalarVariable>")
         if variable.causality == "output":
             declared = dependencies.get(variable.attribute)
             outputs.append((position, None if declared is None
-                            else " ".join(str(position_of[name]) for name in declared)))
-        if variable.causality in ("output", "calculatedParameter") and variable.initial in ("approx", "calculated"):
-            # no dependencies here: in initialisation setup() computes them from inputs and parameters
-            initial_unknowns.append((position, None))
+                            else " ".join(str(position_of[name]) for name in declared), None))
+        if is_initial_unknown(variable):
+            # without a declaration no dependencies: FMI reads that as "depends on every Known"
+            initial_unknowns.append((position, *initial_dependencies.get(variable.attribute, (None, None))))
     lines.append("  </ModelVariables>")
     lines.append("  <ModelStructure>")
     for tag, indices in (("Outputs", outputs), ("InitialUnknowns", initial_unknowns)):
         if indices:
             lines.append(f"    <{tag}>")
-            lines += [f"      <Unknown{_attributes(index=index, dependencies=depends)}/>" for index, depends in indices]
+            lines += [f"      <Unknown{_attributes(index=index, dependencies=depends, dependenciesKind=kinds)}/>"
+                      for index, depends, kinds in indices]
             lines.append(f"    </{tag}>")
     lines.append("  </ModelStructure>")
     lines.append("</fmiModelDescription>")

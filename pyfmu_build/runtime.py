@@ -3,12 +3,15 @@
 Protocol with the C side
 ------------------------
 - The C side reads, once, ``keys`` (attribute name per value reference), ``types`` (bytes: 0 Real,
-  1 Integer, 2 Boolean, 3 String per value reference), ``settable`` (bytes: SET_* bits of
+  1 Integer or Enumeration, 2 Boolean, 3 String per value reference), ``enumerations`` (per value
+  reference None, or for an Enumeration ``(items, values, text)``: the item names in value order, a
+  dict item name -> value, and the text its messages quote), ``settable`` (bytes: SET_* bits of
   :mod:`pyfmu_build.variables`), ``step_written`` (bytes: 1 where a step may change the
   variable, :attr:`~pyfmu_build.variables.Variable.changes_in_step`), ``names`` (FMI names, for
   messages) and ``can_get_and_set_state``; and ``namespace``, the slave's ``__dict__`` (again
   after ``reset``). It keeps the Real/Integer/Boolean values in C arrays and writes the ones the
-  host set into ``namespace`` before calling in. After ``step`` it reads back only the
+  host set into ``namespace`` before calling in (an Enumeration's value as its item name, read back
+  through ``values``). After ``step`` it reads back only the
   ``step_written`` variables; after every other method (setup, terminate, reset, set_state) all.
 - Before calling in, the C side also passes the value references the host set (any type) in the
   states Instantiated and InitializationMode since it last called in, to ``record_set_by_host``:
@@ -28,12 +31,20 @@ import sys
 import traceback
 from pathlib import Path
 
-from .variables import TYPE_ORDER
+from .variables import KINDS, Enumeration
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 _CATEGORY = {OK: "logInfo", WARNING: "logStatusWarning", DISCARD: "logStatusDiscard",
              ERROR: "logStatusError", FATAL: "logStatusFatal"}
 _FATAL_EXCEPTIONS = (MemoryError, SystemError, RecursionError)
+
+
+def _enumeration_table(variable):
+    """What the C side needs of an Enumeration variable (module docstring); None for the other types."""
+    if not isinstance(variable, Enumeration):
+        return None
+    values = {item: value for value, item in enumerate(variable.items, start=1)}
+    return variable.items, values, f"{variable.declared_type} ({variable.item_text()})"
 
 
 class Instance:
@@ -46,7 +57,8 @@ class Instance:
         self.guid = guid
         variables = slave_class.variables()
         self.keys = tuple(variable.attribute for variable, _ in variables)
-        self.types = bytes(TYPE_ORDER.index(type(variable)) for variable, _ in variables)
+        self.types = bytes(KINDS.index(variable.kind) for variable, _ in variables)
+        self.enumerations = tuple(_enumeration_table(variable) for variable, _ in variables)
         self.settable = bytes(variable.settable_in for variable, _ in variables)
         self.step_written = bytes(variable.changes_in_step for variable, _ in variables)
         self.names = "\0".join(variable.name for variable, _ in variables).encode()

@@ -63,8 +63,9 @@ Life cycle (what the C wrapper calls)
 
 Variables are plain instance attributes: read and assign them like any attribute (a Real takes
 anything ``float()`` accepts, an Integer anything with ``__index__``, a Boolean any truth value,
-a String a ``str``; a wrong type is an fmi2Error naming the variable after the call). Do not
-``del`` them. Keep the other state in ordinary attributes, created in ``setup``.
+a String a ``str``, an Enumeration one of its item names; a wrong type is an fmi2Error naming the
+variable after the call). Do not ``del`` them. Keep the other state in ordinary attributes, created
+in ``setup``.
 
 Variables that belong together can be declared as one group, a class attribute holding a
 :class:`~pyfmu_build.variables.RealBlock` (Reals read and written at once, the fast way to move
@@ -91,10 +92,11 @@ import operator
 from pathlib import Path
 
 from .variables import (
+    KINDS,
     SET_INITIALIZATION,
     SET_INSTANTIATED,
-    TYPE_ORDER,
     Boolean,
+    Enumeration,
     Integer,
     Real,
     RealBlock,
@@ -132,6 +134,18 @@ class Slave:
         nothing, which FMI reads as "depends on every input". The wrapper recomputes outputs only
         in ``fmi2DoStep`` (and in ``setup`` during initialisation), so setting an input never
         changes an output before the next step: ``()`` is true of every output of such a slave.
+    initial_dependencies : dict
+        Initial unknown attribute (an output with initial "approx"/"calculated", or a calculated
+        parameter) -> the input attributes its value after ``setup`` depends on in initialisation
+        mode (``ModelStructure/InitialUnknowns``). The builder writes them with every variable whose
+        initial is "exact" (the parameters: ``setup`` may read any of them), as FMI 2.0's Knowns of
+        initialisation. An output left out takes its ``output_dependencies`` entry; an unknown with
+        neither declares nothing ("depends on every Known"). ``()`` says that ``setup`` reads no
+        input: the plant's initial states, the outputs of a source. A slave whose ``setup`` computes
+        outputs from inputs (an initial probe) must list those inputs here.
+
+    Enumeration variables (:class:`~pyfmu_build.variables.Enumeration`) that name the same
+    ``declared_type`` must give the same items: the type is written once in TypeDefinitions.
 
     A subclass rarely needs ``__init__`` (create state in ``setup``); one that defines it must
     accept ``**kwargs`` and call ``super().__init__(**kwargs)`` first.
@@ -150,6 +164,7 @@ class Slave:
     bundle: tuple = ()
     can_get_and_set_state: bool = True
     output_dependencies: dict = {}
+    initial_dependencies: dict = {}
 
     #: Filled per subclass: [(variable, value_reference)] in value-reference order.
     _pyfmu_variables: list = []
@@ -157,6 +172,11 @@ class Slave:
     _pyfmu_attributes: frozenset = frozenset()
     #: output_dependencies checked: {output attribute: input attributes in value-reference order}
     _pyfmu_output_dependencies: dict = {}
+    #: initial unknown attribute -> its input attributes in value-reference order (declared or from
+    #: output_dependencies); an initial unknown absent here depends on every Known
+    _pyfmu_initial_dependencies: dict = {}
+    #: declared type name -> item names, in the order the types are first used
+    _pyfmu_enumeration_types: dict = {}
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -166,13 +186,13 @@ class Slave:
             for attribute, value in _own_declarations(klass):
                 declared.pop(attribute, None)
                 declared[attribute] = value
-        by_type = {kind: [] for kind in TYPE_ORDER}
+        by_type = {kind: [] for kind in KINDS}
         for variable in declared.values():
             if vars(cls).get(variable.attribute) is variable:
                 variable.validate(cls.__name__)
-            by_type[type(variable)].append(variable)
+            by_type[variable.kind].append(variable)
         table, names, counts = [], {}, []
-        for kind in TYPE_ORDER:
+        for kind in KINDS:
             for index, variable in enumerate(by_type[kind]):
                 if variable.index not in (-1, index):
                     raise ValueError(f"{cls.__name__}.{variable.attribute}: a variable object can be "
@@ -189,7 +209,9 @@ class Slave:
         cls._pyfmu_attributes = frozenset(variable.attribute for variable, _ in table)
         if cls.model_identifier and not is_identifier(cls.model_identifier):
             raise ValueError(f"{cls.__name__}.model_identifier {cls.model_identifier!r} is not a C identifier")
+        cls._pyfmu_enumeration_types = _enumeration_types(cls, names)
         cls._pyfmu_output_dependencies = _checked_dependencies(cls, declared)
+        cls._pyfmu_initial_dependencies = _checked_initial_dependencies(cls, declared)
         unknown = set(cls.default_experiment) - {"start_time", "stop_time", "step_size", "tolerance"}
         if unknown:
             raise ValueError(f"{cls.__name__}.default_experiment: unknown keys {sorted(unknown)} "
@@ -254,9 +276,10 @@ class Slave:
         """Set variables as a host's ``fmi2Set*`` before the end of initialisation does (outside an FMU).
 
         Each keyword is a variable's attribute name: the value is converted as the wrapper passes
-        it (a Real a float, an Integer an int, a Boolean a bool, a String a str) and the name is
-        recorded in :meth:`set_by_host`. ValueError for a name that is not a variable the host
-        may set before initialisation ends (FMI 2.0: start-valued variables and inputs).
+        it (a Real a float, an Integer an int, a Boolean a bool, a String a str, an Enumeration the
+        item's name, given by name or by value) and the name is recorded in :meth:`set_by_host`.
+        ValueError for a name that is not a variable the host may set before initialisation ends
+        (FMI 2.0: start-valued variables and inputs), or a value that is not an item of an Enumeration.
         """
         by_attribute = {variable.attribute: variable for variable, _ in type(self)._pyfmu_variables}
         for name, value in values.items():
@@ -266,7 +289,14 @@ class Slave:
             if not variable.settable_in & (SET_INSTANTIATED | SET_INITIALIZATION):
                 raise ValueError(f"{type(self).__name__}.{name} ({variable.causality}, initial={variable.initial!r}) "
                                  "cannot be set by the host before the end of initialisation")
-            self.__dict__[name] = _HOST_CONVERSION[variable.type_name](value, name)
+            if isinstance(variable, Enumeration):
+                try:
+                    converted = variable.item(value)
+                except ValueError as exc:
+                    raise ValueError(f"{type(self).__name__}.{name}: {exc}") from None
+            else:
+                converted = _HOST_CONVERSION[variable.type_name](value, name)
+            self.__dict__[name] = converted
             self._pyfmu_set_by_host.add(name)
 
     @classmethod
@@ -330,6 +360,25 @@ def _string(value, name):
 _HOST_CONVERSION = {"Real": _float, "Integer": _integer, "Boolean": _boolean, "String": _string}
 
 
+def _enumeration_types(cls, names: dict) -> dict:
+    """``{declared type: items}`` of the Enumeration variables; ValueError for a type given two item lists,
+    or named like a variable (FMI 2.0: a SimpleType's name differs from every ScalarVariable's)."""
+    types, users = {}, {}
+    for variable, _ in cls._pyfmu_variables:
+        if not isinstance(variable, Enumeration):
+            continue
+        known = types.setdefault(variable.declared_type, variable.items)
+        users.setdefault(variable.declared_type, variable.attribute)
+        if known != variable.items:
+            raise ValueError(f"{cls.__name__}.{variable.attribute}: the Enumeration type {variable.declared_type!r} "
+                             f"has the items {list(known)} (as declared by {users[variable.declared_type]}), not "
+                             f"{list(variable.items)}; give the type another name")
+        if variable.declared_type in names:
+            raise ValueError(f"{cls.__name__}.{variable.attribute}: the Enumeration type name "
+                             f"{variable.declared_type!r} is the name of a variable; FMI 2.0 wants them distinct")
+    return types
+
+
 def _checked_dependencies(cls, declared: dict) -> dict:
     """``cls.output_dependencies`` validated, each list ordered by value reference; ValueError names the entry."""
     mapping = cls.output_dependencies
@@ -358,4 +407,43 @@ def _checked_dependencies(cls, declared: dict) -> dict:
     return checked
 
 
-__all__ = ["Slave", "Real", "Integer", "Boolean", "String", "RealBlock", "VariableGroup"]
+def is_initial_unknown(variable) -> bool:
+    """Whether FMI 2.0 lists ``variable`` in ModelStructure/InitialUnknowns (outputs with initial approx or
+    calculated, and calculated parameters)."""
+    return (variable.causality == "output" and variable.initial in ("approx", "calculated")) \
+        or variable.causality == "calculatedParameter"
+
+
+def _checked_initial_dependencies(cls, declared: dict) -> dict:
+    """``cls.initial_dependencies`` validated and completed from ``output_dependencies`` (see Slave)."""
+    mapping = cls.initial_dependencies
+    if not isinstance(mapping, dict):
+        raise ValueError(f"{cls.__name__}.initial_dependencies must be a dict (initial unknown -> inputs), "
+                         f"not {type(mapping).__name__}")
+    by_attribute = {variable.attribute: (variable, reference) for variable, reference in cls._pyfmu_variables}
+    checked = {}
+    for unknown, inputs in mapping.items():
+        variable = declared.get(unknown)
+        if variable is None or not is_initial_unknown(variable):
+            what = ("not a declared variable" if variable is None
+                    else f"causality {variable.causality!r}, initial {variable.initial!r}")
+            raise ValueError(f"{cls.__name__}.initial_dependencies: key {unknown!r} must be an initial unknown: an "
+                             f"output with initial 'approx' or 'calculated', or a calculatedParameter ({what})")
+        if isinstance(inputs, str) or not hasattr(inputs, "__iter__"):
+            raise ValueError(f"{cls.__name__}.initial_dependencies[{unknown!r}] must be a tuple of input "
+                             f"attribute names, not {inputs!r}")
+        for name in inputs:
+            source = by_attribute.get(name) if isinstance(name, str) else None
+            if source is None or source[0].causality != "input":
+                what = ("not a declared variable" if source is None
+                        else f"causality {source[0].causality!r}")
+                raise ValueError(f"{cls.__name__}.initial_dependencies[{unknown!r}]: {name!r} must be an input "
+                                 f"attribute ({what}); the parameters are listed by the builder")
+        checked[unknown] = tuple(sorted(set(inputs), key=lambda name: by_attribute[name][1]))
+    for output, inputs in cls._pyfmu_output_dependencies.items():
+        if output not in checked and is_initial_unknown(by_attribute[output][0]):
+            checked[output] = inputs
+    return checked
+
+
+__all__ = ["Slave", "Real", "Integer", "Enumeration", "Boolean", "String", "RealBlock", "VariableGroup"]

@@ -1,4 +1,4 @@
-"""Variable declarations of a slave: ``Real``, ``Integer``, ``Boolean`` and ``String``, and groups of them.
+"""Variable declarations of a slave: ``Real``, ``Integer``, ``Enumeration``, ``Boolean`` and ``String``, and groups.
 
 Each declaration is placed in the class body of a :class:`~pyfmu_build.slave.Slave` subclass and
 records the FMI 2.0 attributes of one scalar variable. A :class:`VariableGroup` (any variables
@@ -10,6 +10,11 @@ the values the host sees in its own arrays, so ``fmi2GetReal``/``fmi2SetReal`` (
 and Boolean variants) never enter Python; it copies the inputs the host changed into the
 instance's ``__dict__`` before calling the slave and reads the values back after it (after a
 step only those :attr:`Variable.changes_in_step` marks).
+
+An :class:`Enumeration` is an FMI 2.0 Enumeration: a declared type (``TypeDefinitions``) whose items
+are numbered 1..N, got and set by the host through ``fmi2GetInteger``/``fmi2SetInteger`` with the
+item's value. The slave sees the item's *name* (a ``str``); the C wrapper translates at its copies
+and refuses a value outside 1..N with fmi2Error.
 
 The combinations of causality, variability and initial follow the FMI 2.0 standard
 (section 2.2.7, tables of allowed combinations); anything else raises ``ValueError`` when the
@@ -83,7 +88,10 @@ class Variable:
         Unit, Real variables only (written as ``unit`` and declared in UnitDefinitions).
     """
 
+    #: The FMI type element of the modelDescription (Real, Integer, Enumeration, Boolean, String).
     type_name = ""
+    #: The FMI type the host gets and sets it as (fmi2Get/SetReal, Integer, Boolean, String): its value buffer.
+    kind = ""
     _zero: object = None
 
     def __init__(self, start=None, *, causality="local", variability=None, initial=None,
@@ -192,6 +200,7 @@ class Real(Variable):
     """A ``fmi2Real`` (double) variable; see :class:`Variable` for the parameters."""
 
     type_name = "Real"
+    kind = "Real"
     _zero = 0.0
 
     def _check_value(self, value, owner_name):
@@ -209,6 +218,7 @@ class Integer(Variable):
     """A ``fmi2Integer`` (32-bit int) variable; see :class:`Variable` for the parameters."""
 
     type_name = "Integer"
+    kind = "Integer"
     _zero = 0
 
     def _check_value(self, value, owner_name):
@@ -222,6 +232,7 @@ class Boolean(Variable):
     """A ``fmi2Boolean`` variable, read as a Python bool; see :class:`Variable`."""
 
     type_name = "Boolean"
+    kind = "Boolean"
     _zero = False
 
     def _check_value(self, value, owner_name):
@@ -235,6 +246,7 @@ class String(Variable):
     """A ``fmi2String`` variable, read as a Python str; see :class:`Variable`."""
 
     type_name = "String"
+    kind = "String"
     _zero = ""
 
     def _check_value(self, value, owner_name):
@@ -244,8 +256,97 @@ class String(Variable):
 
 
 
-#: Order of the types in the value-reference space: Reals first, then Integers, Booleans, Strings.
-TYPE_ORDER = (Real, Integer, Boolean, String)
+class Enumeration(Variable):
+    """An FMI 2.0 Enumeration variable: one of the items of a declared type, read by the slave as the item's name.
+
+    Parameters
+    ----------
+    start : str or int, optional
+        The start item, by name or by value (1..N); default the first item.
+    items : sequence of str
+        The item names, in order: item k (from 1) has the value k. At least one, unique, non-empty,
+        without surrounding or control whitespace.
+    declared_type : str
+        The name of the type (``<SimpleType name=...>`` in TypeDefinitions), for example
+        ``"Controller"``. Several variables may share a type when they give the same items; the name
+        may not be the name of a variable of the slave (FMI 2.0).
+    **attributes
+        As for :class:`Variable` (no ``unit``; ``variability`` defaults to "fixed" for parameters and
+        "discrete" otherwise, never "continuous").
+
+    The host gets and sets the variable with ``fmi2GetInteger``/``fmi2SetInteger`` and the item's
+    value (FMI 2.0); a value outside 1..N is refused with fmi2Error and nothing is set. The slave
+    reads the item's name (``self.mode == "fast"``) and assigns a name; anything else is an fmi2Error
+    naming the variable. Value references are numbered with the Integers.
+    """
+
+    type_name = "Enumeration"
+    kind = "Integer"
+
+    def __init__(self, start=None, *, items, declared_type: str, **attributes):
+        super().__init__(start, **attributes)
+        self.items = tuple(items) if not isinstance(items, str) else (items,)
+        self.declared_type = declared_type
+
+    @property
+    def _zero(self):
+        return self.items[0] if self.items else None
+
+    def validate(self, owner_name: str) -> None:
+        if not self.items:
+            self._fail(owner_name, "an Enumeration needs at least one item")
+        for item in self.items:
+            if not isinstance(item, str) or not item or item != item.strip() or not item.isprintable():
+                self._fail(owner_name, f"item {item!r} must be a non-empty str without surrounding or control "
+                                       "whitespace")
+        if len(set(self.items)) != len(self.items):
+            twice = next(item for item in self.items if self.items.count(item) > 1)
+            self._fail(owner_name, f"item {twice!r} is listed twice")
+        if not isinstance(self.declared_type, str) or not _FMI_NAME.match(self.declared_type):
+            self._fail(owner_name, f"declared_type {self.declared_type!r} must be a name of letters, digits, '_', "
+                                   "'.', '[' and ']'")
+        super().validate(owner_name)
+
+    def _check_value(self, value, owner_name):
+        try:
+            return self.item(value)
+        except ValueError as exc:
+            self._fail(owner_name, f"start: {exc}")
+
+    def value_of(self, item) -> int:
+        """The FMI value (1..N) of ``item``, given by name or by value; ValueError otherwise."""
+        return self.items.index(self.item(item)) + 1
+
+    def item(self, value) -> str:
+        """The item name of ``value``, an item name or an item value (1..N); ValueError otherwise."""
+        if isinstance(value, str):
+            if value in self.items:
+                return value
+        elif not isinstance(value, bool):
+            try:
+                number = operator.index(value)
+            except TypeError:
+                number = None
+            if number is not None and 1 <= number <= len(self.items):
+                return self.items[number - 1]
+        raise ValueError(f"{value!r} is not an item of the Enumeration {self.declared_type} "
+                         f"({self.item_text()})")
+
+    def item_text(self) -> str:
+        """The items with their values, ``1 = adrc, 2 = cc1, 3 = cc2``."""
+        return ", ".join(f"{value} = {item}" for value, item in enumerate(self.items, start=1))
+
+    def __repr__(self):
+        return (f"Enumeration({self.name!r}, declared_type={self.declared_type!r}, items={self.items!r}, "
+                f"causality={self.causality!r}, variability={self.variability!r}, initial={self.initial!r}, "
+                f"start={self.start!r})")
+
+
+#: Order of the value buffers in the value-reference space: Reals first, then Integers (Enumerations
+#: among them), Booleans, Strings (:attr:`Variable.kind`).
+KINDS = ("Real", "Integer", "Boolean", "String")
+#: The declaration classes (for messages and isinstance checks).
+DECLARATIONS = (Real, Integer, Enumeration, Boolean, String)
 
 
 class VariableGroup:
@@ -269,8 +370,8 @@ class VariableGroup:
             if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
                 raise ValueError(f"{type(self).__name__}: {name!r} is not an attribute name")
             if not isinstance(variable, Variable):
-                raise ValueError(f"{type(self).__name__}: {name!r} must be a Real, Integer, Boolean or String "
-                                 f"declaration, not {type(variable).__name__}")
+                raise ValueError(f"{type(self).__name__}: {name!r} must be a Real, Integer, Enumeration, Boolean or "
+                                 f"String declaration, not {type(variable).__name__}")
         #: The attribute names, in the group's order.
         self.names = tuple(self.variables)
 

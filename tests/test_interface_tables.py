@@ -108,6 +108,15 @@ def test_table_rows_carry_the_model_description_values(fmu_dir):
     assert f"| `rho_{CHANNEL_PLACEHOLDER}` |" in markdown
 
 
+def test_an_enumeration_row_names_its_type_items_and_start_item(fmu_dir):
+    markdown = interfaces_markdown(project_fmus(fmu_dir))
+    assert ("| `controller` | parameter | fixed | Enumeration (Controller: adrc, cc1, cc2) |  | `cc2 (3)` |"
+            in markdown)
+    assert "| `coupling` | parameter | fixed | Enumeration (Coupling: paper, rigid_body) |  | `paper (1)` |" in markdown
+    assert "Enumeration (FaultCase: none, constant, time_varying) |  | `constant (2)` |" in markdown
+    assert "| `scenario_json` | parameter | fixed | String |" in markdown
+
+
 def test_a_missing_fmu_is_named():
     with pytest.raises(ValueError, match="missing .*QuadrotorPlant.fmu"):
         project_fmus("/nonexistent")

@@ -45,7 +45,8 @@ from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, CO
 from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
 from quav_ftc.cosim.system import ComponentDescription
 from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_NAMES, REFERENCE_NAMES
-from quav_ftc.fmus.parameters import controller_parameter_values, plant_parameter_values, scenario_parameter_values
+from quav_ftc.fmus.parameters import (SELECTORS, controller_parameter_values, plant_parameter_values,
+                                      scenario_parameter_values)
 from quav_ftc.system.quadrotor import COMPONENT_FMUS
 
 SYSTEM_NAME = "QuadrotorFTC"
@@ -115,7 +116,7 @@ def parameter_sets() -> dict:
         sets[set_name] = {"Plant": plant_parameter_values(preset, paper_scenario("none").initial_state),
                            "Controller": controller_parameter_values(preset)}
     for controller in GROUPS["controller"][0]:
-        sets[controller] = {"Controller": {"controller": controller}}
+        sets[controller] = {"Controller": {"controller": SELECTORS["controller"].value(controller)}}
     for case in FAULT_CASES:
         # every fault-case set gives every fault parameter (the constant case's steps and the time-varying
         # case's sines), so that a later set replaces an earlier one completely

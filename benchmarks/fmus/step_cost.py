@@ -89,8 +89,13 @@ def _fmu_and_slave(name: str, fmus: dict, strings: dict, scratch: Path):
                     modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
     fmu.instantiate()
     vr = {v.name: v.valueReference for v in description.modelVariables}
+    variables = {v.name: v for v in description.modelVariables}
     for key, value in strings.items():
-        fmu.setString([vr[key]], [value])
+        if variables[key].type == "Enumeration":  # a choice: fmi2SetInteger with its item's value
+            items = {item.name: int(item.value) for item in variables[key].declaredType.items}
+            fmu.setInteger([vr[key]], [items[value]])
+        else:
+            fmu.setString([vr[key]], [value])
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     if fmu_name == "FaultTolerantController":

@@ -86,7 +86,11 @@ shutil.unpack_archive(str(fmus["Scenario"]), str(unzipped), format="zip")
 slave = FMU2Slave(guid=description.guid, unzipDirectory=str(unzipped),
                   modelIdentifier=description.coSimulation.modelIdentifier, instanceName="scenario")
 slave.instantiate()
-slave.setString([vr["fault_case"]], ["time_varying"])
+# fault_case is an FMI Enumeration: a host sets its item's value with fmi2SetInteger
+fault_case = next(v for v in description.modelVariables if v.name == "fault_case")
+items = {item.name: int(item.value) for item in fault_case.declaredType.items}
+print(fault_case.declaredType.name, items)
+slave.setInteger([vr["fault_case"]], [items["time_varying"]])
 slave.setupExperiment(startTime=0.0)
 slave.enterInitializationMode()
 slave.exitInitializationMode()

@@ -150,6 +150,18 @@ static fmi2Status push_host_set(Instance *inst) {
     return consume_messages(inst, result, "record_set_by_host");
 }
 
+/* A new reference to what the slave sees of Integer buffer index: the number, or an Enumeration's item
+ * name (the buffer holds 1..N: fmi2SetInteger and pull_value refuse anything else). With the GIL. */
+static PyObject *integer_object(Instance *inst, size_t index) {
+    int number = inst->integers[index];
+    if (!inst->enum_count[index]) return py.PyLong_FromLong(number);
+    PyObject *item = number >= 1 && number <= inst->enum_count[index]
+                         ? py.PyTuple_GetItem(inst->enum_items[index], (Py_ssize_t)number - 1) /* borrowed */
+                         : NULL;
+    if (item) py.Py_IncRef(item);
+    return item;
+}
+
 /* Write the values the host set since the last call into the slave's __dict__ (and report what it
  * set before the end of initialisation). With the GIL. */
 static fmi2Status push_values(Instance *inst) {
@@ -160,7 +172,7 @@ static fmi2Status push_values(Instance *inst) {
         if (status != fmi2OK) continue;
         PyObject *value;
         if (vr < inst->n_reals) value = py.PyFloat_FromDouble(inst->reals[vr]);
-        else if (vr < inst->n_reals + inst->n_integers) value = py.PyLong_FromLong(inst->integers[vr - inst->n_reals]);
+        else if (vr < inst->n_reals + inst->n_integers) value = integer_object(inst, vr - inst->n_reals);
         else value = py.PyBool_FromLong(inst->booleans[vr - inst->n_reals - inst->n_integers]);
         if (!value || py.PyDict_SetItem(inst->namespace, inst->keys[vr], value)) {
             log_python_exception(inst, fmi2Error, "passing a value to the slave");
@@ -197,6 +209,18 @@ fmi2Status bad_value(Instance *inst, fmi2ValueReference vr, PyObject *value, con
     return fmi2Error;
 }
 
+/* bad_value for the Enumeration at Integer buffer index. With the GIL. */
+static fmi2Status bad_item(Instance *inst, size_t vr, PyObject *value, size_t index) {
+    const char *text = inst->enum_text[index];
+    size_t length = strlen(text) + 64;
+    char *expected = malloc(length);
+    if (!expected) return bad_value(inst, (fmi2ValueReference)vr, value, "an item name of its Enumeration");
+    snprintf(expected, length, "an item name of the Enumeration %s", text);
+    fmi2Status status = bad_value(inst, (fmi2ValueReference)vr, value, expected);
+    free(expected);
+    return status;
+}
+
 /* Read the Real, Integer or Boolean variable vr back from the slave's __dict__; *differs tells
  * whether that changed the buffered value. With the GIL. */
 static fmi2Status pull_value(Instance *inst, size_t vr, int *differs) {
@@ -206,6 +230,14 @@ static fmi2Status pull_value(Instance *inst, size_t vr, int *differs) {
         if (!value || (number == -1.0 && py.PyErr_Occurred())) return bad_value(inst, (fmi2ValueReference)vr, value, "a number");
         *differs = memcmp(&inst->reals[vr], &number, sizeof number) != 0;
         inst->reals[vr] = number;
+    } else if (vr < inst->n_reals + inst->n_integers && inst->enum_count[vr - inst->n_reals]) {
+        size_t index = vr - inst->n_reals;
+        /* the item's value; PyDict_GetItem suppresses the error of an unhashable value */
+        PyObject *found = value ? py.PyDict_GetItem(inst->enum_values[index], value) : NULL;
+        long number = found ? py.PyLong_AsLong(found) : -1;
+        if (number < 1 || number > inst->enum_count[index]) return bad_item(inst, vr, value, index);
+        *differs = inst->integers[index] != (int)number;
+        inst->integers[index] = (int)number;
     } else if (vr < inst->n_reals + inst->n_integers) {
         long number = value ? py.PyLong_AsLong(value) : -1;
         if (!value || (number == -1 && py.PyErr_Occurred()) || number < INT32_MIN || number > INT32_MAX)
@@ -360,6 +392,12 @@ Instance *new_instance(const char *name, const fmi2CallbackFunctions *callbacks,
 
 /* With the GIL. */
 static void release_python_side(Instance *inst) {
+    for (size_t i = 0; i < inst->n_integers; ++i) {
+        if (inst->enum_items) decref(inst->enum_items[i]);
+        if (inst->enum_values) decref(inst->enum_values[i]);
+    }
+    free(inst->enum_items), free(inst->enum_values);
+    inst->enum_items = inst->enum_values = NULL;
     if (inst->keys) {
         for (size_t i = 0; i < variable_count(inst); ++i) decref(inst->keys[i]);
         free(inst->keys);
@@ -374,6 +412,11 @@ static void free_instance_memory(Instance *inst) {
         for (size_t i = 0; i < inst->n_strings; ++i) free(inst->string_cache[i]);
         free(inst->string_cache);
     }
+    if (inst->enum_text) {
+        for (size_t i = 0; i < inst->n_integers; ++i) free(inst->enum_text[i]);
+        free(inst->enum_text);
+    }
+    free(inst->enum_count);
     free(inst->settable);
     free(inst->step_pull), free(inst->step_written);
     free(inst->reals), free(inst->integers), free(inst->booleans), free(inst->changed), free(inst->is_changed);
@@ -418,6 +461,44 @@ static int load_names(Instance *inst) {
     }
     decref(names);
     return failed;
+}
+
+/* The runtime's enumerations table: per Integer variable that is an Enumeration its items, their values
+ * and its message text (runtime.py); None elsewhere. 0, or -1 after logging why. With the GIL. */
+static int load_enumerations(Instance *inst) {
+    PyObject *table = py.PyObject_GetAttrString(inst->runtime, "enumerations");
+    size_t total = variable_count(inst), n = inst->n_integers + 1;
+    int failed = !table || py.PyTuple_Size(table) != (Py_ssize_t)total;
+    if (!failed) {
+        inst->enum_count = calloc(n, sizeof(int));
+        inst->enum_items = calloc(n, sizeof(PyObject *));
+        inst->enum_values = calloc(n, sizeof(PyObject *));
+        inst->enum_text = calloc(n, sizeof(char *));
+        failed = !inst->enum_count || !inst->enum_items || !inst->enum_values || !inst->enum_text;
+    }
+    for (size_t vr = 0; !failed && vr < total; ++vr) {
+        PyObject *entry = py.PyTuple_GetItem(table, (Py_ssize_t)vr); /* borrowed */
+        if (entry == py.none) continue;
+        int integer = vr >= inst->n_reals && vr < inst->n_reals + inst->n_integers;
+        PyObject *items = entry && integer ? py.PyTuple_GetItem(entry, 0) : NULL;
+        PyObject *values = items ? py.PyTuple_GetItem(entry, 1) : NULL;
+        PyObject *text = values ? py.PyTuple_GetItem(entry, 2) : NULL;
+        const char *utf8 = text ? py.PyUnicode_AsUTF8(text) : NULL;
+        Py_ssize_t count = items ? py.PyTuple_Size(items) : -1;
+        size_t index = vr - inst->n_reals;
+        char *message = utf8 && count > 0 && count <= INT32_MAX ? strdup(utf8) : NULL;
+        if (!message) {
+            failed = 1;
+            break;
+        }
+        py.Py_IncRef(items), py.Py_IncRef(values);
+        inst->enum_items[index] = items, inst->enum_values[index] = values;
+        inst->enum_text[index] = message;
+        inst->enum_count[index] = (int)count;
+    }
+    if (failed && !py.PyErr_Occurred()) LOG_ERROR(inst, "the runtime's enumerations table is malformed");
+    decref(table);
+    return failed ? -1 : 0;
 }
 
 /* Build the Python instance: bootstrap (runpy.run_path) then runtime buffers. With the GIL. */
@@ -498,6 +579,7 @@ static int create_python_side(Instance *inst, const char *resources) {
     }
     decref(keys), decref(types), decref(settable), decref(step_written);
     if (!failed) failed = load_names(inst);
+    if (!failed) failed = load_enumerations(inst);
     if (!failed) {
         PyObject *capable = py.PyObject_GetAttrString(inst->runtime, "can_get_and_set_state");
         failed = !capable;

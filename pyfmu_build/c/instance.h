@@ -14,6 +14,10 @@
  * order), so a value reference minus the count of the types before it indexes its type's buffer.
  * Strings stay in the slave's __dict__.
  *
+ * An FMI Enumeration is an Integer here: its buffer holds the item's value (1..N, fmi2SetInteger
+ * refuses any other), while the slave's __dict__ holds the item's name; push_values and pull_values
+ * translate through the runtime's tables (enum_items, enum_values).
+ *
  * Functions marked "With the GIL" expect the caller to hold it, the others take it as needed.
  */
 #ifndef PYFMU_INSTANCE_H
@@ -61,6 +65,12 @@ typedef struct {
     fmi2ValueReference *host_set;
     size_t n_host_set;
     unsigned char *is_host_set;
+    /* per Integer buffer index, for an Enumeration: its item count (0: a plain Integer), the item names
+     * in value order (a tuple), item name -> value (a dict), and its text for messages
+     * ("Controller (1 = adrc, 2 = cc1, 3 = cc2)") */
+    int *enum_count;
+    PyObject **enum_items, **enum_values;
+    char **enum_text;
     unsigned char *settable; /* per value reference */
     fmi2ValueReference *step_pull; /* Real/Integer/Boolean value references a step may change */
     size_t n_step_pull;

@@ -1,7 +1,8 @@
 /*
  * values.c - fmi2Get/Set of Real, Integer, Boolean and String. Reals, Integers and Booleans are
  * copied between the host's arrays and the instance's buffers; Strings live in the slave's
- * __dict__, so they are converted under the GIL and can fail per value.
+ * __dict__, so they are converted under the GIL and can fail per value. An Enumeration is got and
+ * set as an Integer, the item's value; a value that is not one of its items is refused.
  */
 #include "values.h"
 
@@ -120,10 +121,26 @@ fmi2Status get_values(Instance *inst, const char *function, ValueType type, cons
     return status;
 }
 
+/* An Enumeration takes only the values of its items, 1..N (FMI 2.0): checked before anything is written. */
+static int check_enumerations(Instance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr,
+                              const fmi2Integer values[], size_t offset) {
+    for (size_t i = 0; i < nvr; ++i) {
+        int count = inst->enum_count[vr[i] - offset];
+        if (count && (values[i] < 1 || values[i] > count)) {
+            LOG_ERROR(inst, "%s: %d is not a value of the Enumeration %s, the type of '%s' (value reference %u); "
+                      "nothing was set", function, (int)values[i], inst->enum_text[vr[i] - offset],
+                      variable_name(inst, vr[i]), vr[i]);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 fmi2Status set_values(Instance *inst, const char *function, ValueType type, const fmi2ValueReference vr[], size_t nvr,
                       const void *values) {
     size_t offset;
     if (check_access(inst, function, type, 1, vr, nvr, values, &offset)) return fmi2Error;
+    if (type == T_INTEGER && check_enumerations(inst, function, vr, nvr, values, offset)) return fmi2Error;
     fmi2Status status = type == T_STRING ? set_strings(inst, vr, nvr, values) : fmi2OK;
     for (size_t i = 0; type != T_STRING && i < nvr; ++i) {
         size_t index = vr[i] - offset;

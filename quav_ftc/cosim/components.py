@@ -30,7 +30,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from quav_ftc.cosim.system import Parameter, ParameterBinding
-from quav_ftc.cosim.values import parse_value
+from quav_ftc.cosim.values import item_name, parse_value
 
 #: FMI 2.0 status codes by value.
 STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
@@ -94,6 +94,19 @@ def _parameter_type(variable) -> str:
     return "Integer" if variable.type == "Enumeration" else variable.type
 
 
+def enumeration_items(variable) -> dict | None:
+    """``{item name: item value}`` of an Enumeration's declared type (an FMPy ModelVariable); None otherwise."""
+    if variable.type != "Enumeration" or variable.declaredType is None:
+        return None
+    return {item.name: int(item.value) for item in variable.declaredType.items}
+
+
+def typed_value(variable, text):
+    """``text`` as the value of FMPy ``variable`` (an Enumeration's: its item's value; by name or value)."""
+    items = enumeration_items(variable)
+    return parse_value(variable.type, text, items, variable.declaredType.name if items is not None else "")
+
+
 def value_references(vrs) -> ctypes.Array:
     """A ctypes array of value references."""
     return (fmi2ValueReference * len(vrs))(*vrs)
@@ -112,10 +125,17 @@ def settable_variable(variables: dict, component: str, parameter, where: str):
     where : str
         Where the value comes from (file and parameter), the start of every message.
 
+    An Enumeration takes an ``ssv:Integer``, its item's value, as FMI sets it (``fmi2SetInteger``),
+    and also an ``ssv:String`` naming an item: what ``--parameter controller=cc1`` and an override
+    ``"cc1"`` give, and what parameter sets bound before the parameter was an Enumeration hold. Our
+    master applies either as the item's value; other SSP tools read an ``ssv:String`` as a String
+    and drop or refuse it, so the parameter sets we write bind ``ssv:Integer``.
+
     Raises
     ------
     ValueError
-        Unknown variable, not a settable parameter, another type, or a Boolean that is not one.
+        Unknown variable, not a settable parameter, another type, a Boolean that is not one, or a
+        name or value that is not an item of the Enumeration.
     """
     variable = variables.get(parameter.name)
     if variable is None:
@@ -123,10 +143,18 @@ def settable_variable(variables: dict, component: str, parameter, where: str):
     if variable.causality not in ("parameter", "input") or variable.variability == "constant":
         raise ValueError(f"{where}: {component}.{parameter.name} is a {variable.variability} {variable.causality}, "
                          "not a settable parameter")
-    if parameter.type != _parameter_type(variable):
+    items = enumeration_items(variable)
+    if items is not None:
+        if parameter.type not in ("Integer", "String"):
+            raise ValueError(f"{where}: given as {parameter.type}, but {component}.{parameter.name} is an Enumeration "
+                             f"({variable.declaredType.name}): give an Integer, the item's value, or the item's name")
+    elif parameter.type != _parameter_type(variable):
         raise ValueError(f"{where}: given as {parameter.type}, but {component}.{parameter.name} is {variable.type}")
     try:
-        parse_value(parameter.type, parameter.value)
+        if items is not None:
+            typed_value(variable, parameter.value)
+        else:
+            parse_value(parameter.type, parameter.value)
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
     return variable
@@ -257,12 +285,14 @@ class Component:
             where = f"{binding.source}: parameter {p.name!r}"
             variable = settable_variable(self.variables, self.name, p, where)
             vr = [variable.valueReference]
-            value = parse_value(p.type, p.value)  # settable_variable has parsed it once: it is valid
+            # settable_variable has parsed it once: it is valid (an Enumeration's: its item's value)
+            kind = _parameter_type(variable)
+            value = typed_value(variable, p.value) if kind == "Integer" else parse_value(p.type, p.value)
             try:
-                if p.type == "Real":
+                if kind == "Real":
                     status = self.fmu.fmi2SetReal(self.component, value_references(vr), 1, (fmi2Real * 1)(value))
                 else:
-                    getattr(self.fmu, f"set{p.type}")(vr, [value])
+                    getattr(self.fmu, f"set{kind}")(vr, [value])
                     status = 0
             except Exception as exc:  # FMPy raises FMICallException on fmi2Error
                 raise ValueError(f"{where} = {p.value!r}: rejected by {self.name}: {self.last_log() or exc}") from None
@@ -276,7 +306,8 @@ class Component:
         Parameters
         ----------
         values : dict
-            ``{variable name: value}``; a value is used as its text, ``str(value)``.
+            ``{variable name: value}``; a value is used as its text, ``str(value)`` (an Enumeration's:
+            its item's name or value).
         source : str
             Where the values come from, the start of every message (as an .ssv path is for :meth:`apply`).
 
@@ -293,10 +324,15 @@ class Component:
             parameters.append(Parameter(name, kind, str(value)))
         self.apply(ParameterBinding(source, tuple(parameters)))
 
-    def effective_value(self, name: str):
-        """The typed value of parameter ``name``: the last one applied, else the FMU's start value."""
+    def effective_value(self, name: str, item_names: bool = False):
+        """The typed value of parameter ``name``: the last one applied, else the FMU's start value.
+
+        An Enumeration's value is its item's value (an int), or with ``item_names`` the item's name.
+        """
         variable = self.variables[name]
-        return parse_value(variable.type, self.applied.get(name, variable.start))
+        value = typed_value(variable, self.applied.get(name, variable.start))
+        items = enumeration_items(variable)
+        return item_name(value, items) if item_names and items is not None else value
 
     # ----------------------------------------------------------------------------------------
     # Life cycle

@@ -16,7 +16,8 @@ Run
 
 Evaluation order
 ----------------
-A component the SSD annotates ``org.quav-ftc.sampled-component`` is *sampled*: ``doStep(t, h)``
+A component the SSD's system annotation ``org.quav-ftc.sampled-components`` names
+(:attr:`~quav_ftc.cosim.system.ComponentDescription.sampled`) is *sampled*: ``doStep(t, h)``
 reads its inputs at ``t`` and its outputs afterwards are the values it holds over ``[t, t + h)``
 (the FaultTolerantController). Any other component is *continuous*: its outputs after
 ``doStep(t, h)`` are the values at ``t + h`` (Scenario, QuadrotorPlant). FMI 2.0 has no attribute

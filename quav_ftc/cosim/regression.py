@@ -17,6 +17,11 @@ Exit status: 0 and a one-line summary when every sample passes; 1 and the worst 
 FMU or an FMU that reports an error (its logged reason is quoted).
 
 :func:`assert_fmu_matches_reference` does the same inside a pytest test.
+
+Other hosts compute their step sizes themselves: fmusim and FMPy's ``simulate_fmu`` pass
+``t[k+1] - t[k]`` (``steps="differences"`` reproduces it here), the FMU Compliance Checker adds
+``h`` to its time. :func:`compare_result` compares such a host's output file with a reference trace
+by the same rule, matching each reference time with the host's nearest communication point.
 """
 
 from __future__ import annotations
@@ -105,7 +110,7 @@ def read_trace(path) -> Trace:
 
 
 # ---------------------------------------------------------------------------- running the FMU
-def write_trace(path, t: np.ndarray, columns: dict) -> Path:
+def write_trace(path, t: np.ndarray, columns: dict, *, quoted: bool = False) -> Path:
     """Write a trace :func:`read_trace` reads: ``time`` and the named columns, 17 significant digits.
 
     Parameters
@@ -114,9 +119,11 @@ def write_trace(path, t: np.ndarray, columns: dict) -> Path:
     t : numpy.ndarray (N,)
     columns : dict
         FMI variable name -> numpy.ndarray (N,).
+    quoted : bool
+        Names in double quotes, as the FMI cross-check rules write them.
     """
     names = ["time", *columns]
-    lines = [",".join(names)]
+    lines = [",".join(f'"{name}"' if quoted else name for name in names)]
     data = np.column_stack([t, *columns.values()]) if columns else np.asarray(t)[:, None]
     lines += [",".join(repr(float(v)) for v in row) for row in data]
     path = Path(path)
@@ -124,19 +131,45 @@ def write_trace(path, t: np.ndarray, columns: dict) -> Path:
     return path
 
 
-def communication_steps(t: np.ndarray) -> np.ndarray:
+#: How :func:`communication_steps` derives the step sizes from the communication points.
+STEP_MODES = ("grid", "differences")
+
+
+def communication_steps(t: np.ndarray, mode: str = "grid") -> np.ndarray:
     """Step sizes between the communication points ``t``.
 
-    On a uniform grid ``t[k] = t[0] + k h`` (as a fixed-step master with integer step counting
-    produces it) every step is exactly ``h = t[1] - t[0]``, the step the trace was recorded with;
-    otherwise the differences ``t[k+1] - t[k]``.
+    Parameters
+    ----------
+    t : numpy.ndarray (N,)
+    mode : {"grid", "differences"}
+        ``"grid"`` (the default, what ``quav-ftc fmu-test`` does): on a uniform grid
+        ``t[k] = t[0] + k h`` (as a fixed-step master with integer step counting produces it) every
+        step is exactly ``h = t[1] - t[0]``, the step the trace was recorded with; otherwise the
+        differences. ``"differences"``: always ``t[k+1] - t[k]``, which is what fmusim and FMPy's
+        ``simulate_fmu`` pass (one ulp away from ``h`` on most steps of a 1 ms grid).
+
+    Returns
+    -------
+    numpy.ndarray (N - 1,)
     """
+    if mode not in STEP_MODES:
+        raise ValueError(f"step mode {mode!r}: choose one of {STEP_MODES}")
     if t.size < 2:
         return np.zeros(0)
     h = t[1] - t[0]
-    if np.array_equal(t, t[0] + np.arange(t.size) * h):
+    if mode == "grid" and np.array_equal(t, t[0] + np.arange(t.size) * h):
         return np.full(t.size - 1, h)
     return np.diff(t)
+
+
+def _step_sizes(t: np.ndarray, steps) -> np.ndarray:
+    """``steps`` (a mode of :func:`communication_steps`, or the sizes) as N - 1 positive finite step sizes."""
+    if isinstance(steps, str):
+        return communication_steps(t, steps)
+    sizes = np.asarray(steps, dtype=float)
+    if sizes.shape != (max(t.size - 1, 0),) or not np.all(np.isfinite(sizes)) or np.any(sizes <= 0.0):
+        raise ValueError(f"step sizes: expected {max(t.size - 1, 0)} positive finite values, got shape {sizes.shape}")
+    return sizes
 
 
 class FmuRunner:
@@ -194,7 +227,8 @@ class FmuRunner:
         self._references(inputs.names, "input", f"{inputs.path}: line 1")
         self._references(reference.names, "output", f"{reference.path}: line 1")
 
-    def run(self, inputs: Trace, outputs: list, parameters: dict | None = None, output_path=None) -> np.ndarray:
+    def run(self, inputs: Trace, outputs: list, parameters: dict | None = None, output_path=None,
+            steps="grid") -> np.ndarray:
         """Run the FMU on ``inputs`` and return the ``outputs`` (names) at every trace time, (N, len(outputs)).
 
         Parameters
@@ -208,6 +242,10 @@ class FmuRunner:
             checks of the SSP parameter values (:meth:`Component.apply_text`).
         output_path : path-like, optional
             Where ``outputs`` come from, for the messages.
+        steps : {"grid", "differences"} or array-like (N - 1,), optional
+            The step sizes ``h[k]`` of ``fmi2DoStep(t[k], h[k])``: a mode of :func:`communication_steps`
+            or the sizes themselves (to reproduce another host's calls, e.g. a master that adds ``h``
+            to its time, whose communication points then drift off the grid).
 
         Raises
         ------
@@ -227,11 +265,11 @@ class FmuRunner:
                 component.apply_text(parameters or {}, self.path.name)
             except ValueError as exc:
                 raise UserError(str(exc)) from None
-            return self._steps(component, inputs, input_refs, output_refs)
+            return self._steps(component, inputs, input_refs, output_refs, _step_sizes(inputs.time, steps))
         finally:
             component.free()
 
-    def _steps(self, component: Component, inputs: Trace, input_refs, output_refs) -> np.ndarray:
+    def _steps(self, component: Component, inputs: Trace, input_refs, output_refs, steps: np.ndarray) -> np.ndarray:
         # the raw calls of the master's step loop (components.py): the FMU is driven as a co-simulation drives it
         t = inputs.time
         n_in, n_out = ctypes.c_size_t(len(input_refs)), ctypes.c_size_t(len(output_refs))
@@ -260,7 +298,6 @@ class FmuRunner:
             set_inputs(0)
             component.fmu.exitInitializationMode()
             get_outputs(0)
-            steps = communication_steps(t)
             for k in range(t.size - 1):
                 when = f"the step from t={float(t[k])!r}"
                 set_inputs(k)
@@ -317,11 +354,82 @@ def compare(outputs: np.ndarray, reference: Trace, rtol: float, atol: float) -> 
                       samples=int(expected.shape[0]), channels=int(expected.shape[1]), rtol=rtol, atol=atol)
 
 
-def check_fmu(fmu, inputs_csv, reference_csv, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
-              parameters: dict | None = None) -> Comparison:
-    """Run ``fmu`` on ``inputs_csv`` and compare with ``reference_csv`` (module docstring)."""
+def aligned_outputs(result: Trace, reference: Trace, time_tolerance: float | None = None) -> np.ndarray:
+    """The columns of another host's result trace at the reference's times, (N, channels) in ``reference.names`` order.
+
+    A host's output file (fmusim's ``--output-file``, the Compliance Checker's ``-o``, ...) lists its
+    communication points as that host computed them: the Compliance Checker adds the step size to its
+    time, so its points drift off the grid by a few ulps. Each reference time is matched with the
+    nearest result time; the match must lie within ``time_tolerance``.
+
+    Parameters
+    ----------
+    result : Trace
+        The host's outputs (``time`` and at least every column of ``reference``).
+    reference : Trace
+    time_tolerance : float, optional
+        Largest accepted ``|t_result - t_reference|`` [s]; default a millionth of the shortest
+        reference step (1 ns on a 1 ms grid, far below a step and far above the drift of a sum of
+        steps).
+
+    Raises
+    ------
+    UserError
+        A reference column the result lacks, or a reference time without a result row (file named).
+    """
+    missing = [name for name in reference.names if name not in result.columns]
+    if missing:
+        raise UserError(f"{result.path}: line 1: no column {missing[0]!r} (the reference {reference.path} has it)")
+    steps = np.diff(reference.time)
+    tolerance = time_tolerance if time_tolerance is not None else (1e-6 * float(steps.min()) if steps.size else 1e-9)
+    # the last result row at or before each reference time, or the one after it if that is nearer;
+    # of rows with equal times (an event: before and after it) the last, the value after the event
+    last = np.clip(np.searchsorted(result.time, reference.time, side="right") - 1, 0, result.time.size - 1)
+    following = np.clip(last + 1, 0, result.time.size - 1)
+    nearer = np.where(np.abs(result.time[last] - reference.time) <= np.abs(result.time[following] - reference.time),
+                      last, following)
+    gap = np.abs(result.time[nearer] - reference.time)
+    if np.any(gap > tolerance):
+        k = int(np.flatnonzero(gap > tolerance)[0])
+        raise UserError(f"{result.path}: no row at t={float(reference.time[k])!r} (nearest "
+                        f"{float(result.time[nearer[k]])!r}; the reference {reference.path} has that time)")
+    return np.column_stack([result.columns[name][nearer] for name in reference.names])
+
+
+def compare_result(result_csv, reference_csv, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+                   time_tolerance: float | None = None) -> Comparison:
+    """Compare another host's output file with a reference trace, as :func:`check_fmu` compares FMPy's run.
+
+    For a run of the FMU in fmusim, the Compliance Checker or any tool that writes a CSV with a
+    ``time`` column and the variable names (quoted or not): each reference row is matched with
+    the result row at its time (:func:`aligned_outputs`), then every sample is compared with
+    ``|value - reference| <= atol + rtol |reference|``.
+
+    Raises
+    ------
+    UserError
+        A bad file (:func:`read_trace`), a missing column or time (:func:`aligned_outputs`).
+    """
+    _check_tolerances(rtol, atol)
+    result, reference = read_trace(result_csv), read_trace(reference_csv)
+    if not reference.names:
+        raise UserError(f"{reference.path}: no output columns to compare")
+    return compare(aligned_outputs(result, reference, time_tolerance), reference, rtol, atol)
+
+
+def _check_tolerances(rtol: float, atol: float) -> None:
     if not (rtol >= 0.0 and atol >= 0.0) or rtol + atol == 0.0:
         raise UserError(f"tolerances must be >= 0 and not both 0, got rtol={rtol!r}, atol={atol!r}")
+
+
+def check_fmu(fmu, inputs_csv, reference_csv, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+              parameters: dict | None = None, steps="grid") -> Comparison:
+    """Run ``fmu`` on ``inputs_csv`` and compare with ``reference_csv`` (module docstring).
+
+    ``steps`` is passed to :meth:`FmuRunner.run`: ``"differences"`` makes the steps those of
+    fmusim and FMPy's ``simulate_fmu`` (``t[k+1] - t[k]``) instead of the exact grid step.
+    """
+    _check_tolerances(rtol, atol)
     inputs, reference = read_trace(inputs_csv), read_trace(reference_csv)
     if not reference.names:
         raise UserError(f"{reference.path}: no output columns to compare")
@@ -331,18 +439,19 @@ def check_fmu(fmu, inputs_csv, reference_csv, *, rtol: float = DEFAULT_RTOL, ato
             raise UserError(f"{reference.path}: its time column differs from the one of {inputs.path} "
                             f"({reference.time.size} vs {inputs.time.size} rows); both must list the same "
                             "communication points")
-        outputs = runner.run(inputs, reference.names, parameters, output_path=reference.path)
+        outputs = runner.run(inputs, reference.names, parameters, output_path=reference.path, steps=steps)
     return compare(outputs, reference, rtol, atol)
 
 
 def assert_fmu_matches_reference(fmu, inputs_csv, reference_csv, *, rtol: float = DEFAULT_RTOL,
-                                 atol: float = DEFAULT_ATOL, parameters: dict | None = None) -> Comparison:
+                                 atol: float = DEFAULT_ATOL, parameters: dict | None = None,
+                                 steps="grid") -> Comparison:
     """pytest helper: :func:`check_fmu`, raising ``AssertionError`` with the worst channel on a mismatch."""
-    comparison = check_fmu(fmu, inputs_csv, reference_csv, rtol=rtol, atol=atol, parameters=parameters)
+    comparison = check_fmu(fmu, inputs_csv, reference_csv, rtol=rtol, atol=atol, parameters=parameters, steps=steps)
     if not comparison.passed:
         raise AssertionError(f"{Path(fmu).name} vs {Path(reference_csv).name}: {comparison.summary()}")
     return comparison
 
 
-__all__ = ["assert_fmu_matches_reference", "check_fmu", "compare", "read_trace", "write_trace", "FmuRunner", "FmuRunError",
-           "Comparison", "Trace", "communication_steps"]
+__all__ = ["assert_fmu_matches_reference", "check_fmu", "compare", "compare_result", "aligned_outputs", "read_trace",
+           "write_trace", "FmuRunner", "FmuRunError", "Comparison", "Trace", "communication_steps", "STEP_MODES"]

@@ -3,15 +3,33 @@
 Only what :mod:`quav_ftc.cosim.system` accepts is written: one flat system of FMU components,
 component-to-component connections, component-level parameter bindings by ``source``, and a
 DefaultExperiment whose annotation carries the fixed communication step.
+
+Annotations: every engine the project runs (our master, FMPy, ecos, libcosim, OMSimulator) must
+load the SSD unmodified, so annotations stand only where the SSP 1.0 schema allows them *and*
+every one of those engines accepts them. OMSimulator 3.0 refuses any child of a Component other
+than Connectors, ElementGeometry and ParameterBindings, and imports a system only when the first
+``ssc:Annotation`` of the system is its own ``org.openmodelica`` annotation with an
+``oms:SimulationInformation`` (which says fixed-step master and step). The system's Annotations
+therefore hold that annotation first, then ours, :data:`~quav_ftc.cosim.system.SAMPLED_ANNOTATION`,
+naming the sampled components. The step annotation stays in the DefaultExperiment (OMSimulator
+reads an annotation there only when it is its own, and ignores ours).
 """
 
 from __future__ import annotations
 
 import zipfile
+from decimal import Decimal
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from quav_ftc.cosim.system import SAMPLED_ANNOTATION, SSD_NAME, STEP_ANNOTATION, STEP_NAMESPACE
+from quav_ftc.cosim.system import (
+    OMS_ANNOTATION,
+    OMS_NAMESPACE,
+    QF_NAMESPACE,
+    SAMPLED_ANNOTATION,
+    SSD_NAME,
+    STEP_ANNOTATION,
+)
 from quav_ftc.cosim.values import typed_text
 
 _SSD_NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -51,22 +69,46 @@ def ssd_text(name: str, components: list, connections: list, *, stop_time: float
             for source in c.bindings:
                 lines.append(f'          <ssd:ParameterBinding source={quoteattr(source)}/>')
             lines.append('        </ssd:ParameterBindings>')
-        if c.sampled:
-            lines.append(f'        <ssd:Annotations><ssc:Annotation type="{SAMPLED_ANNOTATION}"/></ssd:Annotations>')
         lines.append('      </ssd:Component>')
     lines += ['    </ssd:Elements>', '    <ssd:Connections>']
     for start_e, start_c, end_e, end_c in connections:
         lines.append(f'      <ssd:Connection startElement={quoteattr(start_e)} startConnector={quoteattr(start_c)} '
                      f'endElement={quoteattr(end_e)} endConnector={quoteattr(end_c)}/>')
-    lines += ['    </ssd:Connections>', '  </ssd:System>',
+    lines += ['    </ssd:Connections>', *_system_annotations(components, step_size), '  </ssd:System>',
               f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop_time!r}">',
               '    <ssd:Annotations>',
               f'      <ssc:Annotation type="{STEP_ANNOTATION}">'
-              f'<qf:FixedStepMaster xmlns:qf="{STEP_NAMESPACE}" stepSize="{step_size!r}"/></ssc:Annotation>',
+              f'<qf:FixedStepMaster xmlns:qf="{QF_NAMESPACE}" stepSize="{step_size!r}"/></ssc:Annotation>',
               '    </ssd:Annotations>',
               '  </ssd:DefaultExperiment>',
               '</ssd:SystemStructureDescription>', '']
     return "\n".join(lines)
+
+
+def _decimal(value: float) -> str:
+    """``value`` in positional notation (``0.00001``, not ``1e-05``): OMSimulator's schema types it xs:decimal."""
+    return format(Decimal(repr(float(value))), "f")
+
+
+def _system_annotations(components: list, step_size: float) -> list:
+    """The system's Annotations: OMSimulator's first (it reads only the first), then the sampled components."""
+    lines = ['    <ssd:Annotations>',
+             f'      <ssc:Annotation type="{OMS_ANNOTATION}">',
+             f'        <oms:Annotations xmlns:oms="{OMS_NAMESPACE}">',
+             '          <oms:SimulationInformation>',
+             f'            <oms:FixedStepMaster description="oms-ma" stepSize="{_decimal(step_size)}" '
+             'relativeTolerance="0.0001"/>',
+             '          </oms:SimulationInformation>',
+             '        </oms:Annotations>',
+             '      </ssc:Annotation>']
+    sampled = [c.name for c in components if c.sampled]
+    if sampled:
+        lines += [f'      <ssc:Annotation type="{SAMPLED_ANNOTATION}">',
+                  f'        <qf:SampledComponents xmlns:qf="{QF_NAMESPACE}">',
+                  *(f'          <qf:Component name={quoteattr(name)}/>' for name in sampled),
+                  '        </qf:SampledComponents>',
+                  '      </ssc:Annotation>']
+    return lines + ['    </ssd:Annotations>']
 
 
 def ssv_text(name: str, parameters: dict, description: str = "") -> str:

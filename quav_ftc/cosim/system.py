@@ -2,16 +2,19 @@
 
 The SSD is schema-checked against the SSP 1.0 XSDs that FMPy ships (:func:`fmpy.ssp.ssd.read_ssd`,
 every .ssv with :func:`fmpy.ssp.ssd.read_ssv`); on top of the schema this module checks what the
-master and the independent engines (ecos, libcosim, FMPy's ``simulate_ssp``) need, and reports a
-violation with the file and the offending element (line number and tag):
+master and the independent engines (ecos, libcosim, FMPy's ``simulate_ssp``, OMSimulator) need, and
+reports a violation with the file and the offending element (line number and tag):
 
 - one flat system of FMU components (no nested systems, no signal dictionaries);
 - no system-level connectors: every connection joins an output connector of one component to an
   input connector of another; no LinearTransformation or other mapping on a connection;
 - every input connector is connected exactly once (FMPy's ``simulate_ssp`` crashes or miswires
   otherwise);
-- a component annotated ``org.quav-ftc.sampled-component`` is a sampled block (the master's
-  evaluation order depends on it; other engines ignore annotations);
+- a component the system's ``org.quav-ftc.sampled-components`` annotation names is a sampled block
+  (the master's evaluation order depends on it; other engines ignore the annotation); the annotation
+  stands on the system, not on the component, because OMSimulator refuses a Component with
+  Annotations (:mod:`quav_ftc.cosim.ssp_files`). A component-level ``org.quav-ftc.sampled-component``
+  annotation, written by earlier versions, is still honoured;
 - every component ``source`` and every parameter-binding ``source`` is a file in the archive;
   parameter bindings are component-level, without ``prefix`` or ParameterMapping.
 
@@ -40,11 +43,19 @@ NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
-#: Annotation type of the DefaultExperiment annotation that carries the communication step size.
+#: Namespace of the elements inside our annotations.
+QF_NAMESPACE = "urn:quav-ftc:ssp"
+#: Annotation type of the DefaultExperiment annotation that carries the communication step size:
+#: ``<qf:FixedStepMaster stepSize="..."/>``.
 STEP_ANNOTATION = "org.quav-ftc.fixed-step-master"
-STEP_NAMESPACE = "urn:quav-ftc:ssp"
-#: Annotation type that marks a component as sampled (quav_ftc.cosim.master, "Evaluation order").
-SAMPLED_ANNOTATION = "org.quav-ftc.sampled-component"
+#: Annotation type of the system annotation that names the sampled components (quav_ftc.cosim.master,
+#: "Evaluation order"): ``<qf:SampledComponents><qf:Component name="..."/>...</qf:SampledComponents>``.
+SAMPLED_ANNOTATION = "org.quav-ftc.sampled-components"
+#: The component-level marker earlier versions wrote (read, never written: OMSimulator refuses it).
+LEGACY_SAMPLED_ANNOTATION = "org.quav-ftc.sampled-component"
+#: OMSimulator's system annotation (``oms:SimulationInformation``: master algorithm and step).
+OMS_ANNOTATION = "org.openmodelica"
+OMS_NAMESPACE = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 
 
 @dataclass(frozen=True)
@@ -79,7 +90,7 @@ class ComponentDescription:
     inputs: list = field(default_factory=list)
     outputs: list = field(default_factory=list)
     bindings: list = field(default_factory=list)
-    #: Carries the :data:`SAMPLED_ANNOTATION`: its outputs after ``doStep(t, h)`` hold over ``[t, t + h)``.
+    #: Named by the system's :data:`SAMPLED_ANNOTATION`: its outputs after ``doStep(t, h)`` hold over ``[t, t + h)``.
     sampled: bool = False
 
 
@@ -255,7 +266,8 @@ def _read_components(archive, zf, members, system) -> dict:
             raise ValueError(f"{where(c)} {name!r}: type {c.get('type')!r} is not an FMU")
         if source not in members:
             raise ValueError(f"{where(c)} {name!r}: source {source!r} is not in the archive")
-        sampled = any(a.get("type") == SAMPLED_ANNOTATION for a in c.findall("ssd:Annotations/ssc:Annotation", NS))
+        sampled = any(a.get("type") == LEGACY_SAMPLED_ANNOTATION
+                      for a in c.findall("ssd:Annotations/ssc:Annotation", NS))
         component = ComponentDescription(name, source, sampled=sampled)
         for k in c.findall("ssd:Connectors/ssd:Connector", NS):
             kind = k.get("kind")
@@ -270,7 +282,28 @@ def _read_components(archive, zf, members, system) -> dict:
         components[name] = component
     if not components:
         raise ValueError(f"{where(system)}: the system has no components")
+    for name in _sampled_components(archive, system, components):
+        components[name].sampled = True
     return components
+
+
+def _sampled_components(archive, system, components) -> list:
+    """The components the system's :data:`SAMPLED_ANNOTATION` names."""
+    names = []
+    for annotation in system.findall("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") != SAMPLED_ANNOTATION:
+            continue
+        listing = annotation.find(f"{{{QF_NAMESPACE}}}SampledComponents")
+        if listing is None:
+            raise ValueError(f"{_where(archive, SSD_NAME, annotation)} {SAMPLED_ANNOTATION}: expected "
+                             f"<SampledComponents> in namespace {QF_NAMESPACE}")
+        for entry in listing.findall(f"{{{QF_NAMESPACE}}}Component"):
+            name = entry.get("name")
+            if name not in components:
+                raise ValueError(f"{_where(archive, SSD_NAME, entry)} {name!r}: {SAMPLED_ANNOTATION} names no "
+                                 "component of the system")
+            names.append(name)
+    return names
 
 
 def _read_binding(archive, zf, members, component, binding) -> ParameterBinding:
@@ -331,13 +364,13 @@ def _read_experiment(archive, root):
     step = None
     for annotation in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
         if annotation.get("type") == STEP_ANNOTATION:
-            master = annotation.find(f"{{{STEP_NAMESPACE}}}FixedStepMaster")
+            master = annotation.find(f"{{{QF_NAMESPACE}}}FixedStepMaster")
             value = None if master is None else master.get("stepSize")
             try:
                 step = float(value)
             except (TypeError, ValueError):
                 raise ValueError(f"{_where(archive, SSD_NAME, annotation)}: expected <FixedStepMaster stepSize=...> "
-                                 f"in namespace {STEP_NAMESPACE}") from None
+                                 f"in namespace {QF_NAMESPACE}") from None
             if not (math.isfinite(step) and step > 0):
                 raise ValueError(f"{_where(archive, SSD_NAME, master)}: stepSize {value!r} must be > 0")
     return start, stop, step

@@ -15,6 +15,13 @@ parameter values for them (SSP parameter sets, tests):
 
 FMI start values must be finite, so an unbounded per-channel limit (``inf`` in the core) is the
 parameter value 0.
+
+Selectors: every choice among names (``controller``, ``preset``, ``coupling``, ``closure``,
+``fault_case``, ...) is an FMI 2.0 Enumeration (:data:`SELECTORS`: parameter -> :class:`Selector`,
+its declared type and items, the core's vocabulary in order, values 1..N). The value mappings give
+the item's *value* (an ``int``), which is what a host sets with ``fmi2SetInteger`` and what an SSP
+parameter set binds as ``ssv:Integer``; the slaves read the item's *name*, and the functions that
+read parameter values (:func:`resolve_preset`, :func:`scenario_document`) take either.
 """
 
 from __future__ import annotations
@@ -27,8 +34,66 @@ from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.presets import PRESET_NAMES, Preset, get_preset
 from quav_ftc.core.scenario import PROFILE_KEYS, FaultProfile, HelixReference
 from quav_ftc.core.scenario_file import paper_scenario
-from quav_ftc.core.vocabulary import CHANNELS, FAULT_CASES, SINE_TIME_ORIGINS, STATE_NAMES
+from quav_ftc.core.vocabulary import (
+    ADRC_RATE_REFERENCES,
+    ATTITUDE_REFERENCE_MODES,
+    CHANNELS,
+    CLOSURES,
+    CONTROLLERS,
+    COUPLINGS,
+    FAULT_CASES,
+    FEEDBACK_DISCRETISATIONS,
+    POSITION_ESO_INPUTS,
+    SINE_TIME_ORIGINS,
+    STATE_NAMES,
+)
 from quav_ftc.fmus.interface import channel_unit
+
+
+@dataclasses.dataclass(frozen=True)
+class Selector:
+    """A parameter choosing among names: an FMI 2.0 Enumeration of declared type ``type_name``.
+
+    Item ``k`` (from 1) of ``items`` has the value ``k``.
+    """
+
+    type_name: str
+    items: tuple
+
+    def value(self, choice) -> int:
+        """The FMI value (1..N) of ``choice``, an item name or already a value; ValueError otherwise."""
+        return self.items.index(self.item(choice)) + 1
+
+    def item(self, choice) -> str:
+        """The item name of ``choice``, an item name or an item value (1..N); ValueError otherwise."""
+        if isinstance(choice, str) and choice in self.items:
+            return choice
+        if isinstance(choice, int) and not isinstance(choice, bool) and 1 <= choice <= len(self.items):
+            return self.items[choice - 1]
+        raise ValueError(f"{choice!r}: choose one of {self.items} (or its value 1..{len(self.items)})")
+
+
+#: Every selector parameter of the three FMUs: parameter name -> its Enumeration type and items.
+SELECTORS = {
+    "controller": Selector("Controller", CONTROLLERS),
+    "preset": Selector("Preset", PRESET_NAMES),
+    "coupling": Selector("Coupling", COUPLINGS),
+    "feedback_discretisation": Selector("FeedbackDiscretisation", FEEDBACK_DISCRETISATIONS),
+    "closure": Selector("Closure", CLOSURES),
+    "adrc_rate_reference": Selector("AdrcRateReference", ADRC_RATE_REFERENCES),
+    "attitude_reference": Selector("AttitudeReference", ATTITUDE_REFERENCE_MODES),
+    "position_eso_input": Selector("PositionEsoInput", POSITION_ESO_INPUTS),
+    "fault_case": Selector("FaultCase", FAULT_CASES),
+    "fault_time_origin": Selector("FaultTimeOrigin", SINE_TIME_ORIGINS),
+}
+
+
+def choice_name(parameter: str, value) -> str:
+    """The item name of selector ``parameter``'s ``value`` (a name or a value); ValueError naming the parameter."""
+    try:
+        return SELECTORS[parameter].item(value)
+    except ValueError as exc:
+        raise ValueError(f"parameter {parameter} = {exc}") from None
 
 #: The preset whose values are the controller parameters' start values.
 DEFAULT_PRESET = "paper"
@@ -62,7 +127,8 @@ class PresetParameter:
     """One controller FMU parameter mapped onto a preset field.
 
     ``channel`` >= 0 for per-channel fields; ``gain`` names the field of a per-channel gains
-    dataclass (empty for per-channel numbers such as ``input_limits``).
+    dataclass (empty for per-channel numbers such as ``input_limits``). ``selector`` is set for a
+    choice (an Enumeration, :data:`SELECTORS`); its ``start`` is then the item's name.
     """
     name: str
     field: str
@@ -71,12 +137,15 @@ class PresetParameter:
     description: str
     channel: int = -1
     gain: str = ""
+    selector: Selector | None = None
 
     def value_in(self, preset):
-        """This parameter's value for ``preset`` (FMI encoding: inf -> 0)."""
+        """This parameter's value for ``preset`` (FMI encoding: inf -> 0, a choice as its item's value)."""
         if self.field == "plant":
             return preset.plant.M
         value = getattr(preset, self.field)
+        if self.selector is not None:
+            return self.selector.value(value)
         if self.channel < 0:
             return value
         value = value[self.channel]
@@ -107,6 +176,10 @@ def _controller_parameters() -> tuple:
                         f"{GAIN_PREFIX.get(name, name)}_{gain.name}_{channel}", name, getattr(value[i], gain.name),
                         gain_unit, f"{_GAIN_GROUP_TEXT.get(name, name)}, channel {channel}: {gain.name}", i,
                         gain.name))
+        elif isinstance(value, str):
+            if name not in SELECTORS:
+                raise ValueError(f"Preset field {name!r} is a choice without an Enumeration type in SELECTORS")
+            out.append(PresetParameter(name, name, value, unit, text, selector=SELECTORS[name]))
         else:
             out.append(PresetParameter(name, name, value, unit, text))
     return tuple(out)
@@ -118,10 +191,11 @@ CONTROLLER_PARAMETERS = _controller_parameters()
 def controller_parameter_values(preset) -> dict:
     """``{parameter: value}`` of every controller parameter for ``preset`` (a Preset or a preset name).
 
-    With ``preset`` (the String parameter) included, so that applying them reproduces the preset.
+    With ``preset`` (the Enumeration) included, so that applying them reproduces the preset. Choices
+    are their items' values (ints: ``ssv:Integer`` in a parameter set).
     """
     preset = get_preset(preset) if isinstance(preset, str) else preset
-    values = {"preset": preset.name if preset.name in PRESET_NAMES else DEFAULT_PRESET}
+    values = {"preset": SELECTORS["preset"].value(preset.name if preset.name in PRESET_NAMES else DEFAULT_PRESET)}
     values.update({p.name: p.value_in(preset) for p in CONTROLLER_PARAMETERS})
     return values
 
@@ -131,13 +205,14 @@ def resolve_preset(preset_name: str, set_parameters) -> Preset:
 
     Parameters
     ----------
-    preset_name : str
-        The ``preset`` parameter.
+    preset_name : str or int
+        The ``preset`` parameter: the item's name or its value.
     set_parameters : mapping
         ``{parameter name: value}`` of the parameters the host set, and only those: each
         controller parameter among them (:data:`CONTROLLER_PARAMETERS`) replaces the preset's
-        value, whatever its value (the preset's own, or the start value, too). Other names (the
-        FMU's ``preset`` and ``controller``, its inputs) are ignored.
+        value, whatever its value (the preset's own, or the start value, too); a choice may be
+        given by name or by value. Other names (the FMU's ``preset`` and ``controller``, its
+        inputs) are ignored.
 
     Returns
     -------
@@ -150,8 +225,7 @@ def resolve_preset(preset_name: str, set_parameters) -> Preset:
     ValueError
         Unknown preset, non-finite value, or a value the core's Preset rejects (its message).
     """
-    if preset_name not in PRESET_NAMES:
-        raise ValueError(f"parameter preset = {preset_name!r}: choose one of {PRESET_NAMES}")
+    preset_name = choice_name("preset", preset_name)
     base = get_preset(preset_name)
     changes, per_channel = {}, {}
     for p in CONTROLLER_PARAMETERS:
@@ -168,6 +242,8 @@ def resolve_preset(preset_name: str, set_parameters) -> Preset:
             per_channel.setdefault(p.field, {})[p.channel] = math.inf if value == 0.0 else value
         elif p.channel >= 0:
             per_channel.setdefault(p.field, {}).setdefault(p.channel, {})[p.gain] = value
+        elif p.selector is not None:
+            changes[p.field] = choice_name(p.name, value)
         else:
             changes[p.field] = value
     for field, channels in per_channel.items():
@@ -198,7 +274,8 @@ def plant_parameter_values(preset, initial_state) -> dict:
     """
     preset = get_preset(preset) if isinstance(preset, str) else preset
     values = {name: float(getattr(preset.plant, name)) for name in PLANT_TABLE1}
-    values.update({"coupling": preset.coupling, "substeps": int(preset.plant_substeps), "max_substep": 0.0})
+    values.update({"coupling": SELECTORS["coupling"].value(preset.coupling), "substeps": int(preset.plant_substeps),
+                   "max_substep": 0.0})
     values.update({f"initial_{name}": float(v) for name, v in zip(STATE_NAMES, initial_state)})
     return values
 
@@ -253,7 +330,8 @@ def scenario_parameter_values(scenario) -> dict:
     origins = {p.time for p in profiles.values() if p.type == "sine"} or {sine[CHANNELS[0]].time}
     if len(origins) != 1:
         raise ValueError(f"scenario {scenario.name!r}: the sine faults mix time origins {sorted(origins)}")
-    values = {"fault_case": case, "fault_onset": float(scenario.faults.onset), "fault_time_origin": origins.pop(),
+    values = {"fault_case": SELECTORS["fault_case"].value(case), "fault_onset": float(scenario.faults.onset),
+              "fault_time_origin": SELECTORS["fault_time_origin"].value(origins.pop()),
               "duration": float(scenario.duration), "sample_time": float(scenario.sample_time),
               "disturbance_start": float(scenario.disturbances.start),
               "disturbance_end": float(scenario.disturbances.end)}
@@ -288,9 +366,10 @@ def _scenario_start() -> dict:
 def scenario_document(value_of) -> dict:
     """The core scenario document (JSON schema of quav_ftc.core.scenario) of Scenario FMU parameter values.
 
-    ``value_of``: ``parameter name -> current value``. A non-empty ``scenario_json`` is the whole
-    document; every other parameter must then keep its start value (:data:`SCENARIO_START`).
-    Disturbance terms with amplitude 0 are left out.
+    ``value_of``: ``parameter name -> current value`` (``fault_case`` and ``fault_time_origin`` by
+    item name or value). A non-empty ``scenario_json`` is the whole document; every other parameter
+    must then keep its start value (:data:`SCENARIO_START`). Disturbance terms with amplitude 0 are
+    left out.
 
     Raises
     ------
@@ -300,7 +379,7 @@ def scenario_document(value_of) -> dict:
     text = value_of("scenario_json")
     if text:
         changed = [name for name, start in SCENARIO_START.items()
-                   if name != "scenario_json" and value_of(name) != start]
+                   if name != "scenario_json" and _fmi_value(name, value_of(name)) != start]
         if changed:
             raise ValueError(f"parameter scenario_json defines the whole scenario, but {changed[0]} was set too "
                              f"({value_of(changed[0])!r}, start value {SCENARIO_START[changed[0]]!r}); set one or "
@@ -313,11 +392,8 @@ def scenario_document(value_of) -> dict:
         if not isinstance(document, dict):
             raise ValueError(f"parameter scenario_json must hold a JSON object, not {type(document).__name__}")
         return document
-    case, origin = value_of("fault_case"), value_of("fault_time_origin")
-    if case not in FAULT_CASES:
-        raise ValueError(f"parameter fault_case = {case!r}: choose one of {FAULT_CASES}")
-    if origin not in SINE_TIME_ORIGINS:
-        raise ValueError(f"parameter fault_time_origin = {origin!r}: choose one of {SINE_TIME_ORIGINS}")
+    case, origin = choice_name("fault_case", value_of("fault_case")), choice_name("fault_time_origin",
+                                                                                  value_of("fault_time_origin"))
     profiles = {}
     for channel in CHANNELS if case != "none" else ():
         if case == "constant":
@@ -345,9 +421,21 @@ def scenario_document(value_of) -> dict:
     }
 
 
-#: Start values of the Scenario FMU parameters: the paper's constant-fault scenario, no scenario_json.
+def _fmi_value(name: str, value):
+    """``value`` as its FMI value: a selector's item value (a name or a value given), any other unchanged."""
+    if name in SELECTORS:
+        try:
+            return SELECTORS[name].value(value)
+        except ValueError:
+            return value
+    return value
+
+
+#: Start values of the Scenario FMU parameters (FMI values: choices as their items' values): the paper's
+#: constant-fault scenario, no scenario_json.
 SCENARIO_START = _scenario_start()
 
-__all__ = ["CONTROLLER_PARAMETERS", "REFERENCE_KEYS", "SINE_FAULT_KEYS", "SCENARIO_START", "scenario_json_parameters", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX", "NOT_CONTROLLER_FIELDS",
-           "PresetParameter", "controller_parameter_values", "plant_parameter_values", "resolve_preset",
-           "scenario_document", "scenario_parameter_values"]
+__all__ = ["CONTROLLER_PARAMETERS", "REFERENCE_KEYS", "SINE_FAULT_KEYS", "SCENARIO_START", "SELECTORS", "Selector",
+           "choice_name", "scenario_json_parameters", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX",
+           "NOT_CONTROLLER_FIELDS", "PresetParameter", "controller_parameter_values", "plant_parameter_values",
+           "resolve_preset", "scenario_document", "scenario_parameter_values"]

@@ -5,7 +5,10 @@ One table per FMU (variable, causality, variability, type, unit, start, descript
 what a host sees. The six per-channel copies of a variable (``rho_X`` ... ``rho_psi``,
 ``eso_M1_X`` ... ``eso_M1_psi``) are folded into one row ``rho_<ch>`` whenever they agree in
 everything but the channel name; where their units or start values differ per channel the row
-lists them per channel. ``tools/interface_tables.py`` writes them into the documentation.
+lists them per channel. An Enumeration's type cell names its declared type and items
+(``Enumeration (Controller: adrc, cc1, cc2)``, values 1..N in that order; other values are shown,
+``name = value``) and its start cell the item with its value (``cc2 (3)``).
+``tools/interface_tables.py`` writes them into the documentation.
 """
 
 from __future__ import annotations
@@ -52,10 +55,25 @@ def _cell(text: str) -> str:
     return _code_cell(text).replace("<", "&lt;").replace(">", "&gt;")
 
 
+def _enumeration_cells(variable) -> tuple[str, str]:
+    """The type and start cells of an Enumeration (module docstring)."""
+    declared = variable.declaredType
+    items = [(item.name, str(item.value)) for item in declared.items]
+    numbered = [value for _, value in items] == [str(k) for k in range(1, len(items) + 1)]
+    listed = ", ".join(name if numbered else f"{name} = {value}" for name, value in items)
+    type_cell = f"Enumeration ({declared.name}: {listed})"
+    if variable.start is None:
+        return type_cell, ""
+    named = next((name for name, value in items if value == str(variable.start)), None)
+    return type_cell, f"{named} ({variable.start})" if named is not None else str(variable.start)
+
+
 def _variable_row(variable) -> Row:
-    return Row(variable.name, variable.causality or "", variable.variability or "", variable.type or "",
-               variable.unit or "", "" if variable.start is None else str(variable.start),
-               variable.description or "")
+    type_cell, start = variable.type or "", "" if variable.start is None else str(variable.start)
+    if variable.type == "Enumeration" and getattr(variable, "declaredType", None) is not None:
+        type_cell, start = _enumeration_cells(variable)
+    return Row(variable.name, variable.causality or "", variable.variability or "", type_cell,
+               variable.unit or "", start, variable.description or "")
 
 
 def _channel_stem(name: str) -> tuple[str, str] | None:

@@ -1,4 +1,5 @@
-"""The same .ssp run by other engines: FMPy's ``simulate_ssp``, ecos (ecospy) and libcosim (libcosimpy).
+"""The same .ssp run by other engines: FMPy's ``simulate_ssp``, ecos (ecospy), libcosim (libcosimpy) and
+OMSimulator (OpenModelica's SSP engine, a program given by its path).
 
 Each runner returns the plant's 12 states on the communication grid as an :class:`EngineStates`
 with rows labelled by ``t_k = k h``, so they compare row by row with
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import stat
 import subprocess
 import zipfile
@@ -20,9 +22,16 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet
+from lxml import etree
 
 from quav_ftc.core.vocabulary import STATE_NAMES
-from quav_ftc.cosim.system import read_system
+from quav_ftc.cosim.system import (
+    NS,
+    OMS_ANNOTATION,
+    OMS_NAMESPACE,
+    SSD_NAME,
+    read_system,
+)
 
 #: The parameter set every engine is told to apply (the one the SSD binds).
 BOUND_SET = "default"
@@ -35,6 +44,8 @@ class EngineStates:
     t: np.ndarray
     states: np.ndarray
     labels: np.ndarray
+    #: What the engine printed (its log), for the engines run as a program.
+    log: str = ""
 
 
 def fmpy_parameter_set(ssp):
@@ -120,6 +131,77 @@ def run_ecos_cli(ssp, stop_time: float, step_size: float, workdir) -> EngineStat
     states = np.array([[float(row[f"Plant::{name}[REAL]"]) for name in STATE_NAMES] for row in rows])
     k = np.array([int(row["iterations"]) for row in rows])
     return EngineStates("ecos CLI", k * step_size, states, np.array([float(row["time"]) for row in rows]))
+
+
+def omsimulator_step_size(ssp) -> float:
+    """The step of the SSD's OMSimulator annotation (``org.openmodelica`` / ``oms:FixedStepMaster``).
+
+    Raises
+    ------
+    ValueError
+        The system has no such annotation (OMSimulator then refuses to import it).
+    """
+    with zipfile.ZipFile(ssp) as zf:
+        root = etree.fromstring(zf.read(SSD_NAME))
+    oms = {"oms": OMS_NAMESPACE}
+    for annotation in root.findall("ssd:System/ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") == OMS_ANNOTATION:
+            master = annotation.find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", oms)
+            if master is not None and master.get("stepSize") is not None:
+                return float(master.get("stepSize"))
+    raise ValueError(f"{ssp}:{SSD_NAME}: the system has no {OMS_ANNOTATION} annotation with an oms:FixedStepMaster "
+                     "stepSize: OMSimulator cannot import it")
+
+
+def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable="OMSimulator",
+                    timeout: float = 600) -> EngineStates:
+    """The ``OMSimulator`` program on the archive as it is, a host without Python (its environment is only
+    ``PATH=/usr/bin:/bin``); its CSV result (12 significant digits) read back, its log in ``log``.
+    ``executable`` is a path or a name on the caller's PATH; OMSimulator runs in ``workdir``.
+
+    OMSimulator's ``oms-ma`` master is Jacobi with an initialisation pass. It takes the communication
+    step from the SSD's ``oms:FixedStepMaster`` (``--stepSize`` does not apply to an .ssp), so
+    ``step_size`` must be that step (:func:`omsimulator_step_size`); the stop time is ``--stopTime``
+    (its default is 1 s, not the DefaultExperiment's). It writes every time point twice (before and
+    after it updates the inputs, the plant states equal in both) and counts time as ``t += h``; the
+    first row of each ``k = round(t / h)`` is kept, so a last step of a few 1e-11 s, which that clock
+    can add at the stop time, is dropped. A non-zero exit status raises RuntimeError with the log's end.
+    """
+    expected = omsimulator_step_size(ssp)
+    if abs(expected - step_size) > 1e-12 * step_size:
+        raise ValueError(f"{ssp}: OMSimulator steps at the SSD's oms:FixedStepMaster stepSize {expected!r}, "
+                         f"not {step_size!r}")
+    program = shutil.which(str(executable))  # a path, else a name looked up on the caller's PATH
+    if program is None:
+        raise FileNotFoundError(f"{executable}: no such program")
+    result = Path(workdir).resolve() / "omsimulator.csv"
+    command = [str(Path(program).resolve()), str(Path(ssp).resolve()), f"--stopTime={stop_time!r}",
+               f"--resultFile={result}"]
+    done = subprocess.run(command, cwd=workdir, env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True,
+                          timeout=timeout)
+    log = done.stdout + done.stderr
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed ({done.returncode}): {log[-3000:]}")
+    with open(result) as handle:
+        rows = list(csv.reader(handle, skipinitialspace=True))
+    header = rows[0]
+    columns = []
+    for name in STATE_NAMES:
+        found = [i for i, column in enumerate(header) if column.endswith(f".Plant.{name}")]
+        if len(found) != 1:
+            raise RuntimeError(f"{result}: expected one column *.Plant.{name}, found {len(found)}")
+        columns.append(found[0])
+    kept, labels, seen = [], [], set()
+    for row in rows[1:]:
+        label = float(row[0])
+        k = int(round(label / step_size))
+        if k not in seen:
+            seen.add(k)
+            kept.append([float(row[i]) for i in columns])
+            labels.append(label)
+    labels = np.array(labels)
+    k = np.rint(labels / step_size).astype(int)
+    return EngineStates("OMSimulator", k * step_size, np.array(kept), labels, log)
 
 
 def run_libcosim(ssp, stop_time: float, step_size: float) -> EngineStates:

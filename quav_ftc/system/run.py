@@ -3,7 +3,8 @@
 :func:`run_ssp` is the one way the FMU system is run for results: ``quav-ftc simulate`` (through
 :mod:`quav_ftc.paper.simulate`) and the campaign's ``fmu`` backend both call it. It co-simulates
 the archive with :class:`quav_ftc.cosim.master.CoSimulation` and reads back what ran from the
-components' effective parameters (the last value applied, else the FMU's start value): the core
+components' effective parameters (the last value applied, else the FMU's start value; a choice,
+an FMI Enumeration, by its item's name): the core
 scenario of the Scenario FMU's parameters (:func:`quav_ftc.fmus.parameters.scenario_document`, the
 function the slave itself reads them with) with the Plant's initial state, the Controller's preset
 (:func:`quav_ftc.fmus.parameters.resolve_preset` of its ``preset`` and of every parameter the master
@@ -13,8 +14,9 @@ Plant's Table 1 values and coupling. The true total disturbance (for
 :func:`quav_ftc.core.plant.total_disturbance` with that plant and preset.
 
 :func:`run_overrides` hands a core run (scenario, preset, controller) to the FMUs as parameters:
-every Plant and Controller parameter set explicitly and the scenario whole through the Scenario
-FMU's ``scenario_json``, so no parameter set of the archive decides anything.
+every Plant and Controller parameter set explicitly (a choice as its item's value, the int an
+``ssv:Integer`` carries) and the scenario whole through the Scenario FMU's ``scenario_json``, so no
+parameter set of the archive decides anything.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from quav_ftc.core.vocabulary import STATE_NAMES
 from quav_ftc.cosim.master import CoSimulation, CoSimulationRun
 from quav_ftc.fmus.parameters import (
     PLANT_TABLE1,
+    SELECTORS,
     controller_parameter_values,
     plant_parameter_values,
     resolve_preset,
@@ -95,7 +98,7 @@ def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size
         missing = sorted(set(COMPONENT_FMUS) - set(cosim.components))
         if missing:
             raise ValueError(f"{ssp}: not the quadrotor system (no component {missing[0]!r})")
-        scenario_of, controller_of, plant_of = (cosim.components[name].effective_value
+        scenario_of, controller_of, plant_of = (_named_values(cosim.components[name])
                                                 for name in ("Scenario", "Controller", "Plant"))
         scenario = _scenario_with_initial_state(
             scenario_from_dict(scenario_document(scenario_of), "the Scenario component's parameters"),
@@ -108,6 +111,12 @@ def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size
     result = to_simulation_result(run, preset.name, controller, scenario.name, plant=plant,
                                   eso_gains=make_controller(controller, preset).eso_gains)
     return SystemRun(run=run, result=result, scenario=scenario, preset=preset, controller=controller)
+
+
+def _named_values(component):
+    """``name -> effective value`` of a component's parameters, an Enumeration (controller, preset, coupling,
+    fault_case, ...) by its item's name, as the core takes it."""
+    return lambda name: component.effective_value(name, item_names=True)
 
 
 def _scenario_with_initial_state(scenario: Scenario, x0) -> Scenario:
@@ -130,7 +139,7 @@ def run_overrides(scenario: Scenario, preset: Preset, controller: str) -> dict:
     per_component = {
         "Scenario": scenario_json_parameters(scenario),
         "Plant": plant_parameter_values(preset, scenario.initial_state),
-        "Controller": {**controller_parameter_values(preset), "controller": controller},
+        "Controller": {**controller_parameter_values(preset), "controller": SELECTORS["controller"].value(controller)},
     }
     return {f"{component}.{name}": value for component, values in per_component.items()
             for name, value in values.items()}

@@ -39,7 +39,10 @@ def test_own_sets_are_packed_and_applied_by_name(quadrotor_fmus, tmp_path):
     ("x.Plant.ssv", {"J9": 1.0}, "x.Plant.ssv: parameter 'J9': Plant has no variable of that name"),
     ("x.Scenario.ssv", {"fault_onset": "late"}, "parameter 'fault_onset': given as String, but Scenario.fault_onset is Real"),
     ("x.Plant.ssv", {"X": 1.0}, "parameter 'X': Plant.X is a continuous output, not a settable parameter"),
-    ("x.Controller.ssv", {"controller": "cc3"}, "parameter set 'x' ("),
+    ("x.Controller.ssv", {"controller": "cc3"}, "parameter 'controller': 'cc3' is not an item of the Enumeration "
+                                                "Controller: choose one of adrc (1), cc1 (2), cc2 (3)"),
+    ("x.Controller.ssv", {"controller": 4}, "parameter 'controller': '4' is not an item of the Enumeration Controller"),
+    ("x.Controller.ssv", {"M": 0.0}, "parameter set 'x' ("),
     ("x.Scenario.ssv", "<not xml", "x.Scenario.ssv: not well-formed XML"),
     ("x.Scenario.ssv", '<?xml version="1.0"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
                        'SystemStructureParameterValues" version="1.0"/>', "not valid against the SSP 1.0 schema"),

@@ -12,8 +12,10 @@ import pytest
 from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.logging import addLoggerProxy
 
-from quav_ftc.cosim.components import Component
+from quav_ftc.cosim.components import Component, settable_variable
 from quav_ftc.cosim.regression import FmuRunError, check_fmu, read_trace, write_trace
+from quav_ftc.cosim.system import Parameter, ParameterBinding
+from quav_ftc.cosim.values import parse_value, typed_text
 
 TRACES = Path(__file__).resolve().parents[1] / "fmus" / "data"
 FMI2_ERROR = 3
@@ -103,6 +105,9 @@ def test_parameters_from_text_are_read_as_their_variables_type_with_the_ssp_chec
         component.apply_text({"M": "2.5", "coupling": "rigid_body"}, "cli")
         assert component.applied == {"M": "2.5", "coupling": "rigid_body"}
         assert component.effective_value("M") == 2.5
+        # an Enumeration by its item's name, set as the item's value; read back by value or by name
+        assert component.effective_value("coupling") == 2
+        assert component.effective_value("coupling", item_names=True) == "rigid_body"
         for values, message in [
             ({"M": "heavy"}, "cli: parameter 'M': 'heavy' is not a valid Real"),
             ({"J9": "1"}, "cli: parameter 'J9': Plant has no variable of that name"),
@@ -114,3 +119,48 @@ def test_parameters_from_text_are_read_as_their_variables_type_with_the_ssp_chec
             component.real_references(["U1"], "output", "x.csv: line 1")
     finally:
         component.free()
+
+
+def test_an_enumeration_takes_an_integer_or_an_item_name_and_refuses_anything_else(quadrotor_fmus):
+    component = Component("Controller", quadrotor_fmus["FaultTolerantController"], logging_on=False)
+    try:
+        variables = component.variables
+        assert variables["controller"].type == "Enumeration"
+        # the start value, by value and by name
+        assert component.effective_value("controller") == 3
+        assert component.effective_value("controller", item_names=True) == "cc2"
+        for parameter in (Parameter("controller", "Integer", "1"), Parameter("controller", "String", "adrc")):
+            assert settable_variable(variables, "Controller", parameter, "set") is variables["controller"]
+        for parameter, message in [
+            (Parameter("controller", "Integer", "4"), "set: '4' is not an item of the Enumeration Controller: choose "
+                                                      "one of adrc (1), cc1 (2), cc2 (3), by name or value"),
+            (Parameter("controller", "String", "pid"), "set: 'pid' is not an item of the Enumeration Controller"),
+            (Parameter("controller", "Real", "1.0"), "set: given as Real, but Controller.controller is an Enumeration "
+                                                     "(Controller): give an Integer, the item's value, or the item's "
+                                                     "name"),
+            (Parameter("closure", "Boolean", "true"), "given as Boolean, but Controller.closure is an Enumeration"),
+        ]:
+            with pytest.raises(ValueError, match=re.escape(message)):
+                settable_variable(variables, "Controller", parameter, "set")
+        # an old parameter set's ssv:String and an ssv:Integer both reach the FMU as fmi2SetInteger
+        component.apply(ParameterBinding("old.ssv", (Parameter("controller", "String", "cc1"),
+                                                     Parameter("preset", "Integer", "7"))))
+        assert component.effective_value("controller") == 2
+        assert component.effective_value("preset", item_names=True) == "rigid_body"
+        component.apply_text({"closure": "input_gain", "feedback_discretisation": 1}, "cli")
+        assert [component.effective_value(n) for n in ("closure", "feedback_discretisation")] == [1, 1]
+        _initialise(component)
+        assert component.fmu.getInteger([variables[n].valueReference for n in ("controller", "preset", "closure")]) \
+            == [2, 7, 1]
+    finally:
+        component.free()
+
+
+def test_typed_values_of_enumerations():
+    items = {"adrc": 1, "cc1": 2, "cc2": 3}
+    assert [parse_value("Enumeration", text, items) for text in ("cc1", " cc2 ", "1", 3)] == [2, 3, 1, 3]
+    assert parse_value("Enumeration", "7") == 7  # without the items any integer passes
+    for bad in ("cc3", "0", True, 2.0):
+        with pytest.raises(ValueError, match="is not an item of the Enumeration Controller: choose one of"):
+            parse_value("Enumeration", bad, items, "Controller")
+    assert typed_text(3) == ("Integer", "3")  # an item's value is an ssv:Integer

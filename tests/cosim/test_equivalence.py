@@ -69,7 +69,11 @@ def test_jacobi_differs_by_its_one_step_delay(quadrotor_ssp):
 
 def test_a_parameter_the_fmu_refuses_is_reported_with_its_message(quadrotor_ssp):
     with pytest.raises(ValueError, match=r"initialisation failed: Controller: .*fmi2Error: ValueError: parameter "
-                                         r"controller = 'cc9': choose one of \('adrc', 'cc1', 'cc2'\)"):
+                                         r"M = 0.0: the mass must be a finite number > 0"):
+        simulate_ssp_file(quadrotor_ssp, overrides={"Controller.M": 0.0}, stop_time=0.01)
+    # a choice that is no item of its Enumeration does not reach the FMU
+    with pytest.raises(ValueError, match=r"override: parameter 'controller': 'cc9' is not an item of the Enumeration "
+                                         r"Controller: choose one of adrc \(1\), cc1 \(2\), cc2 \(3\)"):
         simulate_ssp_file(quadrotor_ssp, overrides={"Controller.controller": "cc9"}, stop_time=0.01)
 
 
@@ -89,12 +93,10 @@ def test_other_fmpy_users_keep_their_log_messages(quadrotor_ssp, quadrotor_fmus,
                     instanceName="someone_else")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
-    fmu.setString([next(v.valueReference for v in model.modelVariables if v.name == "controller")], ["cc8"])
-    fmu.enterInitializationMode()
     with pytest.raises(Exception):
-        fmu.exitInitializationMode()
+        fmu.setInteger([next(v.valueReference for v in model.modelVariables if v.name == "controller")], [8])
     fmu.freeInstance()
-    assert "parameter controller = 'cc8'" in capsys.readouterr().out
+    assert "8 is not a value of the Enumeration Controller" in capsys.readouterr().out
 
 
 def test_metrics_windows_come_from_the_scenario_the_scenario_fmu_ran(quadrotor_ssp):

@@ -73,14 +73,20 @@ def test_fmpy_parameter_set_refuses_a_string_it_cannot_set(quadrotor_ssp, tmp_pa
     import zipfile
 
     parameters = engines.fmpy_parameter_set(quadrotor_ssp)
-    names = {p.name for p in parameters.parameters}
-    assert "Plant.max_substep" in names and "Controller.eso_M1_X" in names and "Controller.controller" not in names
+    by_name = {p.name: p for p in parameters.parameters}
+    assert "Plant.max_substep" in by_name and "Controller.eso_M1_X" in by_name
+    # the choices are Enumerations bound as ssv:Integer, which simulate_ssp sets (fmi2SetInteger)
+    assert (by_name["Controller.controller"].type, by_name["Controller.controller"].value) == ("Integer", "3")
+    assert by_name["Plant.coupling"].type == "Integer"
+    # a String binding (as sets written before the choices were Enumerations have) it cannot set
     changed = tmp_path / "adrc_default.ssp"
     with zipfile.ZipFile(quadrotor_ssp) as source, zipfile.ZipFile(changed, "w") as target:
         for item in source.infolist():
             data = source.read(item)
             if item.filename == "resources/default.Controller.ssv":
-                data = data.replace(b'<ssv:String value="cc2"/>', b'<ssv:String value="adrc"/>')
+                old = b'<ssv:Parameter name="controller"><ssv:Integer value="3"/>'
+                assert old in data
+                data = data.replace(old, b'<ssv:Parameter name="controller"><ssv:String value="adrc"/>')
             target.writestr(item, data)
     with pytest.raises(ValueError, match=r"Controller.controller = 'adrc' differs from the FMU's start value"):
         engines.fmpy_parameter_set(changed)

@@ -1,4 +1,5 @@
-"""The committed ssp/ files, the built archive, and the reporting of malformed .ssd/.ssv files."""
+"""The committed ssp/ files, the built archive, where its annotations stand, and the reporting of malformed
+.ssd/.ssv files."""
 
 from __future__ import annotations
 
@@ -8,10 +9,21 @@ from pathlib import Path
 
 import pytest
 import ssp_generate
+from lxml import etree
 from toy_system import CONNECTIONS, components, make_toy_ssp
 
+from quav_ftc.core.vocabulary import CONTROLLERS, COUPLINGS, FAULT_CASES
 from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
-from quav_ftc.cosim.system import read_system
+from quav_ftc.cosim.system import (
+    LEGACY_SAMPLED_ANNOTATION,
+    NS,
+    OMS_ANNOTATION,
+    OMS_NAMESPACE,
+    QF_NAMESPACE,
+    SAMPLED_ANNOTATION,
+    STEP_ANNOTATION,
+    read_system,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -32,8 +44,14 @@ def test_sets_of_a_group_replace_each_other():
             keys = {name: set(sets[name][component]) for name in names}
             assert len({frozenset(k) for k in keys.values()}) == 1, (group, component)
     default = sets[ssp_generate.DEFAULT_SET]
-    assert default["Controller"]["controller"] == "cc2" and default["Scenario"]["fault_case"] == "constant"
-    assert sets["rigid_body"]["Plant"]["coupling"] == "rigid_body"
+    assert _choice(default["Controller"]["controller"], CONTROLLERS) == "cc2"
+    assert _choice(default["Scenario"]["fault_case"], FAULT_CASES) == "constant"
+    assert _choice(sets["rigid_body"]["Plant"]["coupling"], COUPLINGS) == "rigid_body"
+
+
+def _choice(value, items) -> str:
+    """A selector's value as its item name: the name, or its FMI Enumeration value (1..N in vocabulary order)."""
+    return value if isinstance(value, str) else items[value - 1]
 
 
 def test_built_archive_is_schema_valid_for_fmpy_and_complete(quadrotor_ssp):
@@ -51,6 +69,39 @@ def test_built_archive_is_schema_valid_for_fmpy_and_complete(quadrotor_ssp):
     with zipfile.ZipFile(quadrotor_ssp) as zf:
         names = set(zf.namelist())
     assert {"resources/QuadrotorPlant.fmu", "resources/FaultTolerantController.fmu", "resources/Scenario.fmu"} <= names
+
+
+def test_annotations_stand_where_every_engine_accepts_them(quadrotor_ssp):
+    # OMSimulator refuses a Component with Annotations and imports a system only when its first
+    # annotation is OMSimulator's own (quav_ftc/cosim/ssp_files.py); ours follow it
+    with zipfile.ZipFile(quadrotor_ssp) as zf:
+        ssd = etree.fromstring(zf.read("SystemStructure.ssd"))
+    assert ssd.findall("ssd:System/ssd:Elements/ssd:Component/ssd:Annotations", NS) == []
+    assert ssd.find("ssd:Annotations", NS) is None  # OMSimulator refuses the root's Annotations too
+    annotations = ssd.findall("ssd:System/ssd:Annotations/ssc:Annotation", NS)
+    assert [a.get("type") for a in annotations] == [OMS_ANNOTATION, SAMPLED_ANNOTATION]
+    oms = {"oms": OMS_NAMESPACE}
+    master = annotations[0].find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", oms)
+    assert master.attrib == {"description": "oms-ma", "stepSize": "0.001", "relativeTolerance": "0.0001"}
+    assert [c.get("name") for c in annotations[1].iter(f"{{{QF_NAMESPACE}}}Component")] == ["Controller"]
+    step = ssd.findall("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation", NS)
+    assert [a.get("type") for a in step] == [STEP_ANNOTATION]
+
+
+def test_oms_step_is_written_in_decimal_notation():
+    # OMSimulator's schema types stepSize xs:decimal, which has no exponent
+    text = ssd_text("toy", components(), CONNECTIONS, stop_time=1.0, step_size=1e-5)
+    assert 'stepSize="0.00001"' in text and 'stepSize="1e-05"' in text  # OMSimulator's, then ours
+
+
+def test_earlier_component_level_sampled_marker_is_still_honoured(tmp_path, toy_fmus):
+    # archives written before the marker moved to the system carry it on the component
+    text = _ssd(components=components(sampled=False))
+    assert SAMPLED_ANNOTATION not in text
+    end = text.index("</ssd:Component>", text.index('<ssd:Component name="Ctl"'))
+    marker = f'<ssd:Annotations><ssc:Annotation type="{LEGACY_SAMPLED_ANNOTATION}"/></ssd:Annotations>\n      '
+    system = read_system(make_toy_ssp(tmp_path / "legacy.ssp", toy_fmus, ssd=text[:end] + marker + text[end:]))
+    assert [c.name for c in system.components if c.sampled] == ["Ctl"]
 
 
 def _ssd(**changes) -> str:
@@ -80,6 +131,11 @@ def _error(tmp_path, toy_fmus, ssd=None, resources=None) -> str:
     (lambda s: s.replace('<ssd:Elements>', '<ssd:Connectors><ssd:Connector name="out" kind="output"/></ssd:Connectors>'
                          '<ssd:Elements>', 1),
      r"line \d+: <Connectors>: system-level connectors are not supported"),
+    (lambda s: s.replace('<qf:Component name="Ctl"/>', '<qf:Component name="Ctrl"/>'),
+     r"line \d+: <Component> 'Ctrl': org.quav-ftc.sampled-components names no component of the system"),
+    (lambda s: s.replace('<qf:SampledComponents xmlns:qf="urn:quav-ftc:ssp">', '<qf:Sampled xmlns:qf="urn:quav-ftc:ssp">')
+                .replace('</qf:SampledComponents>', '</qf:Sampled>'),
+     r"line \d+: <Annotation> org.quav-ftc.sampled-components: expected <SampledComponents> in namespace urn:quav-ftc:ssp"),
 ])
 def test_malformed_ssd_names_file_and_element(tmp_path, toy_fmus, mutate, expected):
     message = _error(tmp_path, toy_fmus, ssd=mutate(_ssd()))

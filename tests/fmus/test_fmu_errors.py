@@ -71,16 +71,11 @@ def test_non_finite_controller_input_is_an_error_naming_it(controller):
 @pytest.mark.parametrize("fmu, reals, strings, message", [
     ("QuadrotorPlant", {"M": -1.0}, {}, "plant parameter M must be a finite number > 0, got -1.0"),
     ("QuadrotorPlant", {"KF": math.nan}, {}, "plant parameter KF must be a finite number >= 0"),
-    ("QuadrotorPlant", {}, {"coupling": "rigid"}, "parameter coupling = 'rigid': choose one of"),
     ("QuadrotorPlant", {"initial_Z": math.inf}, {}, "parameter initial_Z is not finite"),
     ("QuadrotorPlant", {"max_substep": -1e-3}, {}, "parameter max_substep = -0.001: must be a finite number >= 0"),
-    ("FaultTolerantController", {}, {"controller": "pid"}, "parameter controller = 'pid': choose one of"),
-    ("FaultTolerantController", {}, {"preset": "fast"}, "parameter preset = 'fast': choose one of"),
-    ("FaultTolerantController", {}, {"closure": "loose"}, "closure must be one of"),
     ("FaultTolerantController", {"eso_A_X": 1.5}, {}, "fixed-time ESO needs 0 < A < 1 < B"),
     ("FaultTolerantController", {"M": 0.0}, {}, "parameter M = 0.0: the mass must be a finite number > 0"),
     ("FaultTolerantController", {"feedback_l1_Z": math.nan}, {}, "parameter feedback_l1_Z = nan is not finite"),
-    ("Scenario", {}, {"fault_case": "sudden"}, "parameter fault_case = 'sudden': choose one of"),
     ("Scenario", {"fault_value_phi": 1.5}, {}, "fault parameters of phi: asks for rho in [1.5, 1.5]"),
     ("Scenario", {"disturbance_end": 5.0}, {}, "disturbances.end: must not be before start"),
     ("Scenario", {"sample_time": 1e-6}, {}, "ask for a table of 50000001 samples"),
@@ -95,6 +90,32 @@ def test_bad_parameter_fails_initialisation_with_the_reason_and_reset_recovers(u
         assert message in logged(slave)
         slave.reset()
         initialise(slave)  # start values again: valid
+        slave.doStep(0.0, 1e-3)
+    finally:
+        slave.freeInstance()
+
+
+@pytest.mark.parametrize("fmu, name, value, message", [
+    ("QuadrotorPlant", "coupling", 3, "fmi2SetInteger: 3 is not a value of the Enumeration Coupling "
+                                      "(1 = paper, 2 = rigid_body), the type of 'coupling'"),
+    ("FaultTolerantController", "controller", 0, "0 is not a value of the Enumeration Controller "
+                                                 "(1 = adrc, 2 = cc1, 3 = cc2)"),
+    ("FaultTolerantController", "preset", 8, "8 is not a value of the Enumeration Preset (1 = paper, "),
+    ("FaultTolerantController", "closure", -1, "-1 is not a value of the Enumeration Closure "
+                                               "(1 = input_gain, 2 = law_gain)"),
+    ("Scenario", "fault_case", 4, "4 is not a value of the Enumeration FaultCase "
+                                  "(1 = none, 2 = constant, 3 = time_varying)"),
+])
+def test_a_choice_outside_its_enumeration_is_refused_when_set_and_nothing_changes(unzipped_fmus, fmu, name, value,
+                                                                                   message):
+    slave = open_fmu(unzipped_fmus[fmu])
+    try:
+        variable = next(v for v in slave.description.modelVariables if v.name == name)
+        with pytest.raises(FMICallException):
+            slave.setInteger([slave.vr[name]], [value])
+        assert message in logged(slave) and "nothing was set" in logged(slave)
+        initialise(slave)  # the start value stands: valid
+        assert slave.getInteger([slave.vr[name]]) == [int(variable.start)]
         slave.doStep(0.0, 1e-3)
     finally:
         slave.freeInstance()

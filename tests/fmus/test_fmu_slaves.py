@@ -14,10 +14,14 @@ from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import PRESET_NAMES, get_preset
 from quav_ftc.core.scenario import FaultProfile, TotalLoss
 from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.vocabulary import STATE_NAMES
 from quav_ftc.cosim.regression import communication_steps
 from quav_ftc.fmus.build import FMU_SLAVES, slave_path
+from quav_ftc.fmus.interface import REFERENCE_NAMES
 from quav_ftc.fmus.parameters import (
     SCENARIO_START,
+    SELECTORS,
+    choice_name,
     controller_parameter_values,
     plant_parameter_values,
     resolve_preset,
@@ -39,6 +43,56 @@ def test_built_fmu_validates_and_documents_every_variable(quadrotor_fmus, name):
         assert variable.description, variable.name
         if variable.type == "Real":
             assert variable.unit, variable.name
+
+
+def test_every_choice_is_an_enumeration_of_its_vocabulary_and_only_scenario_json_is_a_string(quadrotor_fmus):
+    seen = set()
+    for name, fmu in quadrotor_fmus.items():
+        for variable in read_model_description(str(fmu)).modelVariables:
+            if variable.name in SELECTORS:
+                selector = SELECTORS[variable.name]
+                assert variable.type == "Enumeration" and variable.declaredType.name == selector.type_name
+                assert [(item.name, item.value) for item in variable.declaredType.items] == [
+                    (item, str(value)) for value, item in enumerate(selector.items, start=1)]
+                assert 1 <= int(variable.start) <= len(selector.items)
+                seen.add(variable.name)
+            elif variable.type == "String":
+                assert (name, variable.name) == ("Scenario", "scenario_json")
+    assert seen == set(SELECTORS)
+
+
+def test_the_value_mappings_give_each_choice_as_its_items_value():
+    controller = controller_parameter_values("paper_input_gain_explicit")
+    assert controller["preset"] == SELECTORS["preset"].value("paper_input_gain_explicit") == 4
+    assert controller["closure"] == 1 and controller["feedback_discretisation"] == 1  # input_gain, explicit
+    assert {name for name, value in controller.items() if isinstance(value, str)} == set()
+    scenario = scenario_parameter_values(paper_scenario("time_varying"))
+    assert scenario["fault_case"] == 3 and scenario["fault_time_origin"] == 1  # time_varying, absolute
+    assert choice_name("fault_case", 3) == choice_name("fault_case", "time_varying") == "time_varying"
+    with pytest.raises(ValueError, match=r"parameter fault_case = 4: choose one of \('none', 'constant', "
+                                         r"'time_varying'\) \(or its value 1..3\)"):
+        choice_name("fault_case", 4)
+    # the readers take names and values alike
+    assert resolve_preset(4, {"closure": 2}) == resolve_preset("paper_input_gain_explicit", {"closure": "law_gain"})
+    named = {**SCENARIO_START, "fault_case": "constant", "fault_time_origin": "absolute"}
+    assert scenario_document(named.__getitem__) == scenario_document(SCENARIO_START.__getitem__)
+
+
+def test_initial_unknowns_declare_which_inputs_set_up_reads(quadrotor_fmus):
+    """No input reaches the plant's initial states or the scenario's values; the controller's initial
+    outputs (its probe) read every input. Each lists the parameters (FMI 2.0's Knowns) besides."""
+    expected_inputs = {"QuadrotorPlant": set(), "Scenario": set(),
+                       "FaultTolerantController": set(STATE_NAMES + REFERENCE_NAMES)}
+    for name, fmu in quadrotor_fmus.items():
+        model = read_model_description(str(fmu))
+        parameters = {v.name for v in model.modelVariables if v.causality == "parameter"}
+        unknowns = model.initialUnknowns
+        assert [u.variable.name for u in unknowns] == [v.name for v in model.modelVariables
+                                                       if v.causality == "output"], name
+        for unknown in unknowns:
+            names = [v.name for v in unknown.dependencies]
+            assert {n for n in names if n not in parameters} == expected_inputs[name], (name, unknown.variable.name)
+            assert parameters <= set(names) and unknown.dependenciesKind == ["dependent"] * len(names)
 
 
 def test_plant_substep_count_bounds_the_substep_length():
@@ -186,12 +240,13 @@ def test_scenario_json_with_other_parameters_or_bad_text_is_refused():
 def test_controller_parameter_values_reproduce_each_preset(preset):
     slave = _slave("FaultTolerantController")
     slave.apply_host_values(**controller_parameter_values(preset))
+    assert slave.preset == preset  # the slave reads a choice by its item's name
     assert slave.resolved_preset() == get_preset(preset)
 
 
 def test_plant_parameter_values_follow_the_preset():
     values = plant_parameter_values("rigid_body", paper_scenario("none").initial_state)
-    assert values["coupling"] == "rigid_body" and values["max_substep"] == 0.0
+    assert values["coupling"] == SELECTORS["coupling"].value("rigid_body") == 2 and values["max_substep"] == 0.0
     assert values["initial_psi"] == pytest.approx(np.radians(59.0))
 
 

@@ -25,6 +25,7 @@ SLAVE_FILES = {
     "TwinB": SLAVES / "twin_b" / "model.py",
     "PackageUser": SLAVES / "package_user" / "user.py",
     "HostSet": SLAVES / "host_set.py",
+    "Modes": SLAVES / "modes.py",
 }
 
 

@@ -56,7 +56,10 @@ def test_model_description_declares_capabilities_and_structure(fmus):
     assert [u.variable.name for u in lag.initialUnknowns] == ["y"]  # the only calculated output
     # Lag.output_dependencies: y and steps depend on no input, echo declares nothing (= on all)
     assert [u.dependencies for u in lag.outputs] == [[], [], None]
-    assert lag.initialUnknowns[0].dependencies is None
+    # in initialisation y depends on what output_dependencies says of it (no input), and on the Knowns
+    # that are not inputs: the variables with initial="exact"
+    assert [v.name for v in lag.initialUnknowns[0].dependencies] == ["k", "tau", "steps", "label", "echo"]
+    assert lag.initialUnknowns[0].dependenciesKind == ["dependent"] * 5
     assert by_name["tau"].unit == "s" and by_name["k"].start == "1.0"
     faulty = read_model_description(str(fmus["Faulty"]))
     assert not faulty.coSimulation.canGetAndSetFMUstate and not faulty.coSimulation.canSerializeFMUstate

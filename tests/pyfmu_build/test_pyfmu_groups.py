@@ -80,7 +80,7 @@ def test_clashing_or_invalid_group_declarations_are_refused_when_the_class_is_de
     (lambda: RealBlock(["a", "a"], "input"), "'a' is named twice"),
     (lambda: RealBlock(["a-b"], "input"), "'a-b' is not an attribute name"),
     (lambda: RealBlock(["a", "b"], "input", units=["m"]), "1 units for 2 variables"),
-    (lambda: VariableGroup({"a": 1.0}), "'a' must be a Real, Integer, Boolean or String declaration"),
+    (lambda: VariableGroup({"a": 1.0}), "'a' must be a Real, Integer, Enumeration, Boolean or String declaration"),
 ])
 def test_bad_groups_are_refused(make, message):
     with pytest.raises(ValueError, match=message):
