@@ -32,6 +32,15 @@ The SSD binds one set per component, ``default`` (``default.<Component>.ssv``): 
 ``table1``, ``cc2`` and ``constant`` (:data:`DEFAULT_SETS`). One binding per component is what
 ecos needs: it applies a binding only when asked for its ParameterSet ``name``
 (``ecos simulate --parameterSet default``), and the parts of one set share that name.
+
+Variants (``ssp/variants/<set>.ssd``, packed as ``<set>.ssd`` in the archive's root, SSP 1.0's
+variants of one system): one per shipped set other than ``default``, the system of
+SystemStructure.ssd with the SSD named ``<set>`` and, for each component the set covers, one
+inline binding of ``default`` merged with the set (the set's values win); the other components
+bind ``resources/default.<Component>.ssv`` as the SSD does. An engine that applies only an SSD's
+own bindings runs the set from its variant (OMSimulator: ``oms_activateVariant(model, "<set>")``),
+as our master runs ``--parameter-set <set>``. One inline binding, not ``default`` then the set:
+OMSimulator 3.0 applies the first of two bindings of a component and not the second.
 """
 
 from __future__ import annotations
@@ -129,6 +138,33 @@ def parameter_sets() -> dict:
     return sets
 
 
+def variant_names() -> tuple:
+    """The sets that get a variant SSD: every shipped set but ``default`` (SystemStructure.ssd binds it)."""
+    return tuple(name for names, _ in GROUPS.values() for name in names)
+
+
+def _inline_binding(set_name: str, values: dict) -> str:
+    """A component's ParameterBinding holding the set inline (SSP 1.0 ssd:ParameterValues)."""
+    ssv = ssv_text(set_name, values).split("\n", 1)[1].rstrip("\n")  # without the XML declaration
+    return "\n".join(["<ssd:ParameterBinding>", "          <ssd:ParameterValues>",
+                      *(f"            {line}" for line in ssv.splitlines()),
+                      "          </ssd:ParameterValues>", "        </ssd:ParameterBinding>"])
+
+
+def variant_ssd(set_name: str) -> str:
+    """The text of ssp/variants/<set>.ssd: SystemStructure.ssd running ``default`` merged with the set."""
+    sets = parameter_sets()
+    text = system_ssd()
+    root = f'version="1.0" name="{SYSTEM_NAME}">'
+    assert text.count(root) == 1
+    text = text.replace(root, f'version="1.0" name="{set_name}">')
+    for component, values in sets[set_name].items():
+        binding = f'<ssd:ParameterBinding source="resources/{set_file(DEFAULT_SET, component)}"/>'
+        assert text.count(binding) == 1, binding
+        text = text.replace(binding, _inline_binding(set_name, {**sets[DEFAULT_SET][component], **values}))
+    return text
+
+
 def parameter_set_files() -> dict:
     """``{file name: text}`` of ssp/parameters/."""
     files = {}
@@ -140,7 +176,8 @@ def parameter_set_files() -> dict:
 
 def generated_files() -> dict:
     """``{path relative to ssp/: text}`` of every generated file under ssp/."""
-    return {"SystemStructure.ssd": system_ssd(), **{f"parameters/{k}": v for k, v in parameter_set_files().items()}}
+    return {"SystemStructure.ssd": system_ssd(), **{f"parameters/{k}": v for k, v in parameter_set_files().items()},
+            **{f"variants/{name}.ssd": variant_ssd(name) for name in variant_names()}}
 
 
 def write_generated(ssp_dir) -> list:

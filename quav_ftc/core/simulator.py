@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time
 from array import array
 
@@ -33,6 +32,7 @@ from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import Preset, get_preset
 from quav_ftc.core.result import SimulationResult
+from quav_ftc.limits import available_memory
 
 #: |position| [m], |angle| [rad], |velocity| [m/s], |angular rate| [rad/s] beyond which a run has diverged.
 DIVERGENCE_LIMITS = (1e4, 1e3, 1e5, 1e5)
@@ -99,18 +99,6 @@ def _rows(buffer: array, m: int, width: int) -> np.ndarray:
 #: scenario's tables, the flat lists the loop slices, the recorded arrays and the result); stated
 #: with margin.
 BYTES_PER_SAMPLE = 2048
-
-
-def available_memory() -> int:
-    """Bytes of memory this machine can give a new run now (``MemAvailable``, else the free pages)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
 def run_memory(scenario, preset) -> float:

@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import os
 import shutil
+import struct
 import tempfile
+import zipfile
 from collections import deque
 from pathlib import Path
 
-from fmpy import extract, read_model_description
+from fmpy import extract, platform, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import printLogMessage
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -47,6 +50,60 @@ LOG_LINES = 50
 #: would have gone without us.
 _LOGS: dict = {}
 _ENVIRONMENTS = itertools.count(1)  # 0 would reach the logger as NULL
+
+
+#: ELF identification: class (32/64-bit) -> (header layout after e_ident, program header layout).
+_ELF_LAYOUTS = {1: ("HHIIIIIHHHHHH", "IIIIIIII"), 2: ("HHIQQQIHHHHHH", "IIQQQQQQ")}
+PT_LOAD = 1
+
+
+def check_shared_object(path, where: str) -> None:
+    """Refuse a shared object that loading would crash on: not ELF, or a ``PT_LOAD`` segment past its end.
+
+    The dynamic loader maps every ``PT_LOAD`` segment of the file; a segment whose file range ends
+    beyond the end of a truncated file is mapped all the same and the first access to the missing
+    pages kills the process with SIGBUS. So the ELF header and the program headers are read here
+    (:mod:`struct`, no dependency) and every loadable segment's ``[p_offset, p_offset + p_filesz)``
+    must lie inside the file.
+
+    Raises
+    ------
+    ValueError
+        ``where`` (the FMU and its member) and what is wrong.
+    """
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read()
+    except OSError as exc:
+        raise ValueError(f"{where}: cannot read the shared library ({exc.strerror or exc})") from None
+    size = len(data)
+    if size < 16 or data[:4] != b"\x7fELF":
+        raise ValueError(f"{where}: not an ELF shared library ({size} bytes, no ELF header)")
+    elf_class, encoding = data[4], data[5]
+    if elf_class not in _ELF_LAYOUTS or encoding not in (1, 2):
+        raise ValueError(f"{where}: unknown ELF class {elf_class} / data encoding {encoding}")
+    order = "<" if encoding == 1 else ">"
+    header_format, program_format = (order + f for f in _ELF_LAYOUTS[elf_class])
+    header_size = 16 + struct.calcsize(header_format)
+    if size < header_size:
+        raise ValueError(f"{where}: truncated ELF header ({size} of {header_size} bytes)")
+    fields = struct.unpack_from(header_format, data, 16)
+    phoff, phentsize, phnum = fields[4], fields[8], fields[9]
+    entry_size = struct.calcsize(program_format)
+    if phnum == 0:
+        raise ValueError(f"{where}: an ELF file without program headers cannot be loaded")
+    if phentsize < entry_size or phoff + phnum * phentsize > size:
+        raise ValueError(f"{where}: truncated or malformed ELF program headers ({phnum} entries of {phentsize} "
+                         f"bytes at offset {phoff}, file of {size} bytes)")
+    for index in range(phnum):
+        entry = struct.unpack_from(program_format, data, phoff + index * phentsize)
+        if elf_class == 2:
+            p_type, p_offset, p_filesz = entry[0], entry[2], entry[5]
+        else:
+            p_type, p_offset, p_filesz = entry[0], entry[1], entry[4]
+        if p_type == PT_LOAD and p_offset + p_filesz > size:
+            raise ValueError(f"{where}: truncated: loadable segment {index} ends at byte {p_offset + p_filesz}, "
+                             f"the file has {size} bytes")
 
 
 def _status_name(status: int) -> str:
@@ -174,34 +231,56 @@ class Component:
         directory that :meth:`free` removes.
     logging_on : bool
         The ``loggingOn`` argument of ``fmi2Instantiate`` (debug logging; errors are logged either way).
+    label : str, optional
+        How the messages name the FMU (default ``fmu_path``; the master gives ``archive:member``).
 
     Raises
     ------
     ValueError
-        The file is missing, not a readable FMU, or not an FMI 2.0 co-simulation FMU.
+        The file is missing, not a readable FMU (zip) archive, not an FMI 2.0 co-simulation FMU, or
+        its shared library (``binaries/<platform>/<modelIdentifier>.so``) is missing, not ELF or
+        truncated (:func:`check_shared_object`: loading it would crash the process).
     RuntimeError
         ``fmi2Instantiate`` failed (with the FMU's last log line).
     """
 
-    def __init__(self, name: str, fmu_path, unzip_dir=None, *, logging_on: bool = True):
+    def __init__(self, name: str, fmu_path, unzip_dir=None, *, logging_on: bool = True, label=None):
         self.name = name
+        label = fmu_path if label is None else label
         self._owned_dir = None
         self._freed = False
         if not Path(fmu_path).exists():
-            raise ValueError(f"{fmu_path}: FMU not found")
+            raise ValueError(f"{label}: FMU not found")
         try:
             self.model = read_model_description(str(fmu_path), validate=False)
         except Exception as exc:  # FMPy raises bare Exceptions for broken archives
-            raise ValueError(f"{fmu_path}: not a readable FMU ({exc})") from None
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ValueError(f"{label}: not a readable FMU ({reason})") from None
         if self.model.fmiVersion != "2.0" or self.model.coSimulation is None:
-            raise ValueError(f"{fmu_path}: component {name}: an FMI 2.0 co-simulation FMU is required "
+            raise ValueError(f"{label}: component {name}: an FMI 2.0 co-simulation FMU is required "
                              f"(fmiVersion {self.model.fmiVersion})")
         self.variables = {v.name: v for v in self.model.modelVariables}
         if unzip_dir is None:
             unzip_dir = self._owned_dir = tempfile.mkdtemp(prefix="quav-fmu-")
             try:
                 extract(str(fmu_path), unzip_dir)
+            except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:  # zlib.error is an Exception too
+                self._remove_owned_dir()
+                raise ValueError(f"{label}: not a readable FMU (zip) archive ({exc})") from None
             except BaseException:
+                self._remove_owned_dir()
+                raise
+        identifier = self.model.coSimulation.modelIdentifier
+        library = f"binaries/{platform}/{identifier}{sharedLibraryExtension}"
+        library_path = os.path.join(str(unzip_dir), *library.split("/"))
+        if not os.path.isfile(library_path):
+            self._remove_owned_dir()
+            raise ValueError(f"{label}: no {library} in the FMU (the shared library of its "
+                             f"modelIdentifier {identifier!r} for this platform)")
+        if sharedLibraryExtension == ".so":
+            try:
+                check_shared_object(library_path, f"{label}: {library}")
+            except ValueError:
                 self._remove_owned_dir()
                 raise
         #: The last :data:`LOG_LINES` messages of the FMU, as ``(status, message)``.
@@ -215,6 +294,9 @@ class Component:
             self._callbacks = _callbacks(self._environment)
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         except Exception as exc:  # FMPy raises bare Exceptions when loading or instantiating fails
+            # no instance (fmi2Instantiate returned NULL, or the library did not load): nothing to
+            # terminate or free, and free() must not try
+            self._freed = True
             _LOGS.pop(self._environment, None)
             self._remove_owned_dir()
             reason = self.last_log() if self.log else str(exc)
@@ -347,6 +429,10 @@ class Component:
         if self._freed:
             return
         self._freed = True
+        if not getattr(self, "component", None):  # never fmi2Terminate/fmi2FreeInstance a NULL instance
+            _LOGS.pop(self._environment, None)
+            self._remove_owned_dir()
+            return
         try:
             if not self._terminated:
                 self._terminated = True

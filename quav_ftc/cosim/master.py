@@ -49,19 +49,29 @@ import shutil
 import tempfile
 import time as _time
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from quav_ftc.cosim.components import Component, value_references
-from quav_ftc.cosim.system import Parameter, ParameterBinding, SystemDescription, read_system
+from quav_ftc.cosim.system import (
+    Parameter,
+    ParameterBinding,
+    SystemDescription,
+    read_system,
+)
 from quav_ftc.cosim.values import typed_text
+from quav_ftc.limits import available_memory
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 MAX_INITIALISATION_SWEEPS = 20
 #: Progress callbacks per run.
 PROGRESS_UPDATES = 100
+#: Bytes per recorded value (float64): the record is ``(steps + 1) x outputs`` of them, refused when it does
+#: not fit in the machine's available memory (:func:`quav_ftc.errors.available_memory`).
+BYTES_PER_VALUE = 8
 
 
 @dataclass
@@ -155,14 +165,16 @@ class CoSimulation:
         self._tmp = Path(tempfile.mkdtemp(prefix="quav-cosim-"))
         self.components: dict = {}
         try:
-            with zipfile.ZipFile(self.system.path) as zf:
-                zf.extractall(self._tmp / "ssp")
+            self._extract(self.system.path, self._tmp / "ssp", str(self.system.path))
             for description in self.system.components:
                 fmu_path = self._tmp / "ssp" / description.source
                 unzip = self._tmp / "fmus" / description.name
-                with zipfile.ZipFile(fmu_path) as fz:
-                    fz.extractall(unzip)
-                component = Component(description.name, fmu_path, unzip)
+                label = f"{self.system.path}:{description.source}"
+                self._extract(fmu_path, unzip, label)
+                try:
+                    component = Component(description.name, fmu_path, unzip, label=label)
+                except RuntimeError as exc:  # fmi2Instantiate failed: the FMU's logged reason
+                    raise ValueError(f"{label}: component {exc}") from None
                 self.components[description.name] = component
                 component.fmu.setupExperiment(startTime=self.system.start_time)
                 for binding in description.bindings:
@@ -179,6 +191,15 @@ class CoSimulation:
 
     # ----------------------------------------------------------------------------------------
     # Set-up
+
+    @staticmethod
+    def _extract(archive: Path, into: Path, label: str) -> None:
+        """Extract a zip archive (the .ssp, or an FMU in it); a broken one is a ValueError naming ``label``."""
+        try:
+            with zipfile.ZipFile(archive) as zf:
+                zf.extractall(into)
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, zlib.error, NotImplementedError) as exc:
+            raise ValueError(f"{label}: not a readable zip archive ({exc})") from None
 
     def _wire(self) -> None:
         system = self.system
@@ -285,8 +306,9 @@ class CoSimulation:
             raise ValueError(f"{self.system.path}: no stop time / step size given and none in the SSD's DefaultExperiment")
         steps = int(round((stop - start) / h))
         if not (h > 0 and steps >= 1 and abs(start + steps * h - stop) <= 1e-9 * max(1.0, abs(stop))):
-            raise ValueError(f"stop time {stop!r} must be start time {start!r} plus a positive whole number of "
-                             f"steps of {h!r} s")
+            raise ValueError(f"{self.system.path}: stop time {stop!r} must be start time {start!r} plus a positive "
+                             f"whole number of steps of {h!r} s")
+        self._check_memory(steps, stop, h)
         sweeps = self.initialise()
         record = np.empty((steps + 1, len(self.names)))
         gauss_seidel = self.algorithm == "gauss-seidel"
@@ -351,6 +373,15 @@ class CoSimulation:
                   "steps": steps, "parameter_sets": list(self.parameter_sets), "initialisation_sweeps": sweeps,
                   "wall_time_s": wall},
         )
+
+    def _check_memory(self, steps: int, stop: float, h: float) -> None:
+        """Refuse, before any work, a run whose record (and time column) does not fit in the available memory."""
+        need = (steps + 1) * (len(self.names) + 1) * BYTES_PER_VALUE
+        available = available_memory()
+        if need > available:
+            raise ValueError(f"{self.system.path}: stop time {stop!r} s at a step of {h!r} s is {steps + 1} rows of "
+                             f"{len(self.names)} outputs, about {need / 2**30:.3g} GiB, more than the "
+                             f"{available / 2**30:.1f} GiB of memory available; shorten the run or lengthen the step")
 
     def close(self) -> None:
         """Free every instance and remove the extracted files."""

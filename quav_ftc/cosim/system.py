@@ -28,6 +28,7 @@ SSD's own bindings (:meth:`SystemDescription.parameter_set`).
 from __future__ import annotations
 
 import math
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -136,8 +137,20 @@ def _schema_check(archive: Path, member: str, root, schema: str) -> None:
     try:
         validate_tree(root, schema)
     except Exception as exc:  # FMPy raises a bare Exception with every schema error in the message
-        details = str(exc).split("\n", 1)[-1]
-        raise ValueError(f"{_file(archive, member)}: not valid against the SSP 1.0 schema {schema}:\n{details}") from None
+        raise ValueError(f"{_file(archive, member)}: not valid against the SSP 1.0 schema {schema}: "
+                         f"{_schema_errors(str(exc))}") from None
+
+
+def _schema_errors(text: str) -> str:
+    """FMPy's schema message (a title line, then one ``ERROR (line L, column C): ...`` line per error) as one line.
+
+    The first error with its line, namespaces shortened (``{uri}Connector`` -> ``Connector``), and
+    how many more there are.
+    """
+    errors = [" ".join(line.split()) for line in text.splitlines()[1:] if line.strip()] or [" ".join(text.split())]
+    first = re.sub(r"\{(?:https?|urn):[^}]*\}", "", errors[0])
+    first = re.sub(r"^ERROR \(line (\d+), column \d+\): ", r"line \1: ", first)
+    return first + (f" (and {len(errors) - 1} more schema errors)" if len(errors) > 1 else "")
 
 
 def _parse(archive: Path, zf: zipfile.ZipFile, member: str):
@@ -273,6 +286,11 @@ def _read_components(archive, zf, members, system) -> dict:
             kind = k.get("kind")
             if kind not in ("input", "output"):
                 raise ValueError(f"{where(k)} {name}.{k.get('name')}: kind {kind!r} is not supported (input or output)")
+            types = [etree.QName(t).localname for t in k if isinstance(t.tag, str)
+                     and etree.QName(t).namespace == NS["ssc"]]
+            if types and types != ["Real"]:
+                raise ValueError(f"{where(k)} {name}.{k.get('name')}: type {'/'.join(types)} is not supported "
+                                 "(only Real connectors)")
             names = component.inputs if kind == "input" else component.outputs
             if k.get("name") in component.inputs + component.outputs:
                 raise ValueError(f"{where(k)} {name}.{k.get('name')}: declared twice")
@@ -361,6 +379,12 @@ def _read_experiment(archive, root):
         return 0.0, None, None
     start = float(experiment.get("startTime", 0.0))
     stop = float(experiment.get("stopTime")) if experiment.get("stopTime") is not None else None
+    where = _where(archive, SSD_NAME, experiment)
+    if not math.isfinite(start):
+        raise ValueError(f"{where}: startTime {experiment.get('startTime')!r} is not finite")
+    if stop is not None and not (math.isfinite(stop) and stop > start):
+        raise ValueError(f"{where}: stopTime {experiment.get('stopTime')!r} must be finite and after the startTime "
+                         f"{start!r}")
     step = None
     for annotation in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
         if annotation.get("type") == STEP_ANNOTATION:

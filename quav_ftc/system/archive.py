@@ -8,7 +8,12 @@
   ``resources/<set>.<Component>.ssv``. The SSD binds the default sets ``table1``, ``cc2``,
   ``constant`` (what any SSP engine runs); ``quav-ftc simulate --parameter-set NAME`` applies the
   others on top. One archive holds every set: the FMUs, the bulk of the archive, are not
-  repeated per combination.
+  repeated per combination;
+- in the archive's root, one SSP variant ``<set>.ssd`` per shipped set but ``default``: the same
+  system and FMUs, each component bound to ``default`` merged with the set (inline), so that an
+  engine applying only an SSD's own bindings runs that set (OMSimulator activates a variant by
+  name: :func:`quav_ftc.system.engines.run_omsimulator` ``variant=``). Only the shipped sets
+  have one: a ``--parameter-set FILE.ssv`` runs in our master only.
 
 The SSD and .ssv files are the installed copy of the repository's ``ssp/``
 (:func:`quav_ftc.system.quadrotor.system_files`).
@@ -69,6 +74,7 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: 
     resources = {f"resources/{name}.fmu": fmus[name] for name in COMPONENT_FMUS.values()}
     resources.update({f"resources/{name[len('parameters/'):]}": data for name, data in described.items()
                       if name.startswith("parameters/")})
+    resources.update({name[len("variants/"):]: data for name, data in described.items() if name.startswith("variants/")})
     resources.update({f"resources/{path.name}": path.read_bytes() for path in parameter_files})
     archive = pack_ssp(out / SSP_NAME, described["SystemStructure.ssd"].decode(), resources)
     try:

@@ -154,7 +154,7 @@ def omsimulator_step_size(ssp) -> float:
 
 
 def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable="OMSimulator",
-                    timeout: float = 600) -> EngineStates:
+                    timeout: float = 600, variant: str | None = None) -> EngineStates:
     """The ``OMSimulator`` program on the archive as it is, a host without Python (its environment is only
     ``PATH=/usr/bin:/bin``); its CSV result (12 significant digits) read back, its log in ``log``.
     ``executable`` is a path or a name on the caller's PATH; OMSimulator runs in ``workdir``.
@@ -166,6 +166,13 @@ def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable
     after it updates the inputs, the plant states equal in both) and counts time as ``t += h``; the
     first row of each ``k = round(t / h)`` is kept, so a last step of a few 1e-11 s, which that clock
     can add at the stop time, is dropped. A non-zero exit status raises RuntimeError with the log's end.
+
+    ``variant``: the name of an SSP variant of the archive (``<set>.ssd`` in its root, one per shipped
+    parameter set but ``default``, :func:`quav_ftc.system.quadrotor.variant_names`), run instead of
+    SystemStructure.ssd: OMSimulator then runs a Lua script (``omsimulator.lua`` in ``workdir``) that
+    imports the archive, ``oms_activateVariant(model, variant)`` and simulates it, stopping with exit
+    status 1 at the first call that does not return oms_status_ok. None: the archive's own
+    SystemStructure.ssd (the ``default`` set), run as ``OMSimulator ARCHIVE --stopTime= --resultFile=``.
     """
     expected = omsimulator_step_size(ssp)
     if abs(expected - step_size) > 1e-12 * step_size:
@@ -175,8 +182,13 @@ def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable
     if program is None:
         raise FileNotFoundError(f"{executable}: no such program")
     result = Path(workdir).resolve() / "omsimulator.csv"
-    command = [str(Path(program).resolve()), str(Path(ssp).resolve()), f"--stopTime={stop_time!r}",
-               f"--resultFile={result}"]
+    if variant is None:
+        command = [str(Path(program).resolve()), str(Path(ssp).resolve()), f"--stopTime={stop_time!r}",
+                   f"--resultFile={result}"]
+    else:
+        script = Path(workdir).resolve() / "omsimulator.lua"
+        script.write_text(omsimulator_variant_script(ssp, variant, stop_time, result))
+        command = [str(Path(program).resolve()), str(script)]
     done = subprocess.run(command, cwd=workdir, env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True,
                           timeout=timeout)
     log = done.stdout + done.stderr
@@ -202,6 +214,30 @@ def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable
     labels = np.array(labels)
     k = np.rint(labels / step_size).astype(int)
     return EngineStates("OMSimulator", k * step_size, np.array(kept), labels, log)
+
+
+def _lua_string(text) -> str:
+    return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def omsimulator_variant_script(ssp, variant: str, stop_time: float, result_file) -> str:
+    """The Lua script :func:`run_omsimulator` gives OMSimulator to run the archive's variant ``variant``.
+
+    ``oms_importFile`` loads SystemStructure.ssd and lists every other root .ssd as a variant;
+    ``oms_activateVariant(model, name)`` makes the variant the model, named ``name``.
+    """
+    calls = [f"oms_setResultFile(model, {_lua_string(result_file)})", f"oms_setStopTime(model, {stop_time!r})",
+             "oms_instantiate(model)", "oms_initialize(model)", "oms_simulate(model)", "oms_terminate(model)",
+             "oms_delete(model)"]
+    lines = ["local function check(status, call)",
+             "  if status ~= 0 then print('error: ' .. call .. ' returned ' .. tostring(status)); os.exit(1) end",
+             "end",
+             f"local imported, status = oms_importFile({_lua_string(Path(ssp).resolve())})",
+             "check(status, 'oms_importFile')",
+             f"check(oms_activateVariant(imported, {_lua_string(variant)}), 'oms_activateVariant')",
+             f"local model = {_lua_string(variant)}"]
+    lines += [f"check({call}, {_lua_string(call.split('(')[0])})" for call in calls]
+    return "\n".join(lines) + "\n"
 
 
 def run_libcosim(ssp, stop_time: float, step_size: float) -> EngineStates:

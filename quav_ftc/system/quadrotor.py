@@ -26,13 +26,20 @@ SYSTEM_PACKAGE = "quav_ftc.ssp"
 
 
 def system_files() -> dict:
-    """``{path relative to ssp/: bytes}``: ``SystemStructure.ssd`` and ``parameters/<set>.<Component>.ssv``."""
+    """``{path relative to ssp/: bytes}``: ``SystemStructure.ssd``, ``parameters/<set>.<Component>.ssv`` and the
+    variants ``variants/<set>.ssd`` (one SSD per shipped set but ``default``, tools/ssp_generate.py)."""
     root = files(SYSTEM_PACKAGE)
     found = {"SystemStructure.ssd": (root / "SystemStructure.ssd").read_bytes()}
-    found.update({f"parameters/{entry.name}": entry.read_bytes()
-                  for entry in sorted((root / "parameters").iterdir(), key=lambda e: e.name)
-                  if entry.name.endswith(".ssv")})
+    for folder, suffix in (("parameters", ".ssv"), ("variants", ".ssd")):
+        found.update({f"{folder}/{entry.name}": entry.read_bytes()
+                      for entry in sorted((root / folder).iterdir(), key=lambda e: e.name)
+                      if entry.name.endswith(suffix)})
     return found
+
+
+def variant_names() -> list:
+    """The sets with a variant SSD in the archive (``<set>.ssd`` in its root)."""
+    return [name[len("variants/"):-len(".ssd")] for name in system_files() if name.startswith("variants/")]
 
 
 def parameter_set_names() -> set:

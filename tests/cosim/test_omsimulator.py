@@ -109,3 +109,57 @@ def test_run_omsimulator_refuses_another_step(quadrotor_ssp, tmp_path):
     # OMSimulator steps at the SSD's oms:FixedStepMaster step; its --stepSize does not apply to an .ssp
     with pytest.raises(ValueError, match=r"steps at the SSD's oms:FixedStepMaster stepSize 0.001, not 0.002"):
         engines.run_omsimulator(quadrotor_ssp, STOP, 2e-3, tmp_path, executable="/nonexistent/OMSimulator")
+
+
+# --------------------------------------------------------------------------------------------
+# Every shipped parameter set through its SSP variant (<set>.ssd in the archive's root)
+
+#: Largest relative |OMSimulator variant - our Jacobi run with --parameter-set| (measured 4.8e-12 to
+#: 5.1e-12 over 1 s for every set, 3.1e-10 over 25.2 s for the fault cases); pinned at 1e-9.
+VARIANT_RELATIVE_TOLERANCE = 1e-9
+#: The fault-case sets differ only from the fault onset (25 s) on: run them past it.
+FAULT_CASE_STOP = 25.2
+
+
+def _variant_stop(name) -> float:
+    return FAULT_CASE_STOP if name in ("none", "constant", "time_varying") else STOP
+
+
+def test_archive_has_one_variant_per_shipped_set(quadrotor_ssp):
+    from quav_ftc.system.quadrotor import variant_names
+
+    assert sorted(variant_names()) == sorted(["table1", "rigid_body", "adrc", "cc1", "cc2", "none", "constant",
+                                              "time_varying"])
+    with zipfile.ZipFile(quadrotor_ssp) as zf:
+        roots = sorted(n for n in zf.namelist() if "/" not in n)
+    assert roots == sorted([SSD_NAME] + [f"{name}.ssd" for name in variant_names()])
+
+
+@pytest.mark.parametrize("parameter_set", ["table1", "rigid_body", "adrc", "cc1", "cc2", "none", "constant",
+                                           "time_varying"])
+def test_omsimulator_runs_each_set_through_its_variant(quadrotor_ssp, parameter_set, tmp_path):
+    stop = _variant_stop(parameter_set)
+    oms = engines.run_omsimulator(quadrotor_ssp, stop, STEP, tmp_path, executable=tool("OMSimulator"),
+                                  variant=parameter_set)
+    steps = int(round(stop / STEP))
+    assert oms.states.shape == (steps + 1, 12)
+    assert not [line for line in oms.log.splitlines() if line.startswith(("error:", "warning:"))], oms.log
+    runs = {}
+    for sets in ([parameter_set], []):
+        with CoSimulation(quadrotor_ssp, sets, algorithm="jacobi") as cosim:
+            runs[tuple(sets)] = engines.plant_states(cosim.run(stop_time=stop, step_size=STEP))
+    ours = runs[(parameter_set,)]
+    relative = np.abs(oms.states - ours).max(axis=0) / np.abs(ours).max(axis=0)
+    assert relative.max() <= VARIANT_RELATIVE_TOLERANCE, dict(zip(STATE_NAMES, relative))
+    # and the variant ran the set, not the default: every set but those inside default differs from it
+    default = runs[()]
+    differs = (np.abs(oms.states - default).max(axis=0) / np.abs(default).max(axis=0)).max()
+    if parameter_set in ("table1", "cc2", "constant"):  # default = table1 + cc2 + constant
+        assert differs <= VARIANT_RELATIVE_TOLERANCE
+    else:
+        assert differs > 1e-6, differs
+
+
+def test_run_omsimulator_reports_an_unknown_variant(quadrotor_ssp, tmp_path):
+    with pytest.raises(RuntimeError, match="failed"):
+        engines.run_omsimulator(quadrotor_ssp, 0.01, STEP, tmp_path, executable=tool("OMSimulator"), variant="nosuch")

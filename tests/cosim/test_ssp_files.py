@@ -13,7 +13,7 @@ from lxml import etree
 from toy_system import CONNECTIONS, components, make_toy_ssp
 
 from quav_ftc.core.vocabulary import CONTROLLERS, COUPLINGS, FAULT_CASES
-from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
+from quav_ftc.cosim.ssp_files import ssd_text, ssv_text, typed_text
 from quav_ftc.cosim.system import (
     LEGACY_SAMPLED_ANNOTATION,
     NS,
@@ -119,8 +119,8 @@ def _error(tmp_path, toy_fmus, ssd=None, resources=None) -> str:
 @pytest.mark.parametrize("mutate, expected", [
     # schema violation (the connector kind is an enumeration): FMPy's schema check, with the line
     (lambda s: s.replace('kind="output"', 'kind="out"', 1),
-     r"bad.ssp:SystemStructure.ssd: not valid against the SSP 1.0 schema SystemStructureDescription.xsd:\n"
-     r"ERROR \(line \d+, column \d+\).*kind"),
+     r"bad.ssp:SystemStructure.ssd: not valid against the SSP 1.0 schema SystemStructureDescription.xsd: "
+     r"line \d+: Element 'Connector', attribute 'kind'[^\n]*$"),
     (lambda s: s.replace("<ssd:Elements>", "<ssd:Elements", 1), r"not well-formed XML"),
     (lambda s: s.replace('endConnector="y"', 'endConnector="yy"'),
      r"SystemStructure.ssd: line \d+: <Connection> Plant.x -> Ctl.yy: Ctl has no input connector 'yy'"),
@@ -164,3 +164,32 @@ def test_not_an_archive(tmp_path):
         read_system(tmp_path / "x.ssp")
     with pytest.raises(ValueError, match="no such file"):
         read_system(tmp_path / "missing.ssp")
+
+
+def test_each_variant_binds_default_merged_with_its_set(quadrotor_ssp, tmp_path):
+    # <set>.ssd is SystemStructure.ssd with each component the set covers bound inline to default + set
+    # (the set's values win), the others to resources/default.<Component>.ssv; read as an archive's own
+    # SSD (our reader: schema, wiring, bindings) it gives the parameters our master runs for --parameter-set
+    from quav_ftc.system.quadrotor import variant_names
+
+    sets = ssp_generate.parameter_sets()
+    default = read_system(quadrotor_ssp)
+    assert sorted(variant_names()) == sorted(n for names, _ in ssp_generate.GROUPS.values() for n in names)
+    with zipfile.ZipFile(quadrotor_ssp) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    for name in variant_names():
+        text = members[f"{name}.ssd"].decode()
+        assert etree.fromstring(text.encode()).get("name") == name  # OMSimulator's variant name
+        archive = tmp_path / f"{name}.ssp"
+        with zipfile.ZipFile(archive, "w") as zf:
+            for member, data in members.items():
+                zf.writestr(member, text if member == "SystemStructure.ssd" else data)
+        system = read_system(archive)
+        assert system.connections == default.connections and system.step_size == default.step_size
+        for component in system.components:
+            assert len(component.bindings) == 1
+            values = {p.name: (p.type, p.value) for p in component.bindings[0].parameters}
+            expected = {**sets["default"][component.name], **sets[name].get(component.name, {})}
+            assert values == {k: typed_text(v) for k, v in expected.items()}, (name, component.name)
+            if component.name not in sets[name]:
+                assert component.bindings[0].source == f"resources/default.{component.name}.ssv"
