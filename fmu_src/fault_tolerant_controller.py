@@ -28,7 +28,7 @@ import operator
 from math import isfinite
 
 from pyfmu_build import Boolean, Enumeration, Integer, Real, RealBlock, Slave, VariableGroup
-from quav_ftc.core.controllers import make_controller
+from quav_ftc.core.controllers import Controller, make_controller
 from quav_ftc.core.presets import PRESET_NAMES
 from quav_ftc.core.vocabulary import (
     ATTITUDE_REFERENCE_NAMES,
@@ -82,6 +82,9 @@ _ORDERS = len(REFERENCE_NAMES) // len(REFERENCE_CHANNELS)
 _reference_rows = operator.itemgetter(*(slice(start, start + _ORDERS)
                                          for start in range(_STATES, len(_INPUTS), _ORDERS)))
 _CONTROLLER_PARAMETER_NAMES = frozenset(p.name for p in CONTROLLER_PARAMETERS)
+#: Most ESO sub-steps per sample (``eso_substeps``): each sample runs that many Euler steps of six ESOs, so this
+#: bounds the work of one fmi2DoStep (about 0.1 s at the bound).
+MAX_ESO_SUBSTEPS = 10_000
 
 
 class FaultTolerantController(Slave):
@@ -111,14 +114,30 @@ class FaultTolerantController(Slave):
         """The preset named by ``preset`` with every controller parameter the host set applied."""
         return resolve_preset(self.preset, self.set_preset_parameters())
 
-    def setup(self, start_time):
+    def _checked_preset(self):
+        """The resolved preset, the controller choice and the work bound checked (ValueError naming the parameter)."""
         if self.controller not in CONTROLLERS:
             raise ValueError(f"parameter controller = {self.controller!r}: choose one of {CONTROLLERS}")
         preset = self.resolved_preset()
+        if preset.eso_substeps > MAX_ESO_SUBSTEPS:
+            raise ValueError(f"parameter eso_substeps = {preset.eso_substeps}: at most {MAX_ESO_SUBSTEPS} "
+                             "(every sample runs that many Euler steps of each ESO)")
+        return preset
+
+    def _built_core(self, preset):
         try:
-            self._core = make_controller(self.controller, preset)
+            return make_controller(self.controller, preset)
         except ValueError as exc:
             raise ValueError(f"parameters of controller {self.controller!r}: {exc}") from None
+
+    def _core_key_now(self) -> tuple:
+        """What the core controller is built from: the controller, the preset and the parameters the host set."""
+        return self.controller, self.preset, tuple(sorted(self.set_preset_parameters().items()))
+
+    def setup(self, start_time):
+        preset = self._checked_preset()
+        self._core = self._built_core(preset)
+        self._core_key = self._core_key_now()
         self._reset_pending = True
         inputs = self._checked_inputs(start_time, "the initial outputs cannot be computed")
         # The probe is a second controller built alike, not copy.deepcopy(self._core): deepcopy reads
@@ -130,7 +149,7 @@ class FaultTolerantController(Slave):
 
     def _checked_inputs(self, time, consequence="the step is refused") -> tuple:
         inputs = _INPUTS.read(self)
-        bad = _INPUTS.first_non_finite(inputs)
+        bad = _INPUTS.first_non_finite(inputs)  # None also when finite inputs overflowed their sum
         if bad is not None:
             raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
                              f"{consequence}")
@@ -145,8 +164,7 @@ class FaultTolerantController(Slave):
         u, theta_d, phi_d, eso, fed = core.step(measured, _reference_rows(inputs))
         outputs = u + [theta_d, phi_d] + eso + fed
         # a finite sum proves every output finite: the search for the culprit runs only on failure
-        if not isfinite(sum(outputs)):
-            bad = _OUTPUTS.first_non_finite(outputs)
+        if not isfinite(sum(outputs)) and (bad := _OUTPUTS.first_non_finite(outputs)) is not None:
             raise ValueError(f"the controller produced a non-finite {bad} ({outputs[_OUTPUTS.names.index(bad)]!r}); "
                              "the closed loop has diverged")
         _OUTPUTS.write(self, outputs)
@@ -154,6 +172,34 @@ class FaultTolerantController(Slave):
     def step(self, time, step_size):
         inputs = _read_inputs(self)
         if not isfinite(sum(inputs)):
-            self._checked_inputs(time)  # names the first non-finite input and refuses the step
+            self._checked_inputs(time)  # names the first non-finite input and refuses the step, if there is one
         self._publish(self._core, inputs, step_size)
         self._reset_pending = False
+
+    # ------------------------------------------------------------------ FMU state
+    def snapshot(self):
+        # the core controller as plain numbers (Controller.get_state); restore rebuilds it from the parameters
+        if "_core" not in self.__dict__:
+            return {}
+        return {"core": self._core.get_state().tolist(), "dt": self._core.dt, "reset_pending": self._reset_pending}
+
+    def restore(self, snapshot) -> None:
+        if snapshot == {}:
+            for name in ("_core", "_core_key", "_reset_pending"):
+                self.__dict__.pop(name, None)
+            return
+        if type(snapshot) is not dict or set(snapshot) != {"core", "dt", "reset_pending"}:
+            raise ValueError("the FaultTolerantController snapshot is not {'core': [...], 'dt': ..., "
+                             "'reset_pending': ...}")
+        state, dt, reset_pending = snapshot["core"], snapshot["dt"], snapshot["reset_pending"]
+        size = Controller.STATE_SIZE
+        if type(state) is not list or len(state) != size or any(type(value) not in (float, int) for value in state):
+            raise ValueError(f"the controller state is not {size} numbers")
+        if type(dt) is not float or not (isfinite(dt) and dt > 0.0) or type(reset_pending) is not bool:
+            raise ValueError(f"the controller's sample time {dt!r} or reset flag {reset_pending!r} is invalid")
+        key = self._core_key_now()
+        # built from the same parameters: the current core takes the state (nothing to resolve or build)
+        core = self._core if self.__dict__.get("_core_key") == key else self._built_core(self._checked_preset())
+        core.set_state(state)
+        core.dt = dt
+        self._core, self._core_key, self._reset_pending = core, key, reset_pending

@@ -15,11 +15,19 @@ stepped after its consumers (docs/fmus.md). The outputs at a time are the core s
 ``signals(t)``: within 1e-9 s of the grid ``k * sample_time`` row k of the core's table of every
 signal, filled once (at set-up, by the first lookup) with its vectorised traces on that grid (what
 the reference simulator reads, so both see bit-identical values); other times evaluated directly.
+
+An effectiveness profile that asks for rho outside [0, 1] is clipped there, as the core evaluates it
+(the reference simulator runs the same clipped values): the FMU logs the core's warning once
+(fmi2Warning) and runs. The outputs are checked to be finite after initialisation and each step;
+a non-finite one is an fmi2Error naming it and the parameters it comes from.
 """
 
 from __future__ import annotations
 
 import warnings
+from math import isfinite
+
+import numpy as np
 
 from pyfmu_build import Enumeration, Real, RealBlock, Slave, String, VariableGroup
 from quav_ftc.core.scenario_file import ScenarioWarning, scenario_from_dict
@@ -123,32 +131,89 @@ class Scenario(Slave):
         """The parameters as a core scenario document (the JSON schema of quav_ftc.core.scenario)."""
         return scenario_document(self.__getattribute__)
 
+    def _built_scenario(self):
+        """``(scenario, document)`` of the parameters, checked; the core's warnings (a fault clipped to [0, 1])
+        logged once per instance."""
+        source = "parameter scenario_json" if self.scenario_json else "Scenario FMU parameters"
+        document = self.scenario_document()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ScenarioWarning)
+            scenario = scenario_from_dict(document, source)
+        for warning in caught:
+            self._warn_once(str(warning.message).replace("faults.profiles.", "fault parameters of "))
+        if scenario.sample_count > MAX_TABLE_SAMPLES:
+            raise ValueError(f"duration = {scenario.duration!r} and sample_time = {scenario.sample_time!r} "
+                             f"ask for a table of {scenario.sample_count} samples (at most {MAX_TABLE_SAMPLES})")
+        return scenario, document
+
+    def _warn_once(self, message: str) -> None:
+        warned = self.__dict__.setdefault("_warned", [])
+        if message not in warned:
+            warned.append(message)
+            self.log(message, "warning")
+
     def setup(self, start_time):
-        with warnings.catch_warnings():
-            # a fault outside [0, 1] would be clipped silently by the core: refuse it here
-            warnings.simplefilter("error", ScenarioWarning)
-            source = "parameter scenario_json" if self.scenario_json else "Scenario FMU parameters"
-            try:
-                self._scenario = scenario_from_dict(self.scenario_document(), source)
-            except ScenarioWarning as exc:
-                raise ValueError(f"{exc}".replace("faults.profiles.", "fault parameters of ")) from None
-        if self._scenario.sample_count > MAX_TABLE_SAMPLES:
-            raise ValueError(f"duration = {self._scenario.duration!r} and sample_time = {self._scenario.sample_time!r} "
-                             f"ask for a table of {self._scenario.sample_count} samples (at most {MAX_TABLE_SAMPLES})")
+        self._scenario, self._document = self._built_scenario()
+        self._finite_table = self._checked_table = 0
         self._publish(start_time)
 
     def _publish(self, time: float) -> None:
-        _write_outputs(self, self._scenario.signals(time).tolist())
+        row = self._scenario.signals(time)
+        values = row.tolist()
+        # On the grid the row is a view of the core's table of every sample (Scenario.signals), checked to be finite
+        # once, when first seen; other values are checked here (a finite sum proves every value finite, and the
+        # search finds none when finite values overflowed the sum).
+        if id(row.base) != self._finite_table and not self._finite(row.base) and not isfinite(sum(values)) \
+                and (bad := _OUTPUTS.first_non_finite(values)) is not None:
+            raise ValueError(self._non_finite(bad, values, time))
+        _write_outputs(self, values)
+
+    def _finite(self, table) -> bool:
+        """Whether ``table`` (a row's base: the core's signal table, or None off the grid) is finite throughout. The
+        slave keeps the table's id, not the table (the core scenario owns it as long as it is ``_scenario``)."""
+        if table is None or id(table) == self._checked_table:
+            return False
+        self._checked_table = id(table)
+        if not np.isfinite(table).all():
+            return False
+        self._finite_table = id(table)
+        return True
+
+    def _non_finite(self, name: str, values, time: float) -> str:
+        value = values[_OUTPUTS.names.index(name)]
+        channel = name.split("_")[1] if name.startswith(("rho_", "F_")) else None
+        if self.scenario_json:
+            where = (f"faults.profiles.{channel}" if name.startswith("rho_") else
+                     f"disturbances.channels.{channel}" if channel else "reference")
+            cause = f"check {where} of parameter scenario_json"
+        else:
+            prefix = ("fault_" if name.startswith("rho_") else "disturbance_" if channel else "reference_")
+            related = [(key, self.__dict__[key]) for key in Scenario.parameters.variables
+                       if key.startswith(prefix) and (channel is None or key.endswith(f"_{channel}"))]
+            ranked = sorted((pair for pair in related if isinstance(pair[1], float)), key=lambda pair: -abs(pair[1]))
+            cause = "its parameters of largest magnitude: " + ", ".join(f"{key} = {number!r}"
+                                                                         for key, number in ranked[:3])
+        return f"output {name} = {value!r} at t={time!r} is not finite; {cause}"
 
     def step(self, time, step_size):
         self._publish(time + step_size)
 
+    # ------------------------------------------------------------------ FMU state
     def snapshot(self):
-        # The scenario is a pure function of the parameters: keep its document, not its tables.
-        return {"document": self._scenario.to_dict()} if hasattr(self, "_scenario") else {}
+        # The scenario is a pure function of the parameters (restore rebuilds it from them, or keeps it and its
+        # table when they are unchanged): only the warnings already logged are state besides.
+        return {"warned": list(self.__dict__.get("_warned", []))} if "_scenario" in self.__dict__ else {}
 
     def restore(self, snapshot) -> None:
-        if "document" in snapshot:
-            self._scenario = scenario_from_dict(snapshot["document"], "restored Scenario FMU state")
-        else:
-            self.__dict__.pop("_scenario", None)
+        if snapshot == {}:
+            for name in ("_scenario", "_document", "_finite_table", "_checked_table"):
+                self.__dict__.pop(name, None)
+            return
+        if type(snapshot) is not dict or set(snapshot) != {"warned"} or type(snapshot["warned"]) is not list \
+                or any(type(text) is not str for text in snapshot["warned"]):
+            raise ValueError("the Scenario snapshot is not {'warned': [messages]}")
+        self._warned = list(snapshot["warned"])
+        if "_scenario" in self.__dict__ and self.scenario_document() == self.__dict__.get("_document"):
+            return
+        self._scenario, self._document = self._built_scenario()
+        self._finite_table = self._checked_table = 0

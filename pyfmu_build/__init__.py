@@ -4,7 +4,7 @@ Write a :class:`Slave` subclass (see :mod:`pyfmu_build.slave` for a complete exa
 it with ``pyfmu-build SLAVE.py --out DIR`` or :func:`build_fmu`.
 
 This package is also bundled into every FMU it builds (``resources/python/pyfmu_build``); only
-the runtime modules (variables, slave, runtime, _bootstrap) are imported there, so this file must
+the runtime modules (variables, slave, runtime, state_format, _bootstrap) are imported there, so this file must
 not import the builder eagerly.
 """
 

@@ -139,8 +139,10 @@ def _import_slave(prefix: str, record: dict):
         running = f"{sys.version_info.major}.{sys.version_info.minor}"
         where = (f"its own copy is built for Python {built} and this process runs Python {running}"
                  if record.get("standalone") == "1" and built != running else "it is not bundled")
-        raise ImportError(f"the slave needs the module {exc.name!r}, which this Python {running} cannot import "
-                          f"({where}); install it in this Python or run the FMU in a host without Python") from None
+        error = ImportError(f"the slave needs the module {exc.name!r}, which this Python {running} cannot import "
+                            f"({where}); install it in this Python or run the FMU in a host without Python")
+        error.pyfmu_brief = True  # the C side logs this one line, not a traceback through this file
+        raise error from None
 
 
 def start(resources_dir: str, instance_name: str):

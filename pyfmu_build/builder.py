@@ -46,7 +46,7 @@ WRAPPER_SOURCES = tuple(WRAPPER_DIR / name for name in (
 WRAPPER_HEADERS = tuple(WRAPPER_DIR / name for name in (
     "pyfmu_internal.h", "fmu_state.h", "instance.h", "python_api.h", "record.h", "values.h"))
 #: The modules of this package an FMU needs at run time.
-RUNTIME_MODULES = ("__init__.py", "variables.py", "slave.py", "runtime.py", "_bootstrap.py")
+RUNTIME_MODULES = ("__init__.py", "variables.py", "slave.py", "runtime.py", "state_format.py", "_bootstrap.py")
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 COMPILE_FLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
 LOG_CATEGORIES = (

@@ -20,23 +20,67 @@ Protocol with the C side
 - Every method returns ``None`` when the call succeeded with nothing to log, otherwise a list of
   ``(fmi2Status, category, message)``; methods producing a value return ``(messages, value)``.
   No exception leaves these methods: a slave's exception becomes an fmi2Error (fmi2Fatal when the
-  instance can no longer be trusted) message carrying the traceback.
+  instance can no longer be trusted) message carrying the traceback. A ``KeyboardInterrupt`` is
+  the message ``(fmi2Error, INTERRUPTED, "... interrupted ...")``: the C side logs it as
+  ``logStatusError`` and, once the FMI call has logged everything, raises the interrupt again in
+  the host (``PyErr_SetInterrupt``: a Python host's main thread gets its ``KeyboardInterrupt`` right
+  after the call returns; in a C host, where Python handles no signals, nothing more happens).
+- FMU states: ``get_state()`` gives a tuple ``(guid, values, set_up, set_by_host, snapshot)`` (the
+  variable values in value-reference order as the slave holds them, no copies: they are scalars;
+  ``snapshot`` as :meth:`~pyfmu_build.slave.Slave.snapshot` returned it). ``serialize((state,
+  wrapper))`` writes it and the C side's ``wrapper`` fields ``(fmi state, terminate_requested,
+  dirty, time, last_successful_time)`` in the format of :mod:`pyfmu_build.state_format`;
+  ``deserialize(data)`` checks everything and returns ``(state, wrapper)``. ``set_state`` restores
+  the values, then calls the slave's ``restore``; if that fails, the slave's ``__dict__`` and its
+  ``set_by_host`` record are put back as they were and the reason is one fmi2Error line.
 """
 
 from __future__ import annotations
 
-import copy
-import pickle
+import operator
 import sys
 import traceback
 from pathlib import Path
 
+from .state_format import StateError, encode, read_state, write_state
 from .variables import KINDS, Enumeration
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 _CATEGORY = {OK: "logInfo", WARNING: "logStatusWarning", DISCARD: "logStatusDiscard",
              ERROR: "logStatusError", FATAL: "logStatusFatal"}
+#: The category of the message that reports a KeyboardInterrupt (module docstring).
+INTERRUPTED = "interrupted"
 _FATAL_EXCEPTIONS = (MemoryError, SystemError, RecursionError)
+#: The C side's FMI states (instance.h) a saved state may be in (Fatal is never saved).
+_WRAPPER_STATES = (1, 2, 4, 8, 16, 32)
+_INT32 = (-(1 << 31), 1 << 31)
+
+
+def _as_real(value):
+    return float(value)
+
+
+def _as_integer(value):
+    value = operator.index(value)
+    if not _INT32[0] <= value < _INT32[1]:
+        raise ValueError(f"{value} is not a 32-bit integer")
+    return value
+
+
+def _as_boolean(value):
+    return bool(value)
+
+
+def _as_string(value):
+    if type(value) is not str:
+        raise ValueError(f"holds {type(value).__name__}, not a str")
+    return value
+
+
+#: Per FMI type: the conversion of a slave's value for a serialized state, and what a serialized value must be.
+_WRITE = {"Real": _as_real, "Integer": _as_integer, "Enumeration": _as_string, "Boolean": _as_boolean,
+          "String": _as_string}
+_READ_TYPES = {"Real": float, "Integer": int, "Enumeration": str, "Boolean": bool, "String": str}
 
 
 def _enumeration_table(variable):
@@ -57,12 +101,21 @@ class Instance:
         self.guid = guid
         variables = slave_class.variables()
         self.keys = tuple(variable.attribute for variable, _ in variables)
+        self._key_set = frozenset(self.keys)
         self.types = bytes(KINDS.index(variable.kind) for variable, _ in variables)
         self.enumerations = tuple(_enumeration_table(variable) for variable, _ in variables)
         self.settable = bytes(variable.settable_in for variable, _ in variables)
         self.step_written = bytes(variable.changes_in_step for variable, _ in variables)
         self.names = "\0".join(variable.name for variable, _ in variables).encode()
         self.can_get_and_set_state = bool(slave_class.can_get_and_set_state)
+        #: What a serialized state records of the variables: [FMI name, type] per value reference.
+        self.layout = [[variable.name, "Enumeration" if isinstance(variable, Enumeration) else variable.type_name]
+                       for variable, _ in variables]
+        self._layout_bytes = encode(self.layout)
+        self._items = tuple(frozenset(variable.items) if isinstance(variable, Enumeration) else None
+                            for variable, _ in variables)
+        self._read_values = operator.itemgetter(*self.keys) if len(self.keys) > 1 else (
+            (lambda namespace: (namespace[self.keys[0]],)) if self.keys else (lambda namespace: ()))
         self.set_up = False
         self._adopt(slave_class(instance_name=instance_name, resources=self.resources))
 
@@ -81,11 +134,18 @@ class Instance:
         return messages
 
     def _failure(self, what: str, fatal: bool = False):
-        error = traceback.format_exc()
         exc = sys.exc_info()[1]
+        if isinstance(exc, KeyboardInterrupt):
+            return self._drain([(ERROR, INTERRUPTED, f"{type(self.slave).__name__}.{what}: interrupted "
+                                                     "(KeyboardInterrupt); the call did not complete")])
+        error = traceback.format_exc()
         status = FATAL if fatal or isinstance(exc, _FATAL_EXCEPTIONS) else ERROR
         return self._drain([(status, _CATEGORY[status],
                              f"{type(self.slave).__name__}.{what} raised:\n{error.rstrip()}")])
+
+    def _refusal(self, function: str, reason) -> list:
+        """One fmi2Error line: ``function`` refused the host's state for ``reason``."""
+        return self._drain([(ERROR, _CATEGORY[ERROR], f"{function}: {reason}")])
 
     # ------------------------------------------------------------------ life cycle
     def record_set_by_host(self, references):
@@ -139,37 +199,100 @@ class Instance:
     # ------------------------------------------------------------------ FMU state
     def get_state(self):
         try:
-            values = copy.deepcopy({key: self.namespace[key] for key in self.keys})
-            state = (values, self.set_up, frozenset(self.slave._pyfmu_set_by_host), self.slave.snapshot())
+            state = (self.guid, self._read_values(self.namespace), self.set_up,
+                     frozenset(self.slave._pyfmu_set_by_host), self.slave.snapshot())
         except BaseException:
             return self._failure("snapshot"), None
-        return None, state
+        return self._drain(), state
 
     def set_state(self, state):
+        slave, namespace = self.slave, self.namespace
         try:
-            values, set_up, set_by_host, snapshot = state
-            if set(values) != set(self.keys):
-                raise ValueError("the FMU state does not match this slave's variables")
-            self.slave.restore(snapshot)
-            self.namespace.update(copy.deepcopy(values))
-            self.slave._pyfmu_set_by_host = set(set_by_host)
-        except BaseException:
+            guid, values, set_up, set_by_host, snapshot = state
+        except (TypeError, ValueError):
+            return self._refusal("fmi2SetFMUstate", "the FMU state is malformed")
+        if guid != self.guid:
+            return self._refusal("fmi2SetFMUstate", f"the FMU state belongs to the FMU with GUID {guid}, not to this "
+                                                    f"one ({self.guid})")
+        before, set_before = dict(namespace), slave._pyfmu_set_by_host
+        try:
+            namespace.update(zip(self.keys, values))
+            slave._pyfmu_set_by_host = set(set_by_host)
+            slave.restore(snapshot)
+        except BaseException as exc:
+            # back to the instance as it was: its attributes bound as before the call
+            namespace.clear()
+            namespace.update(before)
+            slave._pyfmu_set_by_host = set_before
+            if isinstance(exc, (ValueError, TypeError)):
+                return self._refusal("fmi2SetFMUstate", f"the slave's restore refused the state "
+                                                        f"({type(exc).__name__}: {exc}); nothing was changed")
             return self._failure("restore")
-        self.set_up = set_up
-        return None
+        self.set_up = bool(set_up)
+        return self._drain()
 
-    def serialize(self, state):
+    def serialize(self, request):
+        """The bytes of ``request = (state, wrapper)`` (module docstring)."""
         try:
-            return None, pickle.dumps((self.guid, state), protocol=pickle.HIGHEST_PROTOCOL)
+            (guid, values, set_up, set_by_host, snapshot), wrapper = request
+            if guid != self.guid:
+                raise TypeError(f"the FMU state belongs to the FMU with GUID {guid}, not to this one ({self.guid})")
+            converted = []
+            for (name, kind), value in zip(self.layout, values):
+                try:
+                    converted.append(_WRITE[kind](value))
+                except (TypeError, ValueError) as exc:
+                    raise TypeError(f"variable {name!r} ({kind}) holds {value!r}: {exc}") from None
+            state, terminate_requested, dirty, time, last_successful_time = wrapper
+            payload = {"values": converted, "set_up": bool(set_up), "set_by_host": sorted(set_by_host),
+                       "snapshot": snapshot,
+                       "wrapper": [int(state), bool(terminate_requested), bool(dirty), float(time),
+                                   float(last_successful_time)]}
+            try:
+                return None, write_state(self.guid, self._layout_bytes, payload)
+            except TypeError as exc:
+                raise TypeError(str(exc).replace("the value['snapshot']", "the slave's snapshot()", 1)) from None
+        except TypeError as exc:
+            return self._refusal("serializing the FMU state", f"it cannot be serialized: {exc}"), None
         except BaseException:
-            return self._failure("snapshot (pickling the FMU state)"), None
+            return self._failure("snapshot (serializing the FMU state)"), None
 
     def deserialize(self, data: bytes):
+        """``(state, wrapper)`` from serialized bytes, every part checked (module docstring); nothing changes here."""
         try:
-            guid, state = pickle.loads(data)
+            payload = read_state(data, self.guid, self.layout, self._layout_bytes)
+            return None, self._checked_payload(payload)
+        except StateError as exc:
+            return self._refusal("fmi2DeSerializeFMUstate", exc), None
         except BaseException:
-            return self._failure("restore (unpickling the FMU state)"), None
-        if guid != self.guid:
-            return [(ERROR, _CATEGORY[ERROR], f"the serialized FMU state belongs to the FMU with GUID "
-                                              f"{guid}, not to this one ({self.guid})")], None
-        return None, state
+            return self._failure("restore (reading a serialized FMU state)"), None
+
+    def _checked_payload(self, payload):
+        """The in-memory ``(state, wrapper)`` of a decoded payload whose every field is checked; StateError."""
+        keys = {"values", "set_up", "set_by_host", "snapshot", "wrapper"}
+        if type(payload) is not dict or set(payload) != keys:
+            found = sorted(map(repr, payload)) if type(payload) is dict else type(payload).__name__
+            raise StateError(f"the state's payload is not the dict of {sorted(keys)} (found {found})")
+        values = payload["values"]
+        if type(values) is not list or len(values) != len(self.layout):
+            raise StateError(f"the state holds {len(values) if type(values) is list else 'no list of'} values, "
+                             f"this FMU has {len(self.layout)} variables")
+        for (name, kind), value, items in zip(self.layout, values, self._items):
+            if type(value) is not _READ_TYPES[kind]:
+                raise StateError(f"the state's value of {name} ({kind}) is {value!r}")
+            if (kind == "Integer" and not _INT32[0] <= value < _INT32[1]) or (items is not None and value not in items):
+                raise StateError(f"the state's value of {name} ({kind}) is {value!r}, which it cannot hold")
+        set_by_host = payload["set_by_host"]
+        if type(set_by_host) is not list or any(type(key) is not str or key not in self._key_set
+                                                for key in set_by_host):
+            raise StateError("the state's record of the variables the host set names no variables of this FMU")
+        wrapper = payload["wrapper"]
+        if (type(wrapper) is not list or len(wrapper) != 5 or type(wrapper[0]) is not int
+                or wrapper[0] not in _WRAPPER_STATES or type(wrapper[1]) is not bool or type(wrapper[2]) is not bool
+                or type(wrapper[3]) is not float or type(wrapper[4]) is not float):
+            raise StateError(f"the state's wrapper fields {wrapper!r} are not (FMI state, terminate requested, dirty, "
+                             "time, last successful time)")
+        if type(payload["set_up"]) is not bool:
+            raise StateError("the state's set_up flag is not a bool")
+        state = (self.guid, tuple(values), payload["set_up"], frozenset(set_by_host), payload["snapshot"])
+        return state, tuple(wrapper)

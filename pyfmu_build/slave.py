@@ -80,17 +80,20 @@ group's order at the group's place::
         def step(self, time, step_size):
             self.total = sum(Mixer.inputs.read(self))
 
-State (``fmi2GetFMUstate``/``fmi2SerializeFMUstate``) is every variable value plus a deep copy of
-the instance's other attributes (``snapshot``/``restore``; override them when an attribute cannot
-be deep-copied or pickled).
+State (``fmi2GetFMUstate``/``fmi2SerializeFMUstate``) is every variable value plus ``snapshot()``:
+plain data (None, bool, int, float, str, bytes, lists, tuples and dicts of these, numpy arrays and
+scalars of numeric dtypes; :mod:`pyfmu_build.state_format`). By default it is a copy of the
+instance's other attributes, which must then be plain data; a slave holding other objects (a
+model object, a solver) overrides ``snapshot``/``restore`` to save their plain state and rebuild
+them. No pickle and no deep copy is involved.
 """
 
 from __future__ import annotations
 
-import copy
 import operator
 from pathlib import Path
 
+from .state_format import plain_copy
 from .variables import (
     KINDS,
     SET_INITIALIZATION,
@@ -107,6 +110,8 @@ from .variables import (
 )
 
 _LOG_LEVELS = {"info": 0, "warning": 1}
+#: Attributes the runtime sets on every slave (services, not state).
+_SERVICE_ATTRIBUTES = frozenset({"instance_name", "resources"})
 
 
 class Slave:
@@ -237,17 +242,43 @@ class Slave:
         """Release what setup() acquired."""
 
     def _pyfmu_is_own_state(self, key: str) -> bool:
-        return not key.startswith("_pyfmu_") and key not in type(self)._pyfmu_attributes
+        return (not key.startswith("_pyfmu_") and key not in type(self)._pyfmu_attributes
+                and key not in _SERVICE_ATTRIBUTES)
 
     def snapshot(self):
-        """Everything besides the variables that defines the slave's state (default: deep copy)."""
-        return copy.deepcopy({key: value for key, value in vars(self).items() if self._pyfmu_is_own_state(key)})
+        """Everything besides the variables that defines the slave's state, as plain data.
+
+        The default copies the instance's own attributes (those that are not variables; created in
+        ``setup``), each of which must be plain data: None, bool, int, float, str, bytes, lists,
+        tuples and dicts of these, numpy arrays and scalars of numeric dtypes (TypeError naming the
+        attribute otherwise). Override it (with :meth:`restore`) when the slave holds other objects:
+        return their plain state (numbers, arrays) and rebuild the objects in ``restore``. The
+        result is kept as it is (no copy), so return fresh objects, not ones the slave changes later.
+        """
+        return {key: plain_copy(value, f"attribute {key!r}") for key, value in vars(self).items()
+                if self._pyfmu_is_own_state(key)}
 
     def restore(self, snapshot) -> None:
-        """Undo to a ``snapshot()`` result (it may be restored more than once: copy it)."""
+        """Undo to a ``snapshot()`` result; the variables hold the state's values already.
+
+        The snapshot may come from a serialized state, so check it: a ValueError or TypeError refuses
+        the state with its message, and the instance's attributes are put back as they were. It may
+        be restored more than once: do not keep its mutable parts (copy them), and build new objects
+        rather than changing the current ones in place. The default takes a dict of attributes as the
+        default :meth:`snapshot` makes it.
+        """
+        if type(snapshot) is not dict:
+            raise ValueError(f"the snapshot is {type(snapshot).__name__}, not a dict of attributes")
+        for key in snapshot:
+            shadowed = getattr(type(self), key, None) if type(key) is str else None
+            if type(key) is not str or not key.isidentifier() or not self._pyfmu_is_own_state(key) \
+                    or callable(shadowed) or isinstance(shadowed, (property, Variable, VariableGroup)):
+                # (a plain value would shadow a method or a declaration of the class)
+                raise ValueError(f"the snapshot names {key!r}, which is not an attribute of the slave's own state")
+        copies = {key: plain_copy(value, f"attribute {key!r}") for key, value in snapshot.items()}
         for key in [key for key in vars(self) if self._pyfmu_is_own_state(key)]:
             del self.__dict__[key]
-        self.__dict__.update(copy.deepcopy(snapshot))
+        self.__dict__.update(copies)
 
     # ------------------------------------------------------------------ services
     def log(self, message: str, level: str = "info") -> None:

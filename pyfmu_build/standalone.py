@@ -62,9 +62,10 @@ if instance.can_get_and_set_state:
     messages, state = instance.get_state()
     if state is not None:
         instance.set_state(state)
-        messages, data = instance.serialize(state)
+        messages, data = instance.serialize((state, (4, 0, 0, 0.003, 0.003)))
         if data is not None:
             instance.deserialize(data)
+            instance.deserialize(data[:-1])  # the refusal path too
 instance.terminate()
 instance.reset()
 try:

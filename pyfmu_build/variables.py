@@ -447,7 +447,11 @@ class RealBlock(VariableGroup):
         self._store(slave.__dict__, values)
 
     def first_non_finite(self, values) -> str | None:
-        """Name of the first variable whose value in ``values`` (block order) is not finite, else None."""
+        """Name of the first variable whose value in ``values`` (block order) is not finite, else None.
+
+        None also when every value is finite but their sum overflowed (two values of 1e308): a caller that
+        tests ``isfinite(sum(values))`` first must take None as "all finite", not index the names with it.
+        """
         # A finite sum proves every term finite; only a non-finite one needs the search.
         if math.isfinite(sum(values)):
             return None

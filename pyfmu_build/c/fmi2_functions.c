@@ -9,6 +9,7 @@
  */
 #include "pyfmu_internal.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -83,6 +84,14 @@ static Instance *enter(fmi2Component c, const char *function, int allowed_states
 #define ENTER(function)                                          \
     Instance *const inst = enter(c, #function, MASK_##function); \
     if (!inst) return fmi2Error
+
+/* The end of a call that refused the host's request without harm to the instance (a bad FMU state,
+ * one that cannot be serialized): only a fatal outcome changes its state. */
+static fmi2Status refused(Instance *inst, fmi2Status status) {
+    if (status == fmi2Fatal) return settle(inst, status);
+    deliver_interrupt(inst);
+    return status;
+}
 
 static fmi2Status unsupported(Instance *inst, const char *function, const char *reason) {
     LOG_ERROR(inst, "%s is not supported: %s", function, reason);
@@ -273,7 +282,8 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     if (!state_capable(inst, "fmi2SetFMUstate")) return fmi2Error;
     SavedState *saved = checked_state(inst, "fmi2SetFMUstate", FMUstate);
     if (!saved) return fmi2Error;
-    return settle(inst, restore_state(inst, saved));
+    /* a state the slave's restore refuses leaves the instance as it was (the runtime rolls back) */
+    return refused(inst, restore_state(inst, saved));
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
@@ -291,10 +301,10 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
     if (!state_capable(inst, "fmi2SerializedFMUstateSize")) return fmi2Error;
     SavedState *saved = checked_state(inst, "fmi2SerializedFMUstateSize", FMUstate);
     if (!saved) return fmi2Error;
-    const char *payload;
+    const char *bytes;
     size_t length;
-    fmi2Status status = settle(inst, serialized_payload(inst, "fmi2SerializedFMUstateSize", saved, size, &payload, &length));
-    if (status <= fmi2Warning) *size = serialized_size(length);
+    fmi2Status status = refused(inst, serialized_bytes(inst, "fmi2SerializedFMUstateSize", saved, size, &bytes, &length));
+    if (status <= fmi2Warning) *size = length;
     return status;
 }
 
@@ -303,17 +313,16 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
     if (!state_capable(inst, "fmi2SerializeFMUstate")) return fmi2Error;
     SavedState *saved = checked_state(inst, "fmi2SerializeFMUstate", FMUstate);
     if (!saved) return fmi2Error;
-    const char *payload;
+    const char *bytes;
     size_t length;
-    fmi2Status status = settle(inst, serialized_payload(inst, "fmi2SerializeFMUstate", saved, serializedState, &payload,
-                                                        &length));
+    fmi2Status status = refused(inst, serialized_bytes(inst, "fmi2SerializeFMUstate", saved, serializedState, &bytes,
+                                                       &length));
     if (status > fmi2Warning) return status;
-    if (size != serialized_size(length)) {
-        LOG_ERROR(inst, "fmi2SerializeFMUstate: size is %zu but fmi2SerializedFMUstateSize gives %zu", size,
-                  serialized_size(length));
+    if (size != length) {
+        LOG_ERROR(inst, "fmi2SerializeFMUstate: size is %zu but fmi2SerializedFMUstateSize gives %zu", size, length);
         return fmi2Error;
     }
-    write_serialized(saved, payload, length, serializedState);
+    memcpy(serializedState, bytes, length);
     return status;
 }
 
@@ -321,7 +330,8 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
                                                fmi2FMUstate *FMUstate) {
     ENTER(fmi2DeSerializeFMUstate);
     if (!state_capable(inst, "fmi2DeSerializeFMUstate")) return fmi2Error;
-    return read_serialized(inst, serializedState, size, FMUstate);
+    /* the instance is not touched: a refused state leaves it as it was */
+    return refused(inst, read_serialized(inst, serializedState, size, FMUstate));
 }
 
 /* ------------------------------------------------------------------ derivatives (not provided) */
@@ -354,8 +364,12 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
                                   fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
     ENTER(fmi2DoStep);
-    if (!(communicationStepSize > 0.0)) {
-        LOG_ERROR(inst, "fmi2DoStep: communicationStepSize must be positive, got %.17g", communicationStepSize);
+    if (!(communicationStepSize > 0.0 && isfinite(communicationStepSize))) {
+        LOG_ERROR(inst, "fmi2DoStep: communicationStepSize must be positive and finite, got %.17g", communicationStepSize);
+        return fmi2Error;
+    }
+    if (!isfinite(currentCommunicationPoint)) {
+        LOG_ERROR(inst, "fmi2DoStep: currentCommunicationPoint must be finite, got %.17g", currentCommunicationPoint);
         return fmi2Error;
     }
     fmi2Status status = step_slave(inst, currentCommunicationPoint, communicationStepSize);
@@ -384,13 +398,37 @@ FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fm
     return fmi2Error;
 }
 
+/* The FMI 2.0 name of a status kind, for messages. */
+static const char *status_kind_name(fmi2StatusKind s) {
+    switch (s) {
+    case fmi2DoStepStatus: return "fmi2DoStepStatus";
+    case fmi2PendingStatus: return "fmi2PendingStatus";
+    case fmi2LastSuccessfulTime: return "fmi2LastSuccessfulTime";
+    case fmi2Terminated: return "fmi2Terminated";
+    default: return "no fmi2StatusKind";
+    }
+}
+
+/* 0 for a good call of fmi2Get<type>Status (the kind it defines, a value to write), else 1 after logging
+ * what is wrong in FMI 2.0's terms. */
+static int status_arguments_wrong(Instance *inst, const char *function, fmi2StatusKind s, fmi2StatusKind defined,
+                                  const void *value) {
+    if (s != defined) {
+        LOG_ERROR(inst, "%s: status kind %d (%s) has no value of this type; FMI 2.0 defines only %s (%d) for %s",
+                  function, (int)s, status_kind_name(s), status_kind_name(defined), (int)defined, function);
+        return 1;
+    }
+    if (!value) {
+        LOG_ERROR(inst, "%s(%s): the value argument is NULL; pass the address of the variable to receive the status",
+                  function, status_kind_name(s));
+        return 1;
+    }
+    return 0;
+}
+
 FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     ENTER(fmi2GetRealStatus);
-    if (s != fmi2LastSuccessfulTime || !value) {
-        LOG_ERROR(inst, "fmi2GetRealStatus: only fmi2LastSuccessfulTime (%d) with a non-NULL value is defined, got kind %d",
-                  (int)fmi2LastSuccessfulTime, (int)s);
-        return fmi2Error;
-    }
+    if (status_arguments_wrong(inst, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value)) return fmi2Error;
     *value = inst->last_successful_time;
     return fmi2OK;
 }
@@ -404,11 +442,7 @@ FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKin
 
 FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     ENTER(fmi2GetBooleanStatus);
-    if (s != fmi2Terminated || !value) {
-        LOG_ERROR(inst, "fmi2GetBooleanStatus: only fmi2Terminated (%d) with a non-NULL value is defined, got kind %d",
-                  (int)fmi2Terminated, (int)s);
-        return fmi2Error;
-    }
+    if (status_arguments_wrong(inst, "fmi2GetBooleanStatus", s, fmi2Terminated, value)) return fmi2Error;
     *value = inst->terminate_requested ? fmi2True : fmi2False;
     return fmi2OK;
 }

@@ -1,8 +1,10 @@
 /*
  * fmu_state.c - taking, restoring and serializing FMU states.
  *
- * A serialized state is a fixed header (the C side's part) followed by the runtime's pickle of
- * the slave; the header's magic and size fields let fmi2DeSerializeFMUstate refuse foreign bytes.
+ * The runtime writes and reads serialized states (pyfmu_build/state_format.py: magic, version,
+ * GUID, variable layout, plain-data payload, SHA-256), the part the C side keeps (FMI state, times,
+ * flags) included, so that every byte is covered by the checksum and checked before anything of
+ * it is used. Nothing here parses the bytes.
  */
 #include "fmu_state.h"
 
@@ -22,15 +24,6 @@ struct SavedState {
     double time, last_successful_time;
 };
 
-static const char SERIAL_MAGIC[8] = {'P', 'Y', 'F', 'M', 'U', 'S', 'T', '1'};
-
-typedef struct {
-    char magic[8];
-    double time, last_successful_time;
-    int32_t state, terminate_requested, dirty, reserved;
-    uint64_t payload_size;
-} SerialHeader;
-
 int state_capable(Instance *inst, const char *function) {
     if (inst->can_get_and_set_state) return 1;
     LOG_ERROR(inst, "%s is not supported: the slave sets can_get_and_set_state = False", function);
@@ -49,7 +42,7 @@ SavedState *checked_state(Instance *inst, const char *function, fmi2FMUstate sta
 fmi2Status save_state(Instance *inst, SavedState *saved, fmi2FMUstate *FMUstate) {
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *python_state = NULL;
-    fmi2Status status = call_runtime_value(inst, "get_state", NULL, &python_state);
+    fmi2Status status = call_runtime_value(inst, "get_state", py.PyTuple_New(0), &python_state);
     if (status <= fmi2Warning) {
         /* the state holds the slave's values: the host's view must match them from here on */
         fmi2Status pulled = pull_values(inst, "fmi2GetFMUstate");
@@ -61,7 +54,7 @@ fmi2Status save_state(Instance *inst, SavedState *saved, fmi2FMUstate *FMUstate)
             status = fmi2Error;
         } else {
             decref(saved->python_state);
-            decref(saved->serialized); /* a reused state: its old pickle is stale */
+            decref(saved->serialized); /* a reused state: its old bytes are stale */
             saved->serialized = NULL;
             saved->magic = PYFMU_STATE_MAGIC;
             saved->python_state = python_state;
@@ -105,15 +98,24 @@ void free_state(SavedState *saved) {
     free(saved);
 }
 
-fmi2Status serialized_payload(Instance *inst, const char *function, SavedState *saved, const void *out,
-                              const char **payload, size_t *length) {
+fmi2Status serialized_bytes(Instance *inst, const char *function, SavedState *saved, const void *out,
+                            const char **bytes, size_t *length) {
+    *bytes = NULL;
+    *length = 0;
     if (!out) {
         LOG_ERROR(inst, "%s: the output argument is NULL", function);
         return fmi2Error;
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = fmi2OK;
-    if (!saved->serialized) status = call_runtime_value(inst, "serialize", saved->python_state, &saved->serialized);
+    if (!saved->serialized) {
+        PyObject *request = py.Py_BuildValue("(O(iiidd))", saved->python_state, saved->state,
+                                             saved->terminate_requested, saved->dirty, saved->time,
+                                             saved->last_successful_time);
+        status = call_runtime_value(inst, "serialize", request ? py.Py_BuildValue("(O)", request) : NULL,
+                                    &saved->serialized);
+        decref(request);
+    }
     char *data = NULL;
     Py_ssize_t size = 0;
     if (status <= fmi2Warning && py.PyBytes_AsStringAndSize(saved->serialized, &data, &size)) {
@@ -122,62 +124,66 @@ fmi2Status serialized_payload(Instance *inst, const char *function, SavedState *
         status = fmi2Error;
     }
     py.PyGILState_Release(gil);
-    *payload = data;
+    *bytes = data;
     *length = (size_t)size;
     return status;
 }
 
-size_t serialized_size(size_t length) {
-    return sizeof(SerialHeader) + length;
+/* *number from the Python int or float item i of tuple; 0, or -1 (an error set or a wrong type). */
+static int tuple_long(PyObject *tuple, Py_ssize_t i, long *number) {
+    PyObject *item = py.PyTuple_GetItem(tuple, i);
+    *number = item ? py.PyLong_AsLong(item) : -1;
+    return !item || (*number == -1 && py.PyErr_Occurred()) ? -1 : 0;
 }
 
-void write_serialized(const SavedState *saved, const char *payload, size_t length, fmi2Byte out[]) {
-    SerialHeader header;
-    memset(&header, 0, sizeof header); /* hosts store and compare these bytes: none uninitialised */
-    memcpy(header.magic, SERIAL_MAGIC, sizeof SERIAL_MAGIC);
-    header.time = saved->time;
-    header.last_successful_time = saved->last_successful_time;
-    header.state = saved->state;
-    header.terminate_requested = saved->terminate_requested;
-    header.dirty = saved->dirty;
-    header.payload_size = (uint64_t)length;
-    memcpy(out, &header, sizeof header);
-    memcpy(out + sizeof header, payload, length);
+static int tuple_double(PyObject *tuple, Py_ssize_t i, double *number) {
+    PyObject *item = py.PyTuple_GetItem(tuple, i);
+    *number = item ? py.PyFloat_AsDouble(item) : -1.0;
+    return !item || (*number == -1.0 && py.PyErr_Occurred()) ? -1 : 0;
 }
 
 fmi2Status read_serialized(Instance *inst, const fmi2Byte bytes[], size_t size, fmi2FMUstate *FMUstate) {
-    SerialHeader header;
-    if (!bytes || !FMUstate || size < sizeof header) {
-        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: NULL argument or %zu bytes, fewer than a state header", size);
-        return fmi2Error;
-    }
-    memcpy(&header, bytes, sizeof header);
-    int known_state = header.state > 0 && header.state < S_FATAL && (header.state & (header.state - 1)) == 0;
-    if (memcmp(header.magic, SERIAL_MAGIC, sizeof SERIAL_MAGIC) != 0 || header.payload_size != size - sizeof header ||
-        !known_state) {
-        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized state of a pyfmu_build FMU", size);
+    if (!bytes || !FMUstate) {
+        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: the %s argument is NULL", bytes ? "FMUstate" : "serializedState");
         return fmi2Error;
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *payload = py.PyBytes_FromStringAndSize(bytes + sizeof header, (Py_ssize_t)header.payload_size);
-    PyObject *python_state = NULL;
-    fmi2Status status = payload ? call_runtime_value(inst, "deserialize", payload, &python_state)
-                                : consume_messages(inst, NULL, "deserialize");
-    decref(payload);
+    PyObject *data = py.PyBytes_FromStringAndSize(bytes, (Py_ssize_t)size);
+    PyObject *result = NULL;
+    fmi2Status status = call_runtime_value(inst, "deserialize", data ? py.Py_BuildValue("(O)", data) : NULL, &result);
+    decref(data);
+    /* result = (python_state, (state, terminate_requested, dirty, time, last_successful_time)), checked by
+     * the runtime; the C side reads the numbers back */
+    PyObject *python_state = result ? py.PyTuple_GetItem(result, 0) : NULL;
+    PyObject *wrapper = result ? py.PyTuple_GetItem(result, 1) : NULL;
+    long state = 0, terminate_requested = 0, dirty = 0;
+    double time = 0.0, last_successful_time = 0.0;
+    if (result && status <= fmi2Warning &&
+        (!python_state || !wrapper || tuple_long(wrapper, 0, &state) || tuple_long(wrapper, 1, &terminate_requested) ||
+         tuple_long(wrapper, 2, &dirty) || tuple_double(wrapper, 3, &time) ||
+         tuple_double(wrapper, 4, &last_successful_time) || state <= 0 || state >= S_FATAL ||
+         (state & (state - 1)) != 0)) {
+        py.PyErr_Clear();
+        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: the runtime returned a malformed state");
+        status = fmi2Error;
+    }
     SavedState *saved = NULL;
-    if (python_state && status <= fmi2Warning && !(saved = calloc(1, sizeof *saved))) status = fmi2Error;
+    if (result && status <= fmi2Warning && !(saved = calloc(1, sizeof *saved))) {
+        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: out of memory");
+        status = fmi2Error;
+    }
     if (saved) {
+        py.Py_IncRef(python_state);
         saved->magic = PYFMU_STATE_MAGIC;
         saved->python_state = python_state;
-        saved->time = header.time;
-        saved->last_successful_time = header.last_successful_time;
-        saved->state = header.state;
-        saved->terminate_requested = header.terminate_requested;
-        saved->dirty = header.dirty;
+        saved->time = time;
+        saved->last_successful_time = last_successful_time;
+        saved->state = (int)state;
+        saved->terminate_requested = terminate_requested != 0;
+        saved->dirty = dirty != 0;
         *FMUstate = saved;
-    } else {
-        decref(python_state);
     }
+    decref(result);
     py.PyGILState_Release(gil);
     return status > fmi2Warning ? status : fmi2OK;
 }

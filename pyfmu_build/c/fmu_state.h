@@ -19,15 +19,12 @@ fmi2Status save_state(Instance *inst, SavedState *saved, fmi2FMUstate *FMUstate)
 fmi2Status restore_state(Instance *inst, const SavedState *saved);
 void free_state(SavedState *saved);
 
-/* The pickle of saved, made once and kept with it so that *payload outlives the GIL; checks
- * out (the host's output argument) for NULL. */
-fmi2Status serialized_payload(Instance *inst, const char *function, SavedState *saved, const void *out,
-                              const char **payload, size_t *length);
-/* Bytes of a serialized state with a payload of length bytes. */
-size_t serialized_size(size_t length);
-/* Write saved and its payload to out, which has serialized_size(length) bytes. */
-void write_serialized(const SavedState *saved, const char *payload, size_t length, fmi2Byte out[]);
-/* A new state from the bytes write_serialized wrote (possibly in another process). */
+/* The serialized bytes of saved (runtime.serialize), made once and kept with it so that *bytes
+ * outlives the GIL; checks out (the host's output argument) for NULL. */
+fmi2Status serialized_bytes(Instance *inst, const char *function, SavedState *saved, const void *out,
+                            const char **bytes, size_t *length);
+/* A new state from bytes serialized_bytes gave (possibly in another process), every byte checked by the
+ * runtime before anything is kept; the instance is not touched. */
 fmi2Status read_serialized(Instance *inst, const fmi2Byte bytes[], size_t size, fmi2FMUstate *FMUstate);
 
 #endif

@@ -65,17 +65,57 @@ const char *variable_name(const Instance *inst, fmi2ValueReference vr) {
     return inst->names && vr < inst->n_names ? inst->names[vr] : "?";
 }
 
+void deliver_interrupt(Instance *inst) {
+    if (!inst->interrupted) return;
+    inst->interrupted = 0;
+    /* as if SIGINT arrived now: a Python host's main thread raises KeyboardInterrupt at its next
+     * bytecode, right after this FMI call returns; where Python handles no SIGINT (our own
+     * interpreter in a C host) it does nothing. Safe without the GIL. */
+    py.PyErr_SetInterrupt();
+}
+
 fmi2Status settle(Instance *inst, fmi2Status status) {
     if (status == fmi2Fatal) inst->state = S_FATAL;
     else if (status == fmi2Error) inst->state = S_ERROR;
+    deliver_interrupt(inst);
     return status;
 }
 
-void log_python_exception(Instance *inst, fmi2Status status, const char *what) {
+/* A new reference to the one-line text of an exception that asks for it (an attribute pyfmu_brief
+ * that is true, as the bootstrap's ImportError has), else NULL. With the GIL. */
+static PyObject *brief_text(PyObject *value) {
+    if (!value) return NULL;
+    PyObject *flag = py.PyObject_GetAttrString(value, "pyfmu_brief");
+    int brief = flag ? py.PyObject_IsTrue(flag) : 0;
+    decref(flag);
+    py.PyErr_Clear();
+    PyObject *text = brief == 1 ? py.PyObject_Str(value) : NULL;
+    if (!text) py.PyErr_Clear();
+    return text;
+}
+
+fmi2Status log_python_exception(Instance *inst, fmi2Status status, const char *what) {
     PyObject *type = NULL, *value = NULL, *tb = NULL;
     py.PyErr_Fetch(&type, &value, &tb);
     py.PyErr_NormalizeException(&type, &value, &tb);
-    const char *text = NULL;
+    if (type && py.exc_keyboard_interrupt && py.PyErr_GivenExceptionMatches(type, *py.exc_keyboard_interrupt)) {
+        /* Ctrl-C in a Python host reached Python code of ours outside the runtime's handlers: the call
+         * did not complete, nothing is broken, and the host gets its interrupt back (deliver_interrupt) */
+        log_message(inst, fmi2Error, "logStatusError", "%s: interrupted (KeyboardInterrupt); the call did not complete",
+                    what);
+        inst->interrupted = 1;
+        decref(type), decref(value), decref(tb);
+        return fmi2Error;
+    }
+    PyObject *brief = brief_text(value);
+    const char *text = brief ? py.PyUnicode_AsUTF8(brief) : NULL;
+    if (text) {
+        log_message(inst, status, status == fmi2Fatal ? "logStatusFatal" : "logStatusError", "%s failed: %s", what, text);
+        decref(brief), decref(type), decref(value), decref(tb);
+        return status;
+    }
+    py.PyErr_Clear();
+    decref(brief);
     PyObject *joined = NULL, *lines = NULL;
     PyObject *module = py.PyImport_ImportModule("traceback");
     PyObject *format = module ? py.PyObject_GetAttrString(module, "format_exception") : NULL;
@@ -89,13 +129,11 @@ void log_python_exception(Instance *inst, fmi2Status status, const char *what) {
                 text ? text : "(the Python exception could not be formatted)");
     decref(joined), decref(empty), decref(lines), decref(args), decref(format), decref(module);
     decref(type), decref(value), decref(tb);
+    return status;
 }
 
 fmi2Status consume_messages(Instance *inst, PyObject *result, const char *what) {
-    if (!result) {
-        log_python_exception(inst, fmi2Fatal, what);
-        return fmi2Fatal;
-    }
+    if (!result) return log_python_exception(inst, fmi2Fatal, what);
     if (result == py.none) {
         decref(result);
         return fmi2OK;
@@ -115,6 +153,11 @@ fmi2Status consume_messages(Instance *inst, PyObject *result, const char *what) 
         if (status < 0 || status > fmi2Fatal || !category || !message) {
             py.PyErr_Clear();
             status = fmi2Fatal, category = "logStatusFatal", message = "malformed runtime message";
+        } else if (strcmp(category, "interrupted") == 0) {
+            /* the runtime caught a KeyboardInterrupt (runtime.INTERRUPTED): an error to log, an
+             * interrupt to give back to the host once this FMI call has logged everything */
+            inst->interrupted = 1;
+            category = "logStatusError";
         }
         log_message(inst, (fmi2Status)status, category, "%s", message);
         if (status > worst) worst = (fmi2Status)status;
@@ -299,13 +342,15 @@ fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments,
     return pulled > status ? pulled : status;
 }
 
-fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *argument, PyObject **value) {
+fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *arguments, PyObject **value) {
     *value = NULL;
     fmi2Status pushed = push_values(inst);
-    if (pushed > fmi2Warning) return pushed;
-    PyObject *callable = py.PyObject_GetAttrString(inst->runtime, method);
-    PyObject *arguments = callable ? (argument ? py.Py_BuildValue("(O)", argument) : py.PyTuple_New(0)) : NULL;
-    PyObject *result = arguments ? py.PyObject_CallObject(callable, arguments) : NULL;
+    if (pushed > fmi2Warning) {
+        decref(arguments);
+        return pushed;
+    }
+    PyObject *callable = arguments ? py.PyObject_GetAttrString(inst->runtime, method) : NULL;
+    PyObject *result = callable ? py.PyObject_CallObject(callable, arguments) : NULL;
     decref(arguments), decref(callable);
     if (!result) return consume_messages(inst, NULL, method);
     PyObject *messages = py.PyTuple_GetItem(result, 0), *item = py.PyTuple_GetItem(result, 1);
@@ -435,7 +480,9 @@ void free_instance(Instance *inst) {
         release_python_side(inst);
         py.PyGILState_Release(gil);
     }
+    int interrupted = inst->interrupted && py.ready;
     free_instance_memory(inst);
+    if (interrupted) py.PyErr_SetInterrupt(); /* deliver_interrupt, for an instance that is gone */
 }
 
 /* Variable names ("\0"-separated bytes from the runtime) for error messages. With the GIL. */

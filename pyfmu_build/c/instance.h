@@ -79,6 +79,7 @@ typedef struct {
     char **names;            /* per value reference, for messages; one block */
     size_t n_names;
     int can_get_and_set_state;
+    int interrupted; /* a KeyboardInterrupt ended a call into Python: give it back (deliver_interrupt) */
 } Instance;
 
 /* ---- logging */
@@ -91,8 +92,11 @@ void log_message(const Instance *inst, fmi2Status status, const char *category, 
 unsigned category_bit(const char *category);
 const char *state_name(int state);
 const char *variable_name(const Instance *inst, fmi2ValueReference vr);
-/* Record the outcome of a call into Python: errors move to Error, fatals to Fatal. */
+/* Record the outcome of a call into Python: errors move to Error, fatals to Fatal; then deliver_interrupt. */
 fmi2Status settle(Instance *inst, fmi2Status status);
+/* At the end of an FMI call: if a KeyboardInterrupt ended a call into Python, raise it again for the
+ * host (PyErr_SetInterrupt: a Python host's main thread gets it right after the call returns). */
+void deliver_interrupt(Instance *inst);
 
 /* ---- creation and release */
 
@@ -108,13 +112,17 @@ void free_instance(Instance *inst);
 /* runtime.<method>(*arguments); steals the arguments tuple (NULL means "building it failed").
  * checking: see pull_values. With the GIL. */
 fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments, const char *checking);
-/* For runtime methods returning (messages, value): *value gets a new reference or NULL. With the GIL. */
-fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *argument, PyObject **value);
+/* For runtime methods returning (messages, value): runtime.<method>(*arguments), stealing the arguments
+ * tuple (NULL means "building it failed"); *value gets a new reference or NULL. With the GIL. */
+fmi2Status call_runtime_value(Instance *inst, const char *method, PyObject *arguments, PyObject **value);
 /* Turn a runtime result (None or a list of (status, category, message)) into a status, logging it;
  * NULL means the call raised. Steals the reference. With the GIL. */
 fmi2Status consume_messages(Instance *inst, PyObject *result, const char *what);
-/* Log the pending Python exception (with traceback) and clear it. With the GIL. */
-void log_python_exception(Instance *inst, fmi2Status status, const char *what);
+/* Log the pending Python exception and clear it: with its traceback, or as one line when it has a true
+ * attribute pyfmu_brief (the bootstrap's "the slave needs the module ..."); a KeyboardInterrupt is
+ * "interrupted", fmi2Error, and marks the instance for deliver_interrupt. Returns the status logged
+ * (status, or fmi2Error for an interrupt). With the GIL. */
+fmi2Status log_python_exception(Instance *inst, fmi2Status status, const char *what);
 /* Run setup() if anything changed since it last ran (initialisation mode only). */
 fmi2Status refresh_initial_values(Instance *inst);
 /* The slave's step from t over h. */

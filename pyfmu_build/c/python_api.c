@@ -29,6 +29,11 @@ static int resolve_api(void *handle, char *error, size_t error_size) {
         snprintf(error, error_size, "the Python library lacks the symbol _Py_NoneStruct");
         return -1;
     }
+    py.exc_keyboard_interrupt = (PyObject **)dlsym(handle, "PyExc_KeyboardInterrupt");
+    if (!py.exc_keyboard_interrupt) {
+        snprintf(error, error_size, "the Python library lacks the symbol PyExc_KeyboardInterrupt");
+        return -1;
+    }
     py.is_finalizing = (int (*)(void))dlsym(handle, "_Py_IsFinalizing");
     if (!py.is_finalizing) py.is_finalizing = (int (*)(void))dlsym(handle, "Py_IsFinalizing"); /* 3.13 */
     return 0;

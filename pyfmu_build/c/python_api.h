@@ -27,13 +27,14 @@
     X(PyTuple_New) X(PyTuple_SetItem) X(PyTuple_GetItem) X(PyTuple_Size) X(PyList_Size)           \
     X(PyList_GetItem) X(PyBytes_FromStringAndSize) X(PyBytes_AsStringAndSize) X(PyDict_GetItemString)  \
     X(PyUnicode_Join) X(PyObject_IsTrue) X(PyFloat_FromDouble) X(PyFloat_AsDouble) X(PyBool_FromLong) \
-    X(PyDict_GetItem) X(PyDict_SetItem) X(PyObject_Repr)
+    X(PyDict_GetItem) X(PyDict_SetItem) X(PyObject_Repr) X(PyErr_SetInterrupt) X(PyErr_GivenExceptionMatches)
 
 typedef struct {
 #define PYFMU_DECLARE(name) __typeof__(&name) name;
     PYFMU_PY_FUNCTIONS(PYFMU_DECLARE)
 #undef PYFMU_DECLARE
     PyObject *none;             /* &_Py_NoneStruct */
+    PyObject **exc_keyboard_interrupt; /* &PyExc_KeyboardInterrupt */
     int (*is_finalizing)(void); /* _Py_IsFinalizing, optional */
     int ready;
 } PythonApi;

@@ -26,6 +26,8 @@ SLAVE_FILES = {
     "PackageUser": SLAVES / "package_user" / "user.py",
     "HostSet": SLAVES / "host_set.py",
     "Modes": SLAVES / "modes.py",
+    "Interruptible": SLAVES / "interruptible.py",
+    "MissingImport": SLAVES / "missing_import.py",
 }
 
 

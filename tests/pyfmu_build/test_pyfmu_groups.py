@@ -85,3 +85,12 @@ def test_clashing_or_invalid_group_declarations_are_refused_when_the_class_is_de
 def test_bad_groups_are_refused(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def test_first_non_finite_is_none_when_finite_values_overflow_their_sum():
+    from pyfmu_build import RealBlock
+
+    block = RealBlock(["a", "b", "c"], "input")
+    assert block.first_non_finite([1e308, 1e308, 0.0]) is None
+    assert block.first_non_finite([1e308, 1e308, float("nan")]) == "c"
+    assert block.first_non_finite([0.0, float("-inf"), 1.0]) == "b"

@@ -153,6 +153,7 @@ def test_a_python_of_another_minor_version_runs_a_stdlib_slave_and_refuses_a_num
             assert result.returncode == 1, result.stdout + result.stderr
             assert "fmi2Instantiate failed" in result.stderr
             assert "the slave needs the module 'numpy'" in result.stderr, result.stderr[-2000:]
+            assert "Traceback" not in result.stderr and "_bootstrap.py" not in result.stderr  # one line
             assert f"built for Python {sys.version_info.major}.{sys.version_info.minor}" in result.stderr
 
 
