@@ -187,3 +187,18 @@ def test_ctrl_c_mid_campaign_keeps_every_finished_run(tmp_path):
     assert table.read_text().startswith(before)
     rows = read_table(table)
     assert len(rows) == len(kept) + 4 and len({row["run_id"] for row in rows}) == len(rows)
+
+
+def test_one_rho_policy_a_sine_fault_beyond_one_is_clipped_alike_on_both_backends(tmp_path):
+    # the draw: level 0.968 with amplitude 0.2 asks for rho up to 1.168; the core clips it
+    # to [0, 1] (docs/campaign.md) and so does the Scenario FMU now, so both backends fly it alike
+    path = tmp_path / "clip.json"
+    path.write_text(json.dumps({**CAMPAIGN, "samples": 1, "duration_s": 2.0, "parameters": {
+        "backend": {"grid": ["core", "fmu"]}, "controller": "cc2", "fault_profile": "sine", "rho_Z": 0.968,
+        "sine_amplitude": 0.2, "fault_onset_s": 1.0}}))
+    rows = read_table(run_campaign(load_campaign(path), tmp_path / "out", workers=2, progress=False).table)
+    assert [row["status"] for row in rows] == ["ok", "ok"]
+    core, fmu = sorted(rows, key=lambda row: row["backend"])
+    metric_columns = [c for c in rows[0] if c.startswith(("rmse", "max_abs", "recovery", "chattering"))]
+    assert {c: fmu[c] for c in metric_columns} == pytest.approx({c: core[c] for c in metric_columns}, rel=1e-9,
+                                                                abs=1e-12, nan_ok=True)
