@@ -68,3 +68,15 @@ def test_a_full_disk_is_one_line_saying_what_was_kept(command, tmp_path, capsys,
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and error[0].startswith(f"quav-ftc {command}: error: no space left on the device writing ")
     assert ("--resume" in error[0]) == (command == "campaign")
+
+
+@pytest.mark.parametrize("delay", [0.2, 4.0])
+def test_ctrl_c_during_simulate_files_no_result(delay, quadrotor_ssp, tmp_path):
+    # 0.2 s: while the command starts (imports, extraction); 4 s: while the FMUs step. A slave's
+    # KeyboardInterrupt comes back to the master as one, not as a failed step filed "diverged"
+    started = time.monotonic()
+    result = _interrupt_when(["simulate", str(quadrotor_ssp), "--stop-time", "50", "--out", "sim", "--no-progress"],
+                             tmp_path, lambda: time.monotonic() - started > delay)
+    assert result.returncode == 130, result.stderr[-2000:]
+    assert result.stderr.strip().splitlines() == ["quav-ftc simulate: interrupted"]
+    assert not (tmp_path / "sim" / "run.json").exists()
