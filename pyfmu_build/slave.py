@@ -410,32 +410,44 @@ def _enumeration_types(cls, names: dict) -> dict:
     return types
 
 
-def _checked_dependencies(cls, declared: dict) -> dict:
-    """``cls.output_dependencies`` validated, each list ordered by value reference; ValueError names the entry."""
-    mapping = cls.output_dependencies
+def _checked_input_lists(cls, field: str, shape: str, declared: dict, key_error, inputs_note: str) -> dict:
+    """``cls.<field>`` (key -> input attribute names) validated, each list ordered by value reference.
+
+    ``key_error(variable)`` says why a key's variable cannot be one (None when it can); every error
+    is a ValueError naming the class, the field and the entry.
+    """
+    mapping = getattr(cls, field)
     if not isinstance(mapping, dict):
-        raise ValueError(f"{cls.__name__}.output_dependencies must be a dict (output -> inputs), "
-                         f"not {type(mapping).__name__}")
+        raise ValueError(f"{cls.__name__}.{field} must be a dict ({shape} -> inputs), not {type(mapping).__name__}")
     by_attribute = {variable.attribute: (variable, reference) for variable, reference in cls._pyfmu_variables}
     checked = {}
-    for output, inputs in mapping.items():
-        variable = declared.get(output)
-        if variable is None or variable.causality != "output":
-            what = "not a declared variable" if variable is None else f"causality {variable.causality!r}"
-            raise ValueError(f"{cls.__name__}.output_dependencies: key {output!r} must be an output attribute "
-                             f"({what})")
+    for key, inputs in mapping.items():
+        reason = key_error(declared.get(key))
+        if reason:
+            raise ValueError(f"{cls.__name__}.{field}: key {key!r} must be {reason}")
         if isinstance(inputs, str) or not hasattr(inputs, "__iter__"):
-            raise ValueError(f"{cls.__name__}.output_dependencies[{output!r}] must be a tuple of input "
-                             f"attribute names, not {inputs!r}")
+            raise ValueError(f"{cls.__name__}.{field}[{key!r}] must be a tuple of input attribute names, "
+                             f"not {inputs!r}")
         for name in inputs:
             source = by_attribute.get(name) if isinstance(name, str) else None
             if source is None or source[0].causality != "input":
-                what = ("not a declared variable" if source is None
-                        else f"causality {source[0].causality!r}")
-                raise ValueError(f"{cls.__name__}.output_dependencies[{output!r}]: {name!r} must be an input "
-                                 f"attribute ({what}); FMI 2.0 lists only inputs as what an output depends on")
-        checked[output] = tuple(sorted(set(inputs), key=lambda name: by_attribute[name][1]))
+                what = "not a declared variable" if source is None else f"causality {source[0].causality!r}"
+                raise ValueError(f"{cls.__name__}.{field}[{key!r}]: {name!r} must be an input attribute "
+                                 f"({what}); {inputs_note}")
+        checked[key] = tuple(sorted(set(inputs), key=lambda name: by_attribute[name][1]))
     return checked
+
+
+def _checked_dependencies(cls, declared: dict) -> dict:
+    """``cls.output_dependencies`` validated, each list ordered by value reference; ValueError names the entry."""
+    def key_error(variable):
+        if variable is None or variable.causality != "output":
+            what = "not a declared variable" if variable is None else f"causality {variable.causality!r}"
+            return f"an output attribute ({what})"
+        return None
+
+    return _checked_input_lists(cls, "output_dependencies", "output", declared, key_error,
+                                "FMI 2.0 lists only inputs as what an output depends on")
 
 
 def is_initial_unknown(variable) -> bool:
@@ -447,32 +459,19 @@ def is_initial_unknown(variable) -> bool:
 
 def _checked_initial_dependencies(cls, declared: dict) -> dict:
     """``cls.initial_dependencies`` validated and completed from ``output_dependencies`` (see Slave)."""
-    mapping = cls.initial_dependencies
-    if not isinstance(mapping, dict):
-        raise ValueError(f"{cls.__name__}.initial_dependencies must be a dict (initial unknown -> inputs), "
-                         f"not {type(mapping).__name__}")
-    by_attribute = {variable.attribute: (variable, reference) for variable, reference in cls._pyfmu_variables}
-    checked = {}
-    for unknown, inputs in mapping.items():
-        variable = declared.get(unknown)
+    def key_error(variable):
         if variable is None or not is_initial_unknown(variable):
             what = ("not a declared variable" if variable is None
                     else f"causality {variable.causality!r}, initial {variable.initial!r}")
-            raise ValueError(f"{cls.__name__}.initial_dependencies: key {unknown!r} must be an initial unknown: an "
-                             f"output with initial 'approx' or 'calculated', or a calculatedParameter ({what})")
-        if isinstance(inputs, str) or not hasattr(inputs, "__iter__"):
-            raise ValueError(f"{cls.__name__}.initial_dependencies[{unknown!r}] must be a tuple of input "
-                             f"attribute names, not {inputs!r}")
-        for name in inputs:
-            source = by_attribute.get(name) if isinstance(name, str) else None
-            if source is None or source[0].causality != "input":
-                what = ("not a declared variable" if source is None
-                        else f"causality {source[0].causality!r}")
-                raise ValueError(f"{cls.__name__}.initial_dependencies[{unknown!r}]: {name!r} must be an input "
-                                 f"attribute ({what}); the parameters are listed by the builder")
-        checked[unknown] = tuple(sorted(set(inputs), key=lambda name: by_attribute[name][1]))
+            return ("an initial unknown: an output with initial 'approx' or 'calculated', or a calculatedParameter "
+                    f"({what})")
+        return None
+
+    checked = _checked_input_lists(cls, "initial_dependencies", "initial unknown", declared, key_error,
+                                   "the parameters are listed by the builder")
+    by_attribute = {variable.attribute: variable for variable, _ in cls._pyfmu_variables}
     for output, inputs in cls._pyfmu_output_dependencies.items():
-        if output not in checked and is_initial_unknown(by_attribute[output][0]):
+        if output not in checked and is_initial_unknown(by_attribute[output]):
             checked[output] = inputs
     return checked
 
