@@ -131,9 +131,9 @@ def time_inside_fmus(ssp, sets, duration: float) -> dict:
         for name, component in cosim.components.items():
             spent[name] = 0.0
 
-            def timed(c, t, h, flag, do_step=component.do_step, name=name, clock=time.perf_counter):
+            def timed(*arguments, do_step=component.do_step, name=name, clock=time.perf_counter):
                 started = clock()
-                status = do_step(c, t, h, flag)
+                status = do_step(*arguments)  # fmi2DoStep's or fmi3DoStep's arguments
                 spent[name] += clock() - started
                 return status
 
@@ -165,17 +165,18 @@ def master_overhead(steps: int, rounds: int) -> dict:
             loop.append(cosim.run(stop_time=steps * h, step_size=h).meta["wall_time_s"])
         with CoSimulation(ssp) as cosim:
             cosim.initialise()
-            calls = [(p[0].handle, p[0].set_real, p[0].do_step, p[0].get_real, *p[3:9])
-                     for p in (cosim._plan[name] for name in cosim.order)]
             t_c, h_c = ctypes.c_double(), ctypes.c_double(h)  # the calls take ctypes arguments only
+            # the master's prebuilt argument tuples (its _plan: component, gather, inputs, set and get arguments)
+            calls = [(p[0].set_real, p[3], p[0].do_step, p[0].step_arguments(t_c, h_c), p[0].get_real, p[4])
+                     for p in (cosim._plan[name] for name in cosim.order)]
             started = time.perf_counter()
             for k in range(steps):
                 t_c.value = k * h
-                for c, set_real, do_step, get_real, in_vrs, n_in, in_values, out_vrs, n_out, out_ptr in calls:
-                    if n_in:
-                        set_real(c, in_vrs, n_in, in_values)
-                    do_step(c, t_c, h_c, 1)
-                    get_real(c, out_vrs, n_out, out_ptr)
+                for set_real, set_args, do_step, step_args, get_real, get_args in calls:
+                    if set_args is not None:
+                        set_real(*set_args)
+                    do_step(*step_args)
+                    get_real(*get_args)
             bare.append(time.perf_counter() - started)
     return {"loop_us": 1e6 * statistics.median(loop) / steps, "bare_us": 1e6 * statistics.median(bare) / steps}
 

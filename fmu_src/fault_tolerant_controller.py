@@ -1,6 +1,8 @@
 """FaultTolerantController.fmu: the six-channel cascade controllers (adrc, cc1, cc2) as a sampled FMI slave.
 
-A thin adapter over :class:`quav_ftc.core.controllers.Controller`. Sampled-data semantics:
+A thin adapter over :class:`quav_ftc.core.controllers.Controller`. Sampled-data semantics (FMI 2.0; the FMI 3.0
+build, ``--fmi-version 3``, runs the same sample at each tick of its input clock ``sample_clock``, whose interval is
+the preset's sample time, and ``fmi3DoStep`` holds the outputs):
 ``fmi2DoStep(t, h)`` samples the inputs set before the call (the measured states and the
 reference at ``t``), runs one controller sample of length ``h`` and publishes the control held
 over ``[t, t + h)``. A Gauss-Seidel master that steps this FMU before the plant therefore closes
@@ -27,7 +29,7 @@ from __future__ import annotations
 import operator
 from math import isfinite
 
-from pyfmu_build import Boolean, Enumeration, Integer, Real, RealBlock, Slave, VariableGroup
+from pyfmu_build import Boolean, Clock, Enumeration, Integer, Real, RealBlock, Slave, VariableGroup
 from quav_ftc.core.controllers import Controller, make_controller
 from quav_ftc.core.presets import PRESET_NAMES
 from quav_ftc.core.vocabulary import (
@@ -105,6 +107,15 @@ class FaultTolerantController(Slave):
     preset = _choice(DEFAULT_PRESET, SELECTORS["preset"],
                      "preset supplying the value of every parameter the host does not set: " + ", ".join(PRESET_NAMES))
     preset_parameters = VariableGroup({p.name: _declaration(p) for p in CONTROLLER_PARAMETERS})
+    # FMI 3.0 build: a periodic input clock at the sample time, so that a host knows it is a sampled system; its
+    # outputs change only at the ticks, where step runs one sample over the interval. FMI 2.0 has no clocks: there
+    # every fmi2DoStep is a sample (fmi2="step"), and the FMU is as without this declaration.
+    sample_clock = Clock("sample_interval", clocks=_OUTPUTS.names, fmi2="step",
+                         description="the controller's sample instants, every sample_time of the resolved preset")
+
+    def sample_interval(self) -> float:
+        """The interval of ``sample_clock``: the resolved preset's sample time (at the end of initialisation)."""
+        return self.resolved_preset().sample_time
 
     def set_preset_parameters(self) -> dict:
         """``{name: value}`` of the controller parameters the host set (:meth:`Slave.set_by_host`)."""

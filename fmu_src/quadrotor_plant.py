@@ -6,6 +6,11 @@ classical RK4 over ``h`` with ``n = max(substeps, ceil(h / max_substep))`` equal
 (``max_substep = 0``: exactly ``substeps``), so any communication step size is integrated at
 a bounded sub-step length. The outputs are the states at the communication point.
 
+The same FMU is a Model Exchange FMU too: the 12 outputs are its continuous states and ``der(X)``, ...,
+``der(psi_dot)`` their derivatives, computed by the core plant's own right-hand side (``Plant.held_drive`` and
+``Plant.accelerations_fast``, the functions ``quav_ftc.core.simulator.simulate_continuous_plant`` integrates),
+and the host integrates them with the inputs it sets; there are no events.
+
 The work of one step is bounded: a step that needs more than ``substep_limit`` sub-steps is refused
 before any work, and a step of many sub-steps stops once it has run ``max_step_wall_time`` seconds of
 wall-clock time; both refusals are fmi2Error with the reason, the state unchanged (FMI 2.0's
@@ -29,6 +34,7 @@ from quav_ftc.core.vocabulary import CONTROL_NAMES, COUPLINGS, STATE_NAMES
 from quav_ftc.fmus.interface import (
     DISTURBANCE_NAMES,
     EFFECTIVENESS_NAMES,
+    channel_unit,
     description_of,
     state_description,
     state_unit,
@@ -67,8 +73,15 @@ _INITIAL = RealBlock([f"initial_{name}" for name in STATE_NAMES], "parameter",
                      units=lambda name: state_unit(name[8:]),
                      descriptions=lambda name: f"initial {state_description(name[8:])}",
                      starts=_INITIAL_STATE)
+#: Model Exchange: ``der_X`` ... ``der_psi_dot``, FMI names ``der(X)`` ..., the derivatives of the states.
+_DERIVATIVES = RealBlock([f"der_{name}" for name in STATE_NAMES], "local",
+                         units=lambda name: channel_unit(name[4:].removesuffix("_dot"), 1 + name.endswith("_dot")),
+                         descriptions=lambda name: f"time derivative of the {state_description(name[4:])}",
+                         fmi_names=lambda name: f"der({name[4:]})")
 _read_inputs = _INPUTS.read
+_read_states = _STATES.read
 _write_states = _STATES.write
+_write_derivatives = _DERIVATIVES.write
 #: The inputs in block order: the controls, the effectiveness rho, the disturbance F.
 _CONTROLS = slice(0, len(CONTROL_NAMES))
 _RHO = slice(_CONTROLS.stop, _CONTROLS.stop + len(EFFECTIVENESS_NAMES))
@@ -105,6 +118,9 @@ class QuadrotorPlant(Slave):
     max_step_wall_time = Real(MAX_STEP_WALL_TIME, causality="parameter", unit="s",
                               description="wall-clock budget of one communication step: a step still running after "
                                           "it stops and is refused (fmi2Error), the state unchanged (0: no budget)")
+    # Model Exchange: the host integrates the 12 states (the outputs) from these derivatives
+    state_rates = _DERIVATIVES
+    state_derivatives = dict(zip(_STATES.names, _DERIVATIVES.names))
 
     def _checked_plant(self) -> Plant:
         """The core plant of the parameters, every parameter checked (ValueError naming it)."""
@@ -134,6 +150,7 @@ class QuadrotorPlant(Slave):
             raise ValueError(f"parameter {bad} is not finite")
         self._state = tuple(initial)
         self._substeps_for, self._substeps = None, 0
+        self._held_for = self._held = None
         _STATES.write(self, self._state)
 
     def substep_count(self, step_size: float):
@@ -146,17 +163,8 @@ class QuadrotorPlant(Slave):
 
     def step(self, time, step_size):
         inputs = _read_inputs(self)
-        # a finite sum proves every input finite: the search for the culprit runs only on failure (and finds none
-        # when finite inputs overflowed the sum)
-        if not isfinite(sum(inputs)):
-            bad = _INPUTS.first_non_finite(inputs)
-            if bad is not None:
-                raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
-                                 "the step is refused")
+        _check_inputs(inputs, time, "the step is refused")
         rho = inputs[_RHO]
-        if min(rho) < 0.0 or max(rho) > 1.0:
-            name, value = next((n, v) for n, v in zip(EFFECTIVENESS_NAMES, rho) if not 0.0 <= v <= 1.0)
-            raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; the step is refused")
         if step_size != self._substeps_for:   # the sub-step count of the last step size, kept
             count = self.substep_count(step_size)
             if count > self.substep_limit:
@@ -175,6 +183,17 @@ class QuadrotorPlant(Slave):
             raise ValueError(self._overflow(state, inputs, time, step_size))
         self._state = state
         _write_states(self, state)
+
+    def derivatives(self, time):
+        """Model Exchange: the states' derivatives under the inputs the host holds, from the core's equations."""
+        inputs = _read_inputs(self)
+        if inputs != self._held_for:  # an integrator evaluates many times per held input: check and prepare once
+            _check_inputs(inputs, time, "the derivatives are refused")
+            self._held = self._plant.held_drive(inputs[_CONTROLS], inputs[_RHO], inputs[_FORCES])
+            self._held_for = inputs
+        drive, thrust = self._held
+        state = _read_states(self)
+        _write_derivatives(self, state[6:] + self._plant.accelerations_fast(state, drive, thrust))
 
     def _advance_in_slices(self, time, step_size, inputs, substeps) -> tuple:
         """The step of ``substeps`` sub-steps in slices of :data:`SLICE`, stopped when it runs over
@@ -208,7 +227,7 @@ class QuadrotorPlant(Slave):
 
     def restore(self, snapshot) -> None:
         if snapshot == {}:
-            for name in ("_plant", "_state", "_substeps_for", "_substeps"):
+            for name in ("_plant", "_state", "_substeps_for", "_substeps", "_held_for", "_held"):
                 self.__dict__.pop(name, None)
             return
         if type(snapshot) is not dict or set(snapshot) != {"state"}:
@@ -220,6 +239,7 @@ class QuadrotorPlant(Slave):
         self._plant = self._checked_plant()
         self._state = tuple(float(value) for value in state)
         self._substeps_for, self._substeps = None, 0
+        self._held_for = self._held = None
 
     def _overflow(self, state, inputs, time, step_size) -> str:
         """Why the step's states are not finite: the first such state and the largest inputs and states behind it."""
@@ -228,6 +248,21 @@ class QuadrotorPlant(Slave):
         return (f"output {bad} would be {value!r} after the step from t={time!r} (h={step_size!r}): the integration "
                 f"overflowed; {_largest('input', _INPUTS.names, inputs)}; "
                 f"{_largest('state at the start of the step', _STATES.names, self._state, self)}; the step is refused")
+
+
+def _check_inputs(inputs, time, refusal: str) -> None:
+    """The inputs (block order) checked finite and rho in [0, 1]; ValueError naming the input, ending in ``refusal``."""
+    # a finite sum proves every input finite: the search for the culprit runs only on failure (and finds none
+    # when finite inputs overflowed the sum)
+    if not isfinite(sum(inputs)):
+        bad = _INPUTS.first_non_finite(inputs)
+        if bad is not None:
+            raise ValueError(f"input {bad} = {inputs[_INPUTS.names.index(bad)]!r} at t={time!r} is not finite; "
+                             f"{refusal}")
+    rho = inputs[_RHO]
+    if min(rho) < 0.0 or max(rho) > 1.0:
+        name, value = next((n, v) for n, v in zip(EFFECTIVENESS_NAMES, rho) if not 0.0 <= v <= 1.0)
+        raise ValueError(f"input {name} = {value!r} at t={time!r} is outside [0, 1]; {refusal}")
 
 
 def _largest(what: str, names, values, slave=None, count: int = 3) -> str:

@@ -1,14 +1,15 @@
-"""Build an FMI 2.0 co-simulation FMU from a Python slave file.
+"""Build an FMI 2.0 or FMI 3.0 co-simulation FMU from a Python slave file.
 
 The archive holds::
 
     modelDescription.xml
     binaries/linux64/<modelIdentifier>.so    the C wrapper, compiled here against this interpreter
+                                             (binaries/x86_64-linux/ in FMI 3.0)
     resources/pyfmu_record.txt               GUID, slave module/class, the interpreter to start
     resources/python/<slave>.py              the slave file
     resources/python/pyfmu_build/            the runtime part of this package
     resources/python/<bundled>/              modules/packages named in Slave.bundle or --bundle
-    sources/                                 the wrapper's C files, fmi2*.h, BUILD.txt (the compile command)
+    sources/                                 the wrapper's C files, fmi2*.h and fmi3*.h, BUILD.txt (the compile command)
 
 The GUID is a hash of the interface (the modelDescription without the GUID), of every bundled
 source file and of the wrapper's C files, so rebuilding unchanged input gives the same GUID (and
@@ -30,32 +31,30 @@ import sysconfig
 import tempfile
 import zipfile
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import fmpy
 
-from .slave import Slave, is_initial_unknown
+from .model_description import LOG_CATEGORIES, model_description, model_description3
+from .slave import Slave
 from .standalone import Runtime, StandaloneError, build_runtime
-from .variables import Enumeration, Real, is_identifier
-
-PACKAGE_DIR = Path(__file__).resolve().parent
-WRAPPER_DIR = PACKAGE_DIR / "c"
-#: The C wrapper's files (pyfmu_build/c): compiled in this order, which BUILD.txt repeats.
-WRAPPER_SOURCES = tuple(WRAPPER_DIR / name for name in (
-    "fmi2_functions.c", "values.c", "fmu_state.c", "instance.c", "python_api.c", "record.c"))
-WRAPPER_HEADERS = tuple(WRAPPER_DIR / name for name in (
-    "pyfmu_internal.h", "fmu_state.h", "instance.h", "python_api.h", "record.h", "values.h"))
-#: The modules of this package an FMU needs at run time.
-RUNTIME_MODULES = ("__init__.py", "variables.py", "slave.py", "runtime.py", "state_format.py", "_bootstrap.py")
-FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-COMPILE_FLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
-LOG_CATEGORIES = (
-    ("logInfo", "Messages the slave logs at level info (only with debug logging on)"),
-    ("logStatusWarning", "Warnings"),
-    ("logStatusDiscard", "Refused steps"),
-    ("logStatusError", "Errors, with the Python traceback"),
-    ("logStatusFatal", "Fatal errors, with the Python traceback"),
+from .variables import is_identifier
+from .wrapper_files import (
+    FMI2_HEADERS,
+    FMI3_HEADERS,
+    FMI_VERSIONS,
+    PACKAGE_DIR,
+    WRAPPER_DIR,
+    WRAPPER_HEADERS,
+    WRAPPER_SOURCES,
+    wrapper_sources,
 )
+
+#: The modules of this package an FMU needs at run time.
+RUNTIME_MODULES = ("__init__.py", "variables.py", "clocks.py", "slave.py", "runtime.py", "state_format.py",
+                   "_bootstrap.py")
+#: The binaries/ directory of a linux64 binary, per FMI version.
+BINARY_PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
+COMPILE_FLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
@@ -109,123 +108,6 @@ def load_slave_class(slave_path: Path, class_name: str | None = None) -> type:
         raise BuildError(f"{slave_path}: expected exactly one Slave subclass, found "
                          f"{[cls.__name__ for cls in classes]}; choose one with class_name/--class")
     return classes[0]
-
-
-# ---------------------------------------------------------------------------- modelDescription
-def _attributes(**values) -> str:
-    return "".join(f" {key}={quoteattr(str(value))}" for key, value in values.items() if value is not None)
-
-
-def _number(value: float) -> str:
-    return repr(float(value))
-
-
-def _start_text(variable) -> str | None:
-    if variable.start is None:
-        return None
-    if isinstance(variable, Real):
-        return _number(variable.start)
-    if variable.type_name == "Boolean":
-        return "true" if variable.start else "false"
-    if isinstance(variable, Enumeration):
-        return str(variable.value_of(variable.start))
-    return str(variable.start)
-
-
-def _initial_dependencies(slave_class, variables, position_of) -> dict:
-    """``{attribute: (indices, kinds)}`` of the InitialUnknowns that declare their dependencies.
-
-    FMI 2.0's Knowns in initialisation mode are the inputs and the variables with initial="exact"
-    (and the time): an unknown's list is its declared inputs plus every exact variable, since
-    ``setup`` may read any parameter; each enters as "dependent" (no particular structure).
-    """
-    knowns = [position_of[variable.attribute] for variable, _ in variables if variable.initial == "exact"]
-    result = {}
-    for attribute, inputs in slave_class._pyfmu_initial_dependencies.items():
-        indices = sorted({*knowns, *(position_of[name] for name in inputs)} - {position_of[attribute]})
-        result[attribute] = (" ".join(map(str, indices)), " ".join(["dependent"] * len(indices)))
-    return result
-
-
-def model_description(slave_class: type, guid: str, model_identifier: str, standalone: bool = False) -> str:
-    """The modelDescription.xml text of ``slave_class``.
-
-    ``needsExecutionTool`` is true unless the FMU is ``standalone``: a linked FMU needs the Python
-    installation it was built with on the machine that runs it.
-    """
-    variables = slave_class.variables()
-    description = slave_class.description or (inspect.getdoc(slave_class) or "").split("\n")[0]
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             "<fmiModelDescription" + _attributes(
-                 fmiVersion="2.0", modelName=slave_class.__name__, guid=guid,
-                 description=description or None, generationTool="pyfmu_build",
-                 variableNamingConvention="flat", numberOfEventIndicators=0) + ">"]
-    capable = "true" if slave_class.can_get_and_set_state else "false"
-    lines.append("  <CoSimulation" + _attributes(
-        modelIdentifier=model_identifier, needsExecutionTool="false" if standalone else "true",
-        canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
-        maxOutputDerivativeOrder=0, canRunAsynchronuously="false",
-        canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
-        canGetAndSetFMUstate=capable, canSerializeFMUstate=capable,
-        providesDirectionalDerivative="false") + ">")
-    lines += ["    <SourceFiles>", *(f"      <File{_attributes(name=path.name)}/>" for path in WRAPPER_SOURCES),
-              "    </SourceFiles>", "  </CoSimulation>"]
-    units = sorted({v.unit for v, _ in variables if getattr(v, "unit", None)})
-    if units:
-        lines.append("  <UnitDefinitions>")
-        lines += [f"    <Unit{_attributes(name=unit)}/>" for unit in units]
-        lines.append("  </UnitDefinitions>")
-    if slave_class._pyfmu_enumeration_types:
-        lines.append("  <TypeDefinitions>")
-        for type_name, items in slave_class._pyfmu_enumeration_types.items():
-            lines += [f"    <SimpleType{_attributes(name=type_name)}>", "      <Enumeration>"]
-            lines += [f"        <Item{_attributes(name=item, value=value)}/>"
-                      for value, item in enumerate(items, start=1)]
-            lines += ["      </Enumeration>", "    </SimpleType>"]
-        lines.append("  </TypeDefinitions>")
-    lines.append("  <LogCategories>")
-    lines += [f"    <Category{_attributes(name=name, description=text)}/>" for name, text in LOG_CATEGORIES]
-    lines.append("  </LogCategories>")
-    experiment = slave_class.default_experiment
-    if experiment:
-        lines.append("  <DefaultExperiment" + _attributes(
-            startTime=_number(experiment["start_time"]) if "start_time" in experiment else None,
-            stopTime=_number(experiment["stop_time"]) if "stop_time" in experiment else None,
-            tolerance=_number(experiment["tolerance"]) if "tolerance" in experiment else None,
-            stepSize=_number(experiment["step_size"]) if "step_size" in experiment else None) + "/>")
-    lines.append("  <ModelVariables>")
-    outputs, initial_unknowns = [], []
-    # ScalarVariable indices count from 1 in value-reference order
-    position_of = {variable.attribute: position for position, (variable, _) in enumerate(variables, start=1)}
-    dependencies = slave_class._pyfmu_output_dependencies
-    initial_dependencies = _initial_dependencies(slave_class, variables, position_of)
-    for position, (variable, value_reference) in enumerate(variables, start=1):
-        lines.append("    <ScalarVariable" + _attributes(
-            name=variable.name, valueReference=value_reference,
-            description=variable.description or None, causality=variable.causality,
-            variability=variable.variability, initial=variable.initial) + ">")
-        lines.append(f"      <{variable.type_name}" + _attributes(
-            declaredType=getattr(variable, "declared_type", None), start=_start_text(variable),
-            unit=getattr(variable, "unit", None)) + "/>")
-        lines.append("    </ScalarVariable>")
-        if variable.causality == "output":
-            declared = dependencies.get(variable.attribute)
-            outputs.append((position, None if declared is None
-                            else " ".join(str(position_of[name]) for name in declared), None))
-        if is_initial_unknown(variable):
-            # without a declaration no dependencies: FMI reads that as "depends on every Known"
-            initial_unknowns.append((position, *initial_dependencies.get(variable.attribute, (None, None))))
-    lines.append("  </ModelVariables>")
-    lines.append("  <ModelStructure>")
-    for tag, indices in (("Outputs", outputs), ("InitialUnknowns", initial_unknowns)):
-        if indices:
-            lines.append(f"    <{tag}>")
-            lines += [f"      <Unknown{_attributes(index=index, dependencies=depends, dependenciesKind=kinds)}/>"
-                      for index, depends, kinds in indices]
-            lines.append(f"    </{tag}>")
-    lines.append("  </ModelStructure>")
-    lines.append("</fmiModelDescription>")
-    return "\n".join(lines) + "\n"
 
 
 # ---------------------------------------------------------------------------- bundling
@@ -304,10 +186,11 @@ def _closure_only(files: dict[str, Path], runtime: Runtime, keep) -> dict[str, P
 
 # ---------------------------------------------------------------------------- compiling
 def fmi2_header_dir() -> Path:
-    """The directory of the FMI 2.0 headers FMPy ships (fmpy/c-code)."""
+    """The directory of the FMI 2.0 and 3.0 headers FMPy ships (fmpy/c-code); the wrapper includes both."""
     directory = Path(fmpy.__file__).parent / "c-code"
-    if not (directory / "fmi2Functions.h").is_file():
-        raise BuildError(f"FMI 2.0 headers not found in {directory} (is FMPy installed?)")
+    missing = [name for name in (*FMI2_HEADERS, *FMI3_HEADERS) if not (directory / name).is_file()]
+    if missing:
+        raise BuildError(f"FMI headers {missing} not found in {directory} (is FMPy installed?)")
     return directory
 
 
@@ -316,28 +199,33 @@ def _cache_dir() -> Path:
     return Path(base) / "pyfmu_build"
 
 
-def _wrapper_digest_input() -> bytes:
-    """Names and contents of the wrapper's sources and headers, for the cache key and the GUID."""
+def _wrapper_digest_input(fmi_version: int = 2) -> bytes:
+    """Names and contents of the wrapper's sources (for ``fmi_version``) and headers, for the cache key and the
+    GUID."""
     return b"".join(path.name.encode() + b"\0" + path.read_bytes() + b"\0"
-                    for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS))
+                    for path in (*wrapper_sources(fmi_version), *WRAPPER_HEADERS))
 
 
-def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool = True) -> list[str]:
-    """Compile the C wrapper into the shared library ``output``; return the command used.
+def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool = True,
+                    fmi_version: int = 2) -> list[str]:
+    """Compile the C wrapper for FMI ``fmi_version`` (2 or 3) into the shared library ``output``; return the
+    command used.
 
     The binary is cached (``$XDG_CACHE_HOME/pyfmu_build``) under a hash of the wrapper's sources
-    and headers, the FMI headers, the command and the compiler's version, since every FMU carries
-    the same binary.
+    and headers, the FMI headers, the command and the compiler's version, since every FMU of a version
+    carries the same binary.
     """
     compiler = compiler or os.environ.get("CC") or "cc"
     if shutil.which(shlex.split(compiler)[0]) is None:
         raise BuildError(f"C compiler {compiler!r} not found (set CC or install gcc)")
     headers = fmi2_header_dir()
     command = [*shlex.split(compiler), *COMPILE_FLAGS, f"-I{headers}",
-               f"-I{sysconfig.get_paths()['include']}", *map(str, WRAPPER_SOURCES), "-o", str(output), "-ldl", "-lpthread"]
+               f"-I{sysconfig.get_paths()['include']}", *map(str, wrapper_sources(fmi_version)), "-o", str(output),
+               "-ldl", "-lpthread"]
     version = subprocess.run([*shlex.split(compiler), "--version"], capture_output=True, text=True).stdout
-    key = hashlib.sha256("\0".join([*command[:-4], version]).encode() + _wrapper_digest_input()
-                         + b"".join((headers / name).read_bytes() for name in FMI2_HEADERS)).hexdigest()
+    key = hashlib.sha256("\0".join([*command[:-4], version]).encode() + _wrapper_digest_input(fmi_version)
+                         + b"".join((headers / name).read_bytes() for name in (*FMI2_HEADERS, *FMI3_HEADERS))
+                         ).hexdigest()
     cached = _cache_dir() / f"{key}.so"
     if use_cache and cached.is_file():
         shutil.copyfile(cached, output)
@@ -358,14 +246,38 @@ def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool =
 
 
 # ---------------------------------------------------------------------------- the FMU
-def _guid(interface: str, files: dict[str, Path], runtime_files: dict | None = None) -> str:
+def check_expressible(slave_path: Path, slave_class: type, fmi_version: int) -> None:
+    """BuildError, naming the declaration and the reason, for what FMI ``fmi_version`` cannot express."""
+    if fmi_version not in FMI_VERSIONS:
+        raise BuildError(f"{slave_path}: fmi_version must be one of {FMI_VERSIONS}, not {fmi_version!r}")
+    if fmi_version == 3 and slave_class._pyfmu_states and slave_class._pyfmu_clocks:
+        clock = slave_class._pyfmu_clocks[0]
+        raise BuildError(f"{slave_path}: {slave_class.__name__} declares continuous states (state_derivatives) and the "
+                         f"clock {clock.attribute!r}: its FMI 3.0 Model Exchange would have to tick the clock in Event "
+                         "Mode between the host's integration steps, which pyfmu_build does not implement; declare the "
+                         "states in a slave without the clock, or build with fmi_version=2")
+    if fmi_version == 3:
+        taken = [variable.attribute for variable, _ in slave_class.variables() if variable.name == "time"]
+        if taken:
+            raise BuildError(f"{slave_path}: {slave_class.__name__}.{taken[0]} is named 'time', the name of FMI 3.0's "
+                             "independent variable in the modelDescription; give it another FMI name (name=...)")
+    if fmi_version == 2:
+        for clock in slave_class._pyfmu_clocks:
+            if clock.fmi2 is None:
+                raise BuildError(
+                    f"{slave_path}: {slave_class.__name__}.{clock.attribute} (Clock '{clock.name}') cannot be "
+                    "expressed in FMI 2.0, which has no clocks; build with fmi_version=3 (--fmi-version 3), or "
+                    "declare the clock with fmi2='step' to let every fmi2DoStep be a sample")
+
+
+def _guid(interface: str, files: dict[str, Path], runtime_files: dict | None = None, fmi_version: int = 2) -> str:
     digest = hashlib.sha256(interface.encode())
     for archive_name in sorted(files):
         digest.update(archive_name.encode() + b"\0" + files[archive_name].read_bytes() + b"\0")
     for archive_name, content in sorted((runtime_files or {}).items()):
         data = content if isinstance(content, bytes) else Path(content).read_bytes()
         digest.update(archive_name.encode() + b"\0" + data + b"\0")
-    digest.update(_wrapper_digest_input())
+    digest.update(_wrapper_digest_input(fmi_version))
     h = digest.hexdigest()
     return "{" + f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}" + "}"
 
@@ -378,7 +290,7 @@ def _write(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = 
 
 
 def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=(),
-              compiler: str | None = None, standalone: bool = False, license_files=()) -> Path:
+              compiler: str | None = None, standalone: bool = False, license_files=(), fmi_version: int = 2) -> Path:
     """Build ``<out_dir>/<modelIdentifier>.fmu`` from the slave in ``slave_path``.
 
     Parameters
@@ -399,6 +311,9 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
     license_files : iterable of path-like
         Licence texts of the slave's own code, stored in ``documentation/licenses/`` (beside
         those of what a standalone FMU bundles).
+    fmi_version : int
+        2 (FMI 2.0 co-simulation, the default) or 3 (FMI 3.0 co-simulation, with event mode and the slave's
+        clock). A declaration the version cannot express is a BuildError naming it (:func:`check_expressible`).
 
     Returns
     -------
@@ -414,6 +329,7 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
         raise BuildError(f"{slave_path}: model identifier {model_identifier!r} is not a C identifier")
     if not slave_class.variables():
         raise BuildError(f"{slave_path}: {slave_class.__name__} declares no variables")
+    check_expressible(slave_path, slave_class, fmi_version)
     names = list(dict.fromkeys([*slave_class.bundle, *bundle]))
     files = _bundle_sources(slave_path, names)
     identity = [f"slave_module={slave_path.stem}", f"slave_class={slave_class.__name__}",
@@ -427,9 +343,10 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
             raise BuildError(f"{slave_path}: {exc}") from None
         files = _closure_only(files, runtime, keep=(slave_path.name, *(f"pyfmu_build/{m}" for m in RUNTIME_MODULES)))
         licenses.update(runtime.licenses)
-    interface = model_description(slave_class, "", model_identifier, standalone)
-    guid = _guid(interface, files, runtime.files if runtime else {})
-    description = model_description(slave_class, guid, model_identifier, standalone)
+    describe = model_description3 if fmi_version == 3 else model_description
+    interface = describe(slave_class, "", model_identifier, standalone)
+    guid = _guid(interface, files, runtime.files if runtime else {}, fmi_version)
+    description = describe(slave_class, guid, model_identifier, standalone)
     interpreter = ([f"python_version={sys.version_info.major}.{sys.version_info.minor}", *runtime.record]
                    if runtime else _interpreter_record())
     record = [f"guid={guid}", *identity, *interpreter]
@@ -439,11 +356,13 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
     headers = fmi2_header_dir()
     with tempfile.TemporaryDirectory(prefix="pyfmu_build_") as scratch:
         binary = Path(scratch) / f"{model_identifier}.so"
-        command = compile_wrapper(binary, compiler)
+        command = compile_wrapper(binary, compiler, fmi_version=fmi_version)
+        sources = wrapper_sources(fmi_version)
         partial = fmu_path.with_suffix(".fmu.partial")
         with zipfile.ZipFile(partial, "w") as archive:
             _write(archive, "modelDescription.xml", description.encode())
-            _write(archive, f"binaries/linux64/{model_identifier}.so", binary.read_bytes(), executable=True)
+            _write(archive, f"binaries/{BINARY_PLATFORMS[fmi_version]}/{model_identifier}.so", binary.read_bytes(),
+                   executable=True)
             _write(archive, "resources/pyfmu_record.txt",
                    ("# written by pyfmu_build: the interpreter this FMU starts in a host without Python\n"
                     + "\n".join(record) + "\n").encode())
@@ -454,13 +373,13 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
                 _write(archive, f"resources/{archive_name}", data, executable=".so" in archive_name)
             for archive_name, text in sorted(licenses.items()):
                 _write(archive, f"documentation/licenses/{archive_name}", text)
-            for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS):
+            for path in (*sources, *WRAPPER_HEADERS):
                 _write(archive, f"sources/{path.name}", path.read_bytes())
-            for header in FMI2_HEADERS:
+            for header in (*FMI2_HEADERS, *FMI3_HEADERS):
                 _write(archive, f"sources/{header}", (headers / header).read_bytes())
             # the command as run, with the paths of sources/: the rebuilt binary is byte-identical
             in_sources = {str(binary): f"{model_identifier}.so", f"-I{headers}": "-I.",
-                          **{str(path): path.name for path in WRAPPER_SOURCES}}
+                          **{str(path): path.name for path in sources}}
             build_text = ("The binary was built with (the Python include directory must match the Python\n"
                           "recorded in resources/pyfmu_record.txt; no libpython is linked):\n\n"
                           + " ".join(shlex.quote(in_sources.get(part, part)) for part in command) + "\n")
@@ -469,4 +388,5 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
     return fmu_path
 
 
-__all__ = ["BuildError", "build_fmu", "load_slave_class", "model_description", "compile_wrapper"]
+__all__ = ["BuildError", "build_fmu", "check_expressible", "load_slave_class", "model_description",
+           "model_description3", "compile_wrapper", "LOG_CATEGORIES", "WRAPPER_DIR", "WRAPPER_SOURCES"]

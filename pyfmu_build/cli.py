@@ -1,4 +1,4 @@
-"""``pyfmu-build SLAVE.py [--out DIR]``: build an FMI 2.0 co-simulation FMU from a Python slave."""
+"""``pyfmu-build SLAVE.py [--out DIR] [--fmi-version 3]``: build an FMI 2.0 or 3.0 co-simulation FMU from a slave."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from .builder import BuildError, build_fmu
+from .wrapper_files import FMI_VERSIONS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +22,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "(default: linked to this interpreter, which must then be installed where it runs)")
     parser.add_argument("--license", action="append", default=[], metavar="FILE",
                         help="licence text of the slave's code, stored in documentation/licenses/ (repeatable)")
+    parser.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
+                        help="FMI version of the FMU: 2 (FMI 2.0 co-simulation, the default) or 3 (FMI 3.0 "
+                             "co-simulation with event mode and the slave's clock)")
     return parser
 
 
@@ -28,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         path = build_fmu(args.slave, args.out, class_name=args.class_name, bundle=args.bundle,
-                         standalone=args.standalone, license_files=args.license)
+                         standalone=args.standalone, license_files=args.license, fmi_version=args.fmi_version)
     except (BuildError, OSError) as exc:
         print(f"pyfmu-build: error: {exc}", file=sys.stderr)
         return 2

@@ -8,11 +8,13 @@ Protocol with the C side
   dict item name -> value, and the text its messages quote), ``settable`` (bytes: SET_* bits of
   :mod:`pyfmu_build.variables`), ``step_written`` (bytes: 1 where a step may change the
   variable, :attr:`~pyfmu_build.variables.Variable.changes_in_step`), ``names`` (FMI names, for
-  messages) and ``can_get_and_set_state``; and ``namespace``, the slave's ``__dict__`` (again
-  after ``reset``). It keeps the Real/Integer/Boolean values in C arrays and writes the ones the
-  host set into ``namespace`` before calling in (an Enumeration's value as its item name, read back
+  messages), ``can_get_and_set_state``, for Model Exchange ``continuous_states`` and ``state_derivatives``
+  (the value references of the states and of their derivatives, in state order); and ``namespace``, the
+  slave's ``__dict__`` (again after ``reset``). It keeps the Real/Integer/Boolean values in C arrays and writes
+  the ones the host set into ``namespace`` before calling in (an Enumeration's value as its item name, read back
   through ``values``). After ``step`` it reads back only the
-  ``step_written`` variables; after every other method (setup, terminate, reset, set_state) all.
+  ``step_written`` variables, after ``derivatives`` (Model Exchange) those but the states; after every
+  other method (setup, terminate, reset, set_state) all.
 - Before calling in, the C side also passes the value references the host set (any type) in the
   states Instantiated and InitializationMode since it last called in, to ``record_set_by_host``:
   the slave's :meth:`~pyfmu_build.slave.Slave.set_by_host`. A reset starts a fresh record; the
@@ -42,6 +44,7 @@ import sys
 import traceback
 from pathlib import Path
 
+from .clocks import clock_references
 from .state_format import StateError, encode, read_state, write_state
 from .variables import KINDS, Enumeration
 
@@ -51,8 +54,9 @@ _CATEGORY = {OK: "logInfo", WARNING: "logStatusWarning", DISCARD: "logStatusDisc
 #: The category of the message that reports a KeyboardInterrupt (module docstring).
 INTERRUPTED = "interrupted"
 _FATAL_EXCEPTIONS = (MemoryError, SystemError, RecursionError)
-#: The C side's FMI states (instance.h) a saved state may be in (Fatal is never saved).
-_WRAPPER_STATES = (1, 2, 4, 8, 16, 32)
+#: The C side's FMI states (instance.h) a saved state may be in (Fatal, 64, is never saved; 128 and 256 are Model
+#: Exchange's Event and Continuous-Time Modes).
+_WRAPPER_STATES = (1, 2, 4, 8, 16, 32, 128, 256)
 _INT32 = (-(1 << 31), 1 << 31)
 
 
@@ -108,6 +112,19 @@ class Instance:
         self.step_written = bytes(variable.changes_in_step for variable, _ in variables)
         self.names = "\0".join(variable.name for variable, _ in variables).encode()
         self.can_get_and_set_state = bool(slave_class.can_get_and_set_state)
+        #: Model Exchange: the value references of the continuous states and of their derivatives, in state order
+        reference_of = {variable.attribute: reference for variable, reference in variables}
+        self.continuous_states = tuple(reference_of[state] for state, _ in slave_class._pyfmu_states)
+        self.state_derivatives = tuple(reference_of[derivative] for _, derivative in slave_class._pyfmu_states)
+        #: FMI 3.0: the slave's input clock as (FMI name, value reference, interval or None when a method of the
+        #: slave gives it, clock_interval), or None (pyfmu_build.clocks)
+        clocks = slave_class._pyfmu_clocks
+        self._clock = clocks[0] if clocks else None
+        #: the FMI functions the refusals of a state name (use_fmi3 switches to FMI 3.0's)
+        self.set_state_function, self.deserialize_function = "fmi2SetFMUstate", "fmi2DeSerializeFMUstate"
+        self.clock = None if self._clock is None else (
+            self._clock.name, clock_references(slave_class)[self._clock.attribute],
+            None if self._clock.interval_variability == "fixed" else float(self._clock.interval))
         #: What a serialized state records of the variables: [FMI name, type] per value reference.
         self.layout = [[variable.name, "Enumeration" if isinstance(variable, Enumeration) else variable.type_name]
                        for variable, _ in variables]
@@ -124,6 +141,7 @@ class Instance:
         self.namespace = vars(slave)
         self._log = slave._pyfmu_log
         self._slave_step = slave.step
+        self._slave_derivatives = slave.derivatives
 
     # ------------------------------------------------------------------ outcome helpers
     def _drain(self, messages=None):
@@ -177,6 +195,29 @@ class Instance:
             return self._drain()
         return None
 
+    def derivatives(self, time: float):
+        """Model Exchange: the slave's derivatives at ``time`` (the C side pushed the states and inputs)."""
+        try:
+            self._slave_derivatives(time)
+        except BaseException:
+            return self._failure("derivatives")
+        if self._log:
+            return self._drain()
+        return None
+
+    def use_fmi3(self):
+        """The C side is an FMI 3.0 instance: messages name FMI 3.0's functions."""
+        self.set_state_function, self.deserialize_function = "fmi3SetFMUState", "fmi3DeserializeFMUState"
+
+    def clock_interval(self):
+        """FMI 3.0: ``(messages, interval)`` of the clock, its method evaluated now (end of initialisation)."""
+        try:
+            return self._drain(), self._clock.interval_of(self.slave)
+        except ValueError as exc:
+            return self._refusal("fmi3ExitInitializationMode", exc), None
+        except BaseException:
+            return self._failure(f"{self._clock.interval} (the interval of the clock '{self._clock.name}')"), None
+
     def terminate(self):
         if not self.set_up:
             return self._drain()
@@ -210,10 +251,10 @@ class Instance:
         try:
             guid, values, set_up, set_by_host, snapshot = state
         except (TypeError, ValueError):
-            return self._refusal("fmi2SetFMUstate", "the FMU state is malformed")
+            return self._refusal(self.set_state_function, "the FMU state is malformed")
         if guid != self.guid:
-            return self._refusal("fmi2SetFMUstate", f"the FMU state belongs to the FMU with GUID {guid}, not to this "
-                                                    f"one ({self.guid})")
+            return self._refusal(self.set_state_function, f"the FMU state belongs to the FMU with GUID {guid}, not "
+                                                                f"to this one ({self.guid})")
         before, set_before = dict(namespace), slave._pyfmu_set_by_host
         try:
             namespace.update(zip(self.keys, values))
@@ -225,7 +266,7 @@ class Instance:
             namespace.update(before)
             slave._pyfmu_set_by_host = set_before
             if isinstance(exc, (ValueError, TypeError)):
-                return self._refusal("fmi2SetFMUstate", f"the slave's restore refused the state "
+                return self._refusal(self.set_state_function, f"the slave's restore refused the state "
                                                         f"({type(exc).__name__}: {exc}); nothing was changed")
             return self._failure("restore")
         self.set_up = bool(set_up)
@@ -263,7 +304,7 @@ class Instance:
             payload = read_state(data, self.guid, self.layout, self._layout_bytes)
             return None, self._checked_payload(payload)
         except StateError as exc:
-            return self._refusal("fmi2DeSerializeFMUstate", exc), None
+            return self._refusal(self.deserialize_function, exc), None
         except BaseException:
             return self._failure("restore (reading a serialized FMU state)"), None
 

@@ -80,12 +80,32 @@ group's order at the group's place::
         def step(self, time, step_size):
             self.total = sum(Mixer.inputs.read(self))
 
+A sampled slave may declare its sample instants as a periodic input clock, a class attribute holding a
+:class:`~pyfmu_build.clocks.Clock`: in an FMI 3.0 build the host ticks it in event mode and ``step`` runs at the
+ticks (``fmi3DoStep`` holds the outputs); FMI 2.0 has no clocks (see that module).
+
 State (``fmi2GetFMUstate``/``fmi2SerializeFMUstate``) is every variable value plus ``snapshot()``:
 plain data (None, bool, int, float, str, bytes, lists, tuples and dicts of these, numpy arrays and
 scalars of numeric dtypes; :mod:`pyfmu_build.state_format`). By default it is a copy of the
 instance's other attributes, which must then be plain data; a slave holding other objects (a
 model object, a solver) overrides ``snapshot``/``restore`` to save their plain state and rebuild
 them. No pickle and no deep copy is involved.
+
+Model Exchange: a slave that declares continuous states and their derivatives also becomes a Model
+Exchange FMU (the same archive, FMI 2.0 or 3.0); the host integrates, setting the time, the states and the
+inputs, and the wrapper calls ``derivatives(time)`` when it reads values that depend on them::
+
+    class Decay(Slave):
+        rate = Real(2.0, causality="parameter")
+        x = Real(1.0, causality="output", initial="exact")   # the state
+        der_x = Real(causality="local", name="der(x)")       # its derivative
+        state_derivatives = {"x": "der_x"}
+
+        def derivatives(self, time):     # from the states (as the host set them), inputs, parameters
+            self.der_x = -self.rate * self.x
+
+        def step(self, time, step_size):   # co-simulation, as before
+            self.x *= math.exp(-self.rate * step_size)
 """
 
 from __future__ import annotations
@@ -93,6 +113,7 @@ from __future__ import annotations
 import operator
 from pathlib import Path
 
+from .clocks import declared_clocks
 from .state_format import plain_copy
 from .variables import (
     KINDS,
@@ -148,6 +169,13 @@ class Slave:
         neither declares nothing ("depends on every Known"). ``()`` says that ``setup`` reads no
         input: the plant's initial states, the outputs of a source. A slave whose ``setup`` computes
         outputs from inputs (an initial probe) must list those inputs here.
+    state_derivatives : dict
+        Model Exchange: continuous-state attribute -> the attribute of its derivative, in the order of the
+        continuous-state vector. A state is a continuous Real output or local, a derivative a continuous Real
+        output or local that :meth:`derivatives` computes (initial "calculated" or "approx"), of one state only.
+        A slave that declares them gets a Model Exchange interface beside co-simulation in the same FMU (the
+        host integrates the states from ``derivatives(time)``; ``step`` still serves co-simulation). A
+        declaration FMI cannot express is a ``ValueError`` naming it when the class is defined.
 
     Enumeration variables (:class:`~pyfmu_build.variables.Enumeration`) that name the same
     ``declared_type`` must give the same items: the type is written once in TypeDefinitions.
@@ -170,6 +198,7 @@ class Slave:
     can_get_and_set_state: bool = True
     output_dependencies: dict = {}
     initial_dependencies: dict = {}
+    state_derivatives: dict = {}
 
     #: Filled per subclass: [(variable, value_reference)] in value-reference order.
     _pyfmu_variables: list = []
@@ -182,6 +211,10 @@ class Slave:
     _pyfmu_initial_dependencies: dict = {}
     #: declared type name -> item names, in the order the types are first used
     _pyfmu_enumeration_types: dict = {}
+    #: the declared Clock (pyfmu_build.clocks), at most one
+    _pyfmu_clocks: tuple = ()
+    #: state_derivatives checked: ((state attribute, derivative attribute), ...) in the continuous-state order
+    _pyfmu_states: tuple = ()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -217,6 +250,8 @@ class Slave:
         cls._pyfmu_enumeration_types = _enumeration_types(cls, names)
         cls._pyfmu_output_dependencies = _checked_dependencies(cls, declared)
         cls._pyfmu_initial_dependencies = _checked_initial_dependencies(cls, declared)
+        cls._pyfmu_clocks = declared_clocks(cls)
+        cls._pyfmu_states = _checked_state_derivatives(cls, declared)
         unknown = set(cls.default_experiment) - {"start_time", "stop_time", "step_size", "tolerance"}
         if unknown:
             raise ValueError(f"{cls.__name__}.default_experiment: unknown keys {sorted(unknown)} "
@@ -237,6 +272,12 @@ class Slave:
     def step(self, time: float, step_size: float) -> bool | None:
         """Advance the model from ``time`` to ``time + step_size``; return False to refuse."""
         raise NotImplementedError(f"{type(self).__name__} must implement step(time, step_size)")
+
+    def derivatives(self, time: float) -> None:
+        """Model Exchange: compute the derivative variables (and every output and local that depends on the states)
+        from the states, inputs and parameters at ``time``; the host integrates (see ``state_derivatives``)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement derivatives(time) (it declares "
+                                  "state_derivatives)")
 
     def teardown(self) -> None:
         """Release what setup() acquired."""
@@ -474,6 +515,70 @@ def _checked_initial_dependencies(cls, declared: dict) -> dict:
         if output not in checked and is_initial_unknown(by_attribute[output]):
             checked[output] = inputs
     return checked
+
+
+def _state_problem(variable) -> str | None:
+    """Why ``variable`` cannot be a continuous state (None when it can)."""
+    if variable.type_name != "Real":
+        return f"a Real: a continuous state is a real number (FMI Real/Float64), not {variable.type_name}"
+    if variable.causality not in ("output", "local"):
+        return (f"an output or a local: the integrator sets a state, so it cannot have causality "
+                f"{variable.causality!r}")
+    if variable.variability != "continuous":
+        return f"continuous: a continuous state changes between events, not variability {variable.variability!r}"
+    return None
+
+
+def _derivative_problem(variable) -> str | None:
+    """Why ``variable`` cannot be the derivative of a continuous state (None when it can)."""
+    if variable.type_name != "Real":
+        return f"a Real: a derivative is a real number, not {variable.type_name}"
+    if variable.causality not in ("output", "local"):
+        return f"an output or a local that derivatives() computes, not causality {variable.causality!r}"
+    if variable.variability != "continuous":
+        return f"continuous, not variability {variable.variability!r}"
+    if variable.initial == "exact":
+        return "computed (initial 'calculated' or 'approx'), not initial 'exact': derivatives() computes it"
+    return None
+
+
+def _checked_state_derivatives(cls, declared: dict) -> tuple:
+    """``cls.state_derivatives`` validated: ``((state, derivative), ...)`` in its order; ValueError names the entry."""
+    mapping, field = cls.state_derivatives, f"{cls.__name__}.state_derivatives"
+    if not isinstance(mapping, dict):
+        raise ValueError(f"{field} must be a dict (state attribute -> derivative attribute), not "
+                         f"{type(mapping).__name__}")
+    implements = cls.derivatives is not Slave.derivatives
+    if not mapping:
+        if implements:
+            raise ValueError(f"{cls.__name__} implements derivatives(time) but declares no state_derivatives: map each "
+                             "continuous state to its derivative variable, or drop the method")
+        return ()
+    if not implements:
+        raise ValueError(f"{field} declares continuous states, but {cls.__name__} does not implement "
+                         "derivatives(time), which computes their derivatives")
+    derivative_of = {}
+    for state, derivative in mapping.items():
+        variable = declared.get(state) if isinstance(state, str) else None
+        reason = "not a declared variable" if variable is None else _state_problem(variable)
+        if reason:
+            raise ValueError(f"{field}: the state {state!r} must be " + (
+                f"a declared Real variable ({reason})" if variable is None else reason))
+        if derivative is None:
+            raise ValueError(f"{field}: the state {state!r} has no derivative; map it to the Real local or output that "
+                             "derivatives(time) computes")
+        target = declared.get(derivative) if isinstance(derivative, str) else None
+        reason = "a declared variable" if target is None else _derivative_problem(target)
+        if reason:
+            raise ValueError(f"{field}[{state!r}]: the derivative {derivative!r} must be {reason}")
+        if derivative in mapping:
+            raise ValueError(f"{field}[{state!r}]: the derivative {derivative!r} is a continuous state itself; "
+                             "declare a variable of its own for the derivative")
+        if derivative in derivative_of:
+            raise ValueError(f"{field}[{state!r}]: {derivative!r} is the derivative of {derivative_of[derivative]!r} "
+                             "already; each state needs a derivative of its own")
+        derivative_of[derivative] = state
+    return tuple(mapping.items())
 
 
 __all__ = ["Slave", "Real", "Integer", "Enumeration", "Boolean", "String", "RealBlock", "VariableGroup"]

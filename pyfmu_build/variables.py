@@ -62,6 +62,8 @@ SET_INITIALIZATION = 2
 SET_STEP = 4
 
 _FMI_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\[\]]*$")
+#: A variable name may also be ``der(name)``, the usual FMI name of a state derivative.
+_DERIVATIVE_NAME = re.compile(r"^der\([A-Za-z_][A-Za-z0-9_.\[\]]*\)$")
 
 
 class Variable:
@@ -120,8 +122,9 @@ class Variable:
 
     def validate(self, owner_name: str) -> None:
         """Check and complete the FMI attributes (defaults per FMI 2.0); ValueError names the variable."""
-        if not _FMI_NAME.match(self.name):
-            self._fail(owner_name, "the FMI name may hold letters, digits, '_', '.', '[' and ']' only")
+        if not (_FMI_NAME.match(self.name) or _DERIVATIVE_NAME.match(self.name)):
+            self._fail(owner_name, "the FMI name may hold letters, digits, '_', '.', '[' and ']' only, or be "
+                                   "der(such a name)")
         if self.causality not in CAUSALITIES:
             self._fail(owner_name, f"causality must be one of {CAUSALITIES}, not {self.causality!r}")
         if self.variability is None:
@@ -407,7 +410,7 @@ class RealBlock(VariableGroup):
     Parameters
     ----------
     names : sequence of str
-        The attribute names, which are also the FMI names.
+        The attribute names, which are also the FMI names unless ``fmi_names`` gives others.
     causality : str
         Causality of every variable of the block (default "local").
     units, descriptions : str, sequence of str or callable, optional
@@ -416,10 +419,13 @@ class RealBlock(VariableGroup):
         Start values, as for :class:`Real` (inputs and parameters default to 0).
     variability, initial : str, optional
         As for :class:`Real`, the same for every variable.
+    fmi_names : sequence of str or callable, optional
+        The FMI names, one per name or ``name -> str``, when they differ from the attribute names (for
+        example ``lambda name: f"der({name[4:]})"`` for a block of state derivatives ``der_x``, ...).
     """
 
     def __init__(self, names, causality: str = "local", *, units=None, descriptions=None, starts=None,
-                 variability=None, initial=None):
+                 variability=None, initial=None, fmi_names=None):
         names = tuple(names)
         if not names:
             raise ValueError("RealBlock: a block needs at least one name")
@@ -429,10 +435,11 @@ class RealBlock(VariableGroup):
         units = _per_name(units, names, "units", str)
         descriptions = _per_name(descriptions, names, "descriptions", str)
         starts = _per_name(starts, names, "start values", (int, float))
+        fmi_names = names if fmi_names is None else _per_name(fmi_names, names, "FMI names", ())
         super().__init__({
-            name: Real(start, causality=causality, variability=variability, initial=initial, name=name,
+            name: Real(start, causality=causality, variability=variability, initial=initial, name=fmi_name,
                        unit=unit, description=description or "")
-            for name, unit, description, start in zip(names, units, descriptions, starts)})
+            for name, fmi_name, unit, description, start in zip(names, fmi_names, units, descriptions, starts)})
         self._get = operator.itemgetter(*names)
         self._store = _unpacking_store(names)
         self._single = len(names) == 1

@@ -64,6 +64,18 @@ def quadrotor_ssp(quadrotor_fmus, tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fmi3_fmus(tmp_path_factory) -> dict[str, Path]:
+    """The three FMUs as FMI 3.0 co-simulation FMUs (the controller with its input clock), linked."""
+    return build_fmus(tmp_path_factory.mktemp("fmi3_fmus"), fmi_version=3)
+
+
+@pytest.fixture(scope="session")
+def fmi3_ssp(fmi3_fmus, tmp_path_factory) -> Path:
+    """The .ssp of the linked FMI 3.0 FMUs."""
+    return build_ssp(tmp_path_factory.mktemp("fmi3_ssp"), fmi3_fmus)
+
+
+@pytest.fixture(scope="session")
 def standalone_fmus(tmp_path_factory) -> dict[str, Path]:
     """The three FMUs as users get them from quav-ftc build: standalone."""
     return build_fmus(tmp_path_factory.mktemp("standalone_fmus"), standalone=True)

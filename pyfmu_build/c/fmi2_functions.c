@@ -1,5 +1,6 @@
 /*
- * fmi2_functions.c - the FMI 2.0 co-simulation entry points, the only symbols the binary exports.
+ * fmi2_functions.c - the FMI 2.0 co-simulation entry points (those Model Exchange shares included); with
+ * fmi2_model_exchange.c's, the only symbols the binary exports.
  *
  * Laid out like the Modelica Reference-FMUs' src/fmi2Functions.c: one table of the states each
  * function allows, and one checked entry (ENTER) at the start of every function taking an
@@ -13,20 +14,20 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "fmi2_entry.h"
 #include "fmu_state.h"
-#include "instance.h"
 #include "python_api.h"
 #include "record.h"
 #include "values.h"
 
 /* ------------------------------------------------------------------ the states each function allows */
 
-#define ANY (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR | S_FATAL)
-#define ANY_BUT_FATAL (ANY & ~S_FATAL)
-/* Terminated and Error too, so that a host can read what went wrong */
-#define READABLE (S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)
+/* Terminated and Error too, so that a host can read what went wrong; Event and Continuous-Time Mode are
+ * Model Exchange's (fmi2_model_exchange.c has its own functions' rows) */
+#define READABLE (S_INITIALIZATION | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR | S_EVENT_MODE \
+                  | S_CONTINUOUS_TIME)
 /* which variables in which of these states, values.c decides from the slave's settable table */
-#define SETTABLE (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE)
+#define SETTABLE (S_INSTANTIATED | S_INITIALIZATION | S_STEP_COMPLETE | S_EVENT_MODE | S_CONTINUOUS_TIME)
 /* a step's status exists once stepping began */
 #define STEPPED (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)
 
@@ -38,7 +39,7 @@
 #define MASK_fmi2SetupExperiment             S_INSTANTIATED
 #define MASK_fmi2EnterInitializationMode     S_INSTANTIATED
 #define MASK_fmi2ExitInitializationMode      S_INITIALIZATION
-#define MASK_fmi2Terminate                   (S_STEP_COMPLETE | S_STEP_FAILED | S_ERROR)
+#define MASK_fmi2Terminate                   (S_STEP_COMPLETE | S_STEP_FAILED | S_ERROR | S_EVENT_MODE | S_CONTINUOUS_TIME)
 #define MASK_fmi2Reset                       ANY_BUT_FATAL
 #define MASK_fmi2GetReal                     READABLE
 #define MASK_fmi2GetInteger                  READABLE
@@ -65,32 +66,8 @@
 #define MASK_fmi2GetBooleanStatus            STEPPED
 #define MASK_fmi2GetStringStatus             STEPPED
 
-static Instance *enter(fmi2Component c, const char *function, int allowed_states) {
-    Instance *inst = (Instance *)c;
-    if (!inst || inst->magic != PYFMU_MAGIC) {
-        /* not an instance, so no logger */
-        fprintf(stderr, "[pyfmu] %s called with an invalid instance pointer\n", function);
-        return NULL;
-    }
-    if (!(inst->state & allowed_states)) {
-        LOG_ERROR(inst, "%s is not allowed in state %s", function, state_name(inst->state));
-        return NULL;
-    }
-    return inst;
-}
-
-/* At the start of every entry point taking an instance (the parameter c): declares inst,
- * or returns fmi2Error for a pointer that is no instance or a call its state does not allow. */
-#define ENTER(function)                                          \
-    Instance *const inst = enter(c, #function, MASK_##function); \
-    if (!inst) return fmi2Error
-
-/* The end of a call that refused the host's request without harm to the instance (a bad FMU state,
- * one that cannot be serialized): only a fatal outcome changes its state. */
-static fmi2Status refused(Instance *inst, fmi2Status status) {
-    if (status == fmi2Fatal) return settle(inst, status);
-    deliver_interrupt(inst);
-    return status;
+Instance *fmi2_enter(fmi2Component c, const char *function, int allowed_states) {
+    return entered_instance(c, function, allowed_states);
 }
 
 static fmi2Status unsupported(Instance *inst, const char *function, const char *reason) {
@@ -106,23 +83,7 @@ FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
 FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                            const fmi2String categories[]) {
     ENTER(fmi2SetDebugLogging);
-    if (nCategories > 0 && !categories) {
-        LOG_ERROR(inst, "fmi2SetDebugLogging: categories is NULL but nCategories is %zu", nCategories);
-        return fmi2Error;
-    }
-    unsigned mask = 0;
-    for (size_t i = 0; i < nCategories; ++i) {
-        unsigned bit = categories[i] ? category_bit(categories[i]) : 0;
-        if (!bit) {
-            LOG_ERROR(inst, "fmi2SetDebugLogging: unknown log category '%s' (known: logInfo, logStatusWarning, "
-                      "logStatusDiscard, logStatusError, logStatusFatal)", categories[i] ? categories[i] : "(null)");
-            return fmi2Error;
-        }
-        mask |= bit;
-    }
-    inst->logging_on = loggingOn != fmi2False;
-    inst->categories = nCategories ? mask : ALL_CATEGORIES;
-    return fmi2OK;
+    return set_debug_logging(inst, "fmi2SetDebugLogging", loggingOn != fmi2False, nCategories, categories);
 }
 
 /* ------------------------------------------------------------------ creation and destruction */
@@ -143,8 +104,9 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         LOG_ERROR(inst, "fmi2Instantiate: the instance name is empty or NULL");
         goto fail;
     }
-    if (fmuType != fmi2CoSimulation) {
-        LOG_ERROR(inst, "fmi2Instantiate: this FMU supports co-simulation only (fmuType %d requested)", (int)fmuType);
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        LOG_ERROR(inst, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)",
+                  (int)fmuType);
         goto fail;
     }
     char resources[PYFMU_TEXT];
@@ -158,21 +120,13 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         LOG_ERROR(inst, "fmi2Instantiate: no fmuResourceLocation given and no resources directory found beside the binary");
         goto fail;
     }
-    Record rec;
-    char error[2 * PYFMU_TEXT];
-    if (read_record(resources, &rec, error, sizeof error)) {
-        LOG_ERROR(inst, "fmi2Instantiate: %s", error);
+    if (load_fmu(inst, "fmi2Instantiate", resources, fmuGUID, "GUID")) goto fail;
+    if (fmuType == fmi2ModelExchange && !inst->n_states) {
+        LOG_ERROR(inst, "fmi2Instantiate: this FMU supports co-simulation only: its slave declares no continuous states "
+                  "(state_derivatives), so there is nothing for a Model Exchange host to integrate");
         goto fail;
     }
-    if (!fmuGUID || strcmp(fmuGUID, rec.guid) != 0) {
-        LOG_ERROR(inst, "fmi2Instantiate: wrong GUID '%s'; this FMU is %s", fmuGUID ? fmuGUID : "(null)", rec.guid);
-        goto fail;
-    }
-    if (ensure_python(&rec, error, sizeof error)) {
-        LOG_ERROR(inst, "fmi2Instantiate: %s", error);
-        goto fail;
-    }
-    if (attach_slave(inst, resources)) goto fail;
+    inst->model_exchange = fmuType == fmi2ModelExchange;
     return inst;
 fail:
     free_instance(inst);
@@ -196,12 +150,7 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
                                            fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     ENTER(fmi2SetupExperiment);
     (void)toleranceDefined, (void)tolerance;
-    if (stopTimeDefined && stopTime < startTime) {
-        LOG_ERROR(inst, "fmi2SetupExperiment: stopTime %.17g is before startTime %.17g", stopTime, startTime);
-        return fmi2Error;
-    }
-    inst->start_time = inst->time = inst->last_successful_time = startTime;
-    return fmi2OK;
+    return set_experiment(inst, "fmi2SetupExperiment", startTime, stopTimeDefined, stopTime);
 }
 
 FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
@@ -215,7 +164,8 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ENTER(fmi2ExitInitializationMode);
     fmi2Status status = refresh_initial_values(inst);
     if (status <= fmi2Warning) {
-        inst->state = S_STEP_COMPLETE;
+        /* Model Exchange goes on in Event Mode, where the host finds the (absent) events at the start */
+        inst->state = inst->model_exchange ? S_EVENT_MODE : S_STEP_COMPLETE;
         inst->time = inst->last_successful_time = inst->start_time;
     }
     return status;
@@ -223,23 +173,12 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
     ENTER(fmi2Terminate);
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_runtime(inst, "terminate", py.PyTuple_New(0), "fmi2Terminate");
-    py.PyGILState_Release(gil);
-    if (status <= fmi2Warning) inst->state = S_TERMINATED;
-    return settle(inst, status);
+    return terminate_instance(inst, "fmi2Terminate");
 }
 
 FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
     ENTER(fmi2Reset);
-    fmi2Status status = reset_slave(inst);
-    if (status <= fmi2Warning) {
-        inst->state = S_INSTANTIATED;
-        inst->start_time = inst->time = inst->last_successful_time = 0.0;
-        inst->terminate_requested = 0;
-        inst->dirty = 0;
-    }
-    return settle(inst, status);
+    return reset_instance(inst);
 }
 
 /* ------------------------------------------------------------------ values */
@@ -266,72 +205,34 @@ FMI2_GET_SET(String, T_STRING)
 
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(fmi2GetFMUstate);
-    if (!state_capable(inst, "fmi2GetFMUstate")) return fmi2Error;
-    if (!FMUstate) {
-        LOG_ERROR(inst, "fmi2GetFMUstate: FMUstate is NULL");
-        return fmi2Error;
-    }
-    /* a non-NULL *FMUstate is a state to overwrite (FMI 2.0) */
-    SavedState *saved = NULL;
-    if (*FMUstate && !(saved = checked_state(inst, "fmi2GetFMUstate", *FMUstate))) return fmi2Error;
-    return settle(inst, save_state(inst, saved, FMUstate));
+    return entry_get_state(inst, "fmi2GetFMUstate", FMUstate);
 }
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER(fmi2SetFMUstate);
-    if (!state_capable(inst, "fmi2SetFMUstate")) return fmi2Error;
-    SavedState *saved = checked_state(inst, "fmi2SetFMUstate", FMUstate);
-    if (!saved) return fmi2Error;
-    /* a state the slave's restore refuses leaves the instance as it was (the runtime rolls back) */
-    return refused(inst, restore_state(inst, saved));
+    return entry_set_state(inst, "fmi2SetFMUstate", FMUstate);
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(fmi2FreeFMUstate);
-    if (!FMUstate || !*FMUstate) return fmi2OK;
-    SavedState *saved = checked_state(inst, "fmi2FreeFMUstate", *FMUstate);
-    if (!saved) return fmi2Error;
-    free_state(saved);
-    *FMUstate = NULL;
-    return fmi2OK;
+    return entry_free_state(inst, "fmi2FreeFMUstate", FMUstate);
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ENTER(fmi2SerializedFMUstateSize);
-    if (!state_capable(inst, "fmi2SerializedFMUstateSize")) return fmi2Error;
-    SavedState *saved = checked_state(inst, "fmi2SerializedFMUstateSize", FMUstate);
-    if (!saved) return fmi2Error;
-    const char *bytes;
-    size_t length;
-    fmi2Status status = refused(inst, serialized_bytes(inst, "fmi2SerializedFMUstateSize", saved, size, &bytes, &length));
-    if (status <= fmi2Warning) *size = length;
-    return status;
+    return entry_state_size(inst, "fmi2SerializedFMUstateSize", FMUstate, size);
 }
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     ENTER(fmi2SerializeFMUstate);
-    if (!state_capable(inst, "fmi2SerializeFMUstate")) return fmi2Error;
-    SavedState *saved = checked_state(inst, "fmi2SerializeFMUstate", FMUstate);
-    if (!saved) return fmi2Error;
-    const char *bytes;
-    size_t length;
-    fmi2Status status = refused(inst, serialized_bytes(inst, "fmi2SerializeFMUstate", saved, serializedState, &bytes,
-                                                       &length));
-    if (status > fmi2Warning) return status;
-    if (size != length) {
-        LOG_ERROR(inst, "fmi2SerializeFMUstate: size is %zu but fmi2SerializedFMUstateSize gives %zu", size, length);
-        return fmi2Error;
-    }
-    memcpy(serializedState, bytes, length);
-    return status;
+    return entry_serialize(inst, "fmi2SerializeFMUstate", "fmi2SerializedFMUstateSize", FMUstate, serializedState,
+                           size);
 }
 
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                                fmi2FMUstate *FMUstate) {
     ENTER(fmi2DeSerializeFMUstate);
-    if (!state_capable(inst, "fmi2DeSerializeFMUstate")) return fmi2Error;
-    /* the instance is not touched: a refused state leaves it as it was */
-    return refused(inst, read_serialized(inst, serializedState, size, FMUstate));
+    return entry_deserialize(inst, "fmi2DeSerializeFMUstate", serializedState, size, FMUstate);
 }
 
 /* ------------------------------------------------------------------ derivatives (not provided) */
@@ -364,24 +265,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
                                   fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
     ENTER(fmi2DoStep);
-    if (!(communicationStepSize > 0.0 && isfinite(communicationStepSize))) {
-        LOG_ERROR(inst, "fmi2DoStep: communicationStepSize must be positive and finite, got %.17g", communicationStepSize);
-        return fmi2Error;
-    }
-    if (!isfinite(currentCommunicationPoint)) {
-        LOG_ERROR(inst, "fmi2DoStep: currentCommunicationPoint must be finite, got %.17g", currentCommunicationPoint);
-        return fmi2Error;
-    }
-    fmi2Status status = step_slave(inst, currentCommunicationPoint, communicationStepSize);
-    if (status <= fmi2Warning) {
-        inst->time = inst->last_successful_time = currentCommunicationPoint + communicationStepSize;
-    } else if (status == fmi2Discard) {
-        /* the slave refused the step: the host may only read values and terminate */
-        inst->state = S_STEP_FAILED;
-        inst->terminate_requested = 1;
-        inst->last_successful_time = currentCommunicationPoint;
-    }
-    return settle(inst, status);
+    return do_step(inst, "fmi2DoStep", currentCommunicationPoint, communicationStepSize, step_slave);
 }
 
 FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {

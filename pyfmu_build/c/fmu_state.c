@@ -39,18 +39,18 @@ SavedState *checked_state(Instance *inst, const char *function, fmi2FMUstate sta
     return saved;
 }
 
-fmi2Status save_state(Instance *inst, SavedState *saved, fmi2FMUstate *FMUstate) {
+fmi2Status save_state(Instance *inst, const char *function, SavedState *saved, fmi2FMUstate *FMUstate) {
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *python_state = NULL;
     fmi2Status status = call_runtime_value(inst, "get_state", py.PyTuple_New(0), &python_state);
     if (status <= fmi2Warning) {
         /* the state holds the slave's values: the host's view must match them from here on */
-        fmi2Status pulled = pull_values(inst, "fmi2GetFMUstate");
+        fmi2Status pulled = pull_values(inst, function);
         if (pulled > status) status = pulled;
     }
     if (python_state && status <= fmi2Warning) {
         if (!saved && !(saved = calloc(1, sizeof *saved))) {
-            LOG_ERROR(inst, "fmi2GetFMUstate: out of memory");
+            LOG_ERROR(inst, "%s: out of memory", function);
             status = fmi2Error;
         } else {
             decref(saved->python_state);
@@ -72,7 +72,17 @@ fmi2Status save_state(Instance *inst, SavedState *saved, fmi2FMUstate *FMUstate)
     return status;
 }
 
-fmi2Status restore_state(Instance *inst, const SavedState *saved) {
+fmi2Status restore_state(Instance *inst, const char *function, const SavedState *saved) {
+    /* Event Mode is also a co-simulation state in FMI 3.0, for an instance whose host uses event mode */
+    int model_exchange = (saved->state & S_CONTINUOUS_TIME) ||
+                         ((saved->state & S_EVENT_MODE) && !inst->event_mode_used);
+    if (model_exchange != inst->model_exchange && (saved->state & (S_EVENT_MODE | S_CONTINUOUS_TIME | S_STEP_COMPLETE |
+                                                                   S_STEP_FAILED))) {
+        LOG_ERROR(inst, "%s: the state was taken in %s, a %s state, but this instance was instantiated "
+                  "for %s; nothing was changed", function, instance_state_name(inst, saved->state), model_exchange ? "Model Exchange" : "co-simulation",
+                  inst->model_exchange ? "Model Exchange" : "co-simulation");
+        return fmi2Error;
+    }
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = call_runtime(inst, "set_state", py.Py_BuildValue("(O)", saved->python_state), NULL);
     py.PyGILState_Release(gil);
@@ -142,9 +152,10 @@ static int tuple_double(PyObject *tuple, Py_ssize_t i, double *number) {
     return !item || (*number == -1.0 && py.PyErr_Occurred()) ? -1 : 0;
 }
 
-fmi2Status read_serialized(Instance *inst, const fmi2Byte bytes[], size_t size, fmi2FMUstate *FMUstate) {
+fmi2Status read_serialized(Instance *inst, const char *function, const fmi2Byte bytes[], size_t size,
+                           fmi2FMUstate *FMUstate) {
     if (!bytes || !FMUstate) {
-        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: the %s argument is NULL", bytes ? "FMUstate" : "serializedState");
+        LOG_ERROR(inst, "%s: the %s argument is NULL", function, bytes ? "FMUstate" : "serializedState");
         return fmi2Error;
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
@@ -161,15 +172,15 @@ fmi2Status read_serialized(Instance *inst, const fmi2Byte bytes[], size_t size, 
     if (result && status <= fmi2Warning &&
         (!python_state || !wrapper || tuple_long(wrapper, 0, &state) || tuple_long(wrapper, 1, &terminate_requested) ||
          tuple_long(wrapper, 2, &dirty) || tuple_double(wrapper, 3, &time) ||
-         tuple_double(wrapper, 4, &last_successful_time) || state <= 0 || state >= S_FATAL ||
-         (state & (state - 1)) != 0)) {
+         tuple_double(wrapper, 4, &last_successful_time) || state <= 0 || state == S_FATAL ||
+         state > S_CONTINUOUS_TIME || (state & (state - 1)) != 0)) {
         py.PyErr_Clear();
-        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: the runtime returned a malformed state");
+        LOG_ERROR(inst, "%s: the runtime returned a malformed state", function);
         status = fmi2Error;
     }
     SavedState *saved = NULL;
     if (result && status <= fmi2Warning && !(saved = calloc(1, sizeof *saved))) {
-        LOG_ERROR(inst, "fmi2DeSerializeFMUstate: out of memory");
+        LOG_ERROR(inst, "%s: out of memory", function);
         status = fmi2Error;
     }
     if (saved) {
@@ -186,4 +197,77 @@ fmi2Status read_serialized(Instance *inst, const fmi2Byte bytes[], size_t size, 
     decref(result);
     py.PyGILState_Release(gil);
     return status > fmi2Warning ? status : fmi2OK;
+}
+
+/* ------------------------------------------------------------------ the entry points' bodies (fmu_state.h) */
+
+/* FMUstate as a state of a slave that allows them, else NULL after logging why. */
+static SavedState *usable_state(Instance *inst, const char *function, void *FMUstate) {
+    return state_capable(inst, function) ? checked_state(inst, function, FMUstate) : NULL;
+}
+
+fmi2Status entry_refused(Instance *inst, fmi2Status status) {
+    if (status == fmi2Fatal) return settle(inst, status);
+    deliver_interrupt(inst);
+    return status;
+}
+
+fmi2Status entry_get_state(Instance *inst, const char *function, void **FMUstate) {
+    if (!state_capable(inst, function)) return fmi2Error;
+    if (!FMUstate) {
+        LOG_ERROR(inst, "%s: FMUstate is NULL", function);
+        return fmi2Error;
+    }
+    /* a non-NULL *FMUstate is a state to overwrite */
+    SavedState *saved = NULL;
+    if (*FMUstate && !(saved = checked_state(inst, function, *FMUstate))) return fmi2Error;
+    return settle(inst, save_state(inst, function, saved, FMUstate));
+}
+
+fmi2Status entry_set_state(Instance *inst, const char *function, void *FMUstate) {
+    SavedState *saved = usable_state(inst, function, FMUstate);
+    if (!saved) return fmi2Error;
+    /* a state the slave's restore refuses leaves the instance as it was (the runtime rolls back) */
+    return entry_refused(inst, restore_state(inst, function, saved));
+}
+
+fmi2Status entry_free_state(Instance *inst, const char *function, void **FMUstate) {
+    if (!FMUstate || !*FMUstate) return fmi2OK;
+    SavedState *saved = checked_state(inst, function, *FMUstate);
+    if (!saved) return fmi2Error;
+    free_state(saved);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status entry_state_size(Instance *inst, const char *function, void *FMUstate, size_t *size) {
+    SavedState *saved = usable_state(inst, function, FMUstate);
+    if (!saved) return fmi2Error;
+    const char *bytes;
+    size_t length;
+    fmi2Status status = entry_refused(inst, serialized_bytes(inst, function, saved, size, &bytes, &length));
+    if (status <= fmi2Warning) *size = length;
+    return status;
+}
+
+fmi2Status entry_serialize(Instance *inst, const char *function, const char *size_function, void *FMUstate,
+                           void *bytes, size_t size) {
+    SavedState *saved = usable_state(inst, function, FMUstate);
+    if (!saved) return fmi2Error;
+    const char *serialized;
+    size_t length;
+    fmi2Status status = entry_refused(inst, serialized_bytes(inst, function, saved, bytes, &serialized, &length));
+    if (status > fmi2Warning) return status;
+    if (size != length) {
+        LOG_ERROR(inst, "%s: size is %zu but %s gives %zu", function, size, size_function, length);
+        return fmi2Error;
+    }
+    memcpy(bytes, serialized, length);
+    return status;
+}
+
+fmi2Status entry_deserialize(Instance *inst, const char *function, const void *bytes, size_t size, void **FMUstate) {
+    if (!state_capable(inst, function)) return fmi2Error;
+    /* the instance is not touched: a refused state leaves it as it was */
+    return entry_refused(inst, read_serialized(inst, function, bytes, size, FMUstate));
 }

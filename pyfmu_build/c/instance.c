@@ -4,12 +4,14 @@
  */
 #include "instance.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "continuous.h"
 #include "python_api.h"
 
 /* ------------------------------------------------------------------ logging */
@@ -22,6 +24,27 @@ unsigned category_bit(const char *category) {
     for (int i = 0; i < CATEGORY_COUNT; ++i)
         if (strcmp(category, CATEGORY_NAMES[i]) == 0) return 1u << i;
     return 0;
+}
+
+fmi2Status set_debug_logging(Instance *inst, const char *function, int logging_on, size_t n,
+                             const char *const categories[]) {
+    if (n > 0 && !categories) {
+        LOG_ERROR(inst, "%s: categories is NULL but nCategories is %zu", function, n);
+        return fmi2Error;
+    }
+    unsigned mask = 0;
+    for (size_t i = 0; i < n; ++i) {
+        unsigned bit = categories[i] ? category_bit(categories[i]) : 0;
+        if (!bit) {
+            LOG_ERROR(inst, "%s: unknown log category '%s' (known: logInfo, logStatusWarning, logStatusDiscard, "
+                      "logStatusError, logStatusFatal)", function, categories[i] ? categories[i] : "(null)");
+            return fmi2Error;
+        }
+        mask |= bit;
+    }
+    inst->logging_on = logging_on;
+    inst->categories = n ? mask : ALL_CATEGORIES;
+    return fmi2OK;
 }
 
 void log_message(const Instance *inst, fmi2Status status, const char *category, const char *format, ...) {
@@ -41,11 +64,19 @@ void log_message(const Instance *inst, fmi2Status status, const char *category, 
             va_end(args);
         }
     }
-    if (inst && inst->callbacks.logger)
+    if (inst && inst->log_message3)
+        inst->log_message3(inst->environment3, (fmi3Status)status, category, text);
+    else if (inst && inst->callbacks.logger)
         inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status, category, "%s", text);
     else
         fprintf(stderr, "[pyfmu %s] %s: %s\n", inst && inst->name ? inst->name : "?", category, text);
     if (text != stack_text) free(text);
+}
+
+const char *instance_state_name(const Instance *inst, int state) {
+    if (inst->fmi_version == 3 && state == S_STEP_COMPLETE) return "StepMode";
+    if (inst->fmi_version == 3 && state == S_STEP_FAILED) return "StepDiscarded";
+    return state_name(state);
 }
 
 const char *state_name(int state) {
@@ -57,6 +88,8 @@ const char *state_name(int state) {
     case S_TERMINATED: return "Terminated";
     case S_ERROR: return "Error";
     case S_FATAL: return "Fatal";
+    case S_EVENT_MODE: return "EventMode";
+    case S_CONTINUOUS_TIME: return "ContinuousTimeMode";
     default: return "unknown";
     }
 }
@@ -228,6 +261,7 @@ static fmi2Status push_values(Instance *inst) {
 }
 
 void mark_changed(Instance *inst, fmi2ValueReference vr) {
+    inst->evaluated = 0; /* Model Exchange: the derivatives follow what the host sets */
     if (!inst->is_changed[vr]) {
         inst->is_changed[vr] = 1;
         inst->changed[inst->n_changed++] = vr;
@@ -315,13 +349,21 @@ fmi2Status pull_values(Instance *inst, const char *checking) {
     return worst;
 }
 
-/* Read back what a step may have changed: parameters and inputs are the host's while stepping,
- * and skipping them is most of a step's copying for a slave with many parameters. With the GIL. */
-static fmi2Status pull_step_values(Instance *inst) {
+/* Read back the n value references of pull (what a step or derivatives() may have changed: parameters and
+ * inputs are the host's then, and skipping them is most of the copying for a slave with many parameters).
+ * With the GIL. */
+static fmi2Status pull_listed_values(Instance *inst, const fmi2ValueReference *pull, size_t n, const char *what) {
     int differs;
-    for (size_t i = 0; i < inst->n_step_pull; ++i) {
-        fmi2Status status = pull_value(inst, inst->step_pull[i], &differs);
+    for (size_t i = 0; i < n; ++i) {
+        fmi2Status status = pull_value(inst, pull[i], &differs);
         if (status != fmi2OK) return status;
+        /* the host reads these right after the call: a NaN or an infinity never leaves with fmi2OK */
+        if (pull[i] < inst->n_reals && !isfinite(inst->reals[pull[i]])) {
+            LOG_ERROR(inst, "the slave's %s gave its variable '%s' (value reference %u) the value %.17g; a variable "
+                      "computed by the slave must be finite, so the call is an error", what,
+                      variable_name(inst, pull[i]), pull[i], inst->reals[pull[i]]);
+            return fmi2Error;
+        }
     }
     return fmi2OK;
 }
@@ -339,6 +381,7 @@ fmi2Status call_runtime(Instance *inst, const char *method, PyObject *arguments,
     decref(arguments), decref(callable);
     status = consume_messages(inst, result, method);
     fmi2Status pulled = pull_values(inst, checking);
+    inst->evaluated = 0; /* Model Exchange: setup, a restored state, ... may change what the derivatives depend on */
     return pulled > status ? pulled : status;
 }
 
@@ -380,21 +423,32 @@ fmi2Status refresh_initial_values(Instance *inst) {
     return settle(inst, status);
 }
 
-/* Not call_runtime: the step is the hot path, so runtime.step is looked up once (attach_slave)
- * and only what a step may change is pulled. */
-fmi2Status step_slave(Instance *inst, double t, double h) {
+/* Not call_runtime: a step (and in Model Exchange an evaluation of the derivatives) is the hot path, so the
+ * runtime's method is looked up once (attach_slave) and only the n value references of pull are read back.
+ * arguments is a Py_BuildValue format of the two doubles a and b (b unused by "(d)"). */
+static fmi2Status call_hot(Instance *inst, PyObject *method, const char *what, const char *arguments, double a,
+                           double b, const fmi2ValueReference *pull, size_t n) {
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = push_values(inst);
     if (status <= fmi2Warning) {
-        PyObject *arguments = py.Py_BuildValue("(dd)", t, h);
-        PyObject *result = arguments ? py.PyObject_CallObject(inst->step, arguments) : NULL;
-        decref(arguments);
-        status = consume_messages(inst, result, "step");
-        fmi2Status pulled = pull_step_values(inst);
+        PyObject *tuple = py.Py_BuildValue(arguments, a, b);
+        PyObject *result = tuple ? py.PyObject_CallObject(method, tuple) : NULL;
+        decref(tuple);
+        status = consume_messages(inst, result, what);
+        fmi2Status pulled = pull_listed_values(inst, pull, n, what);
         if (pulled > status) status = pulled;
     }
     py.PyGILState_Release(gil);
     return status;
+}
+
+fmi2Status step_slave(Instance *inst, double t, double h) {
+    return call_hot(inst, inst->step, "step", "(dd)", t, h, inst->step_pull, inst->n_step_pull);
+}
+
+fmi2Status evaluate_slave(Instance *inst) {
+    return call_hot(inst, inst->derivatives, "derivatives", "(d)", inst->time, 0.0, inst->evaluate_pull,
+                    inst->n_evaluate_pull);
 }
 
 fmi2Status reset_slave(Instance *inst) {
@@ -415,6 +469,63 @@ fmi2Status reset_slave(Instance *inst) {
     }
     py.PyGILState_Release(gil);
     return status;
+}
+
+/* ------------------------------------------------------------------ the life-cycle entry points' bodies */
+
+fmi2Status set_experiment(Instance *inst, const char *function, double start_time, int stop_time_defined,
+                          double stop_time) {
+    if (!isfinite(start_time)) {
+        LOG_ERROR(inst, "%s: startTime must be finite, got %.17g", function, start_time);
+        return fmi2Error;
+    }
+    if (stop_time_defined && !(stop_time >= start_time)) {
+        LOG_ERROR(inst, "%s: stopTime %.17g is before startTime %.17g", function, stop_time, start_time);
+        return fmi2Error;
+    }
+    inst->start_time = inst->time = inst->last_successful_time = start_time;
+    return fmi2OK;
+}
+
+fmi2Status terminate_instance(Instance *inst, const char *function) {
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = call_runtime(inst, "terminate", py.PyTuple_New(0), function);
+    py.PyGILState_Release(gil);
+    if (status <= fmi2Warning) inst->state = S_TERMINATED;
+    return settle(inst, status);
+}
+
+fmi2Status reset_instance(Instance *inst) {
+    fmi2Status status = reset_slave(inst);
+    if (status <= fmi2Warning) {
+        inst->state = S_INSTANTIATED;
+        inst->start_time = inst->time = inst->last_successful_time = 0.0;
+        inst->terminate_requested = 0;
+        inst->dirty = 0;
+    }
+    return settle(inst, status);
+}
+
+fmi2Status do_step(Instance *inst, const char *function, double t, double h,
+                   fmi2Status (*advance)(Instance *inst, double t, double h)) {
+    if (!(h > 0.0 && isfinite(h))) {
+        LOG_ERROR(inst, "%s: communicationStepSize must be positive and finite, got %.17g", function, h);
+        return fmi2Error;
+    }
+    if (!isfinite(t)) {
+        LOG_ERROR(inst, "%s: currentCommunicationPoint must be finite, got %.17g", function, t);
+        return fmi2Error;
+    }
+    fmi2Status status = advance(inst, t, h);
+    if (status <= fmi2Warning) {
+        inst->time = inst->last_successful_time = t + h;
+    } else if (status == fmi2Discard) {
+        /* the slave refused the step: the host may read values, restore a state or terminate */
+        inst->state = S_STEP_FAILED;
+        inst->terminate_requested = 1;
+        inst->last_successful_time = t;
+    }
+    return settle(inst, status);
 }
 
 /* ------------------------------------------------------------------ creation and release */
@@ -448,8 +559,8 @@ static void release_python_side(Instance *inst) {
         free(inst->keys);
         inst->keys = NULL;
     }
-    decref(inst->step), decref(inst->setup), decref(inst->namespace), decref(inst->runtime);
-    inst->runtime = inst->step = inst->setup = inst->namespace = NULL;
+    decref(inst->step), decref(inst->setup), decref(inst->namespace), decref(inst->runtime), decref(inst->derivatives);
+    inst->runtime = inst->step = inst->setup = inst->namespace = inst->derivatives = NULL;
 }
 
 static void free_instance_memory(Instance *inst) {
@@ -466,6 +577,7 @@ static void free_instance_memory(Instance *inst) {
     free(inst->step_pull), free(inst->step_written);
     free(inst->reals), free(inst->integers), free(inst->booleans), free(inst->changed), free(inst->is_changed);
     free(inst->host_set), free(inst->is_host_set);
+    free(inst->state_vr), free(inst->derivative_vr), free(inst->evaluate_pull);
     if (inst->names) free(inst->names[0]);
     free(inst->names);
     free(inst->name);
@@ -476,7 +588,9 @@ static void free_instance_memory(Instance *inst) {
 void free_instance(Instance *inst) {
     if (inst->runtime && python_usable()) {
         PyGILState_STATE gil = py.PyGILState_Ensure();
-        if (inst->state != S_FATAL) call_runtime(inst, "terminate", py.PyTuple_New(0), "fmi2FreeInstance");
+        if (inst->state != S_FATAL)
+            call_runtime(inst, "terminate", py.PyTuple_New(0),
+                         inst->fmi_version == 3 ? "fmi3FreeInstance" : "fmi2FreeInstance");
         release_python_side(inst);
         py.PyGILState_Release(gil);
     }
@@ -625,6 +739,7 @@ static int create_python_side(Instance *inst, const char *resources) {
             if ((inst->step_written[vr] = step_written_bytes[vr] != 0)) inst->step_pull[inst->n_step_pull++] = (fmi2ValueReference)vr;
     }
     decref(keys), decref(types), decref(settable), decref(step_written);
+    if (!failed) failed = load_continuous_states(inst);
     if (!failed) failed = load_names(inst);
     if (!failed) failed = load_enumerations(inst);
     if (!failed) {
@@ -638,6 +753,38 @@ static int create_python_side(Instance *inst, const char *resources) {
         return -1;
     }
     return pull_values(inst, NULL) <= fmi2Warning ? 0 : -1;
+}
+
+int load_fmu(Instance *inst, const char *function, const char *resources, const char *token, const char *token_name) {
+    Record rec;
+    char error[2 * PYFMU_TEXT];
+    if (read_record(resources, &rec, error, sizeof error)) {
+        LOG_ERROR(inst, "%s: %s", function, error);
+        return -1;
+    }
+    if (!token || strcmp(token, rec.guid) != 0) {
+        LOG_ERROR(inst, "%s: wrong %s '%s'; this FMU is %s", function, token_name, token ? token : "(null)", rec.guid);
+        return -1;
+    }
+    if (ensure_python(&rec, error, sizeof error)) {
+        LOG_ERROR(inst, "%s: %s", function, error);
+        return -1;
+    }
+    return attach_slave(inst, resources);
+}
+
+Instance *entered_instance(void *pointer, const char *function, int allowed_states) {
+    Instance *inst = (Instance *)pointer;
+    if (!inst || inst->magic != PYFMU_MAGIC) {
+        /* not an instance, so no logger */
+        fprintf(stderr, "[pyfmu] %s called with an invalid instance pointer\n", function);
+        return NULL;
+    }
+    if (!(inst->state & allowed_states)) {
+        LOG_ERROR(inst, "%s is not allowed in state %s", function, instance_state_name(inst, inst->state));
+        return NULL;
+    }
+    return inst;
 }
 
 int attach_slave(Instance *inst, const char *resources) {

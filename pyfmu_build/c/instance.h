@@ -25,7 +25,8 @@
 
 #include "pyfmu_internal.h"
 
-/* FMI 2.0 co-simulation states, one bit each so that a set of them is a mask. */
+/* FMI 2.0 co-simulation states and Model Exchange's two modes, one bit each so that a set of them is a mask
+ * (runtime.py's _WRAPPER_STATES lists those an FMU state may hold). */
 enum {
     S_INSTANTIATED = 1 << 0,
     S_INITIALIZATION = 1 << 1,
@@ -33,7 +34,9 @@ enum {
     S_STEP_FAILED = 1 << 3,
     S_TERMINATED = 1 << 4,
     S_ERROR = 1 << 5,
-    S_FATAL = 1 << 6
+    S_FATAL = 1 << 6,
+    S_EVENT_MODE = 1 << 7,
+    S_CONTINUOUS_TIME = 1 << 8
 };
 
 /* tells an instance from a stray pointer a host passes */
@@ -80,6 +83,29 @@ typedef struct {
     size_t n_names;
     int can_get_and_set_state;
     int interrupted; /* a KeyboardInterrupt ended a call into Python: give it back (deliver_interrupt) */
+    /* Model Exchange (continuous.h): instantiated for it; the Real value references of the continuous states and
+     * of their derivatives, in state order; what the slave's derivatives() may change (step_pull without the
+     * states); whether the buffers hold what derivatives() gives for the states, inputs and time the host set */
+    int model_exchange;
+    size_t n_states;
+    fmi2ValueReference *state_vr, *derivative_vr, *evaluate_pull;
+    size_t n_evaluate_pull;
+    int evaluated;
+    PyObject *derivatives; /* runtime.derivatives */
+    /* FMI 3.0 (fmi3_functions.c): the host's logger, which log_message prefers to the FMI 2.0 one; whether the host
+     * uses event mode; the slave's input clock (has_clock, its value reference after every variable, its name), its
+     * interval once initialisation ended, whether the host activated it in this event mode, whether the host
+     * has read an interval since it was last set (fmi3GetIntervalDecimal's qualifier), when the next tick is due
+     * (infinite: unknown, after a restored state) and whether a missed tick was reported */
+    int fmi_version; /* 3 for an FMI 3.0 instance (its states' names), else 0 */
+    fmi3LogMessageCallback log_message3;
+    fmi3InstanceEnvironment environment3;
+    int event_mode_used;
+    int has_clock, clock_active, interval_read;
+    fmi2ValueReference clock_vr;
+    double clock_interval, next_tick;
+    int tick_missed;
+    char clock_name[128];
 } Instance;
 
 /* ---- logging */
@@ -90,7 +116,13 @@ void log_message(const Instance *inst, fmi2Status status, const char *category, 
 #define LOG_ERROR(inst, ...) log_message((inst), fmi2Error, "logStatusError", __VA_ARGS__)
 /* the bit of a log category name in Instance.categories, 0 if unknown */
 unsigned category_bit(const char *category);
+/* The body of fmi2SetDebugLogging/fmi3SetDebugLogging (function) after the state check: categories[0..n) all
+ * known, or none (n = 0) for all of them. */
+fmi2Status set_debug_logging(Instance *inst, const char *function, int logging_on, size_t n,
+                             const char *const categories[]);
 const char *state_name(int state);
+/* The name of state as the instance's FMI version calls it (FMI 3.0: StepMode, StepDiscarded). */
+const char *instance_state_name(const Instance *inst, int state);
 const char *variable_name(const Instance *inst, fmi2ValueReference vr);
 /* Record the outcome of a call into Python: errors move to Error, fatals to Fatal; then deliver_interrupt. */
 fmi2Status settle(Instance *inst, fmi2Status status);
@@ -104,6 +136,13 @@ void deliver_interrupt(Instance *inst);
 Instance *new_instance(const char *name, const fmi2CallbackFunctions *callbacks, int logging_on);
 /* Load the slave from resources/python and attach its runtime; 0, or -1 after logging why. */
 int attach_slave(Instance *inst, const char *resources);
+/* The instantiation's checks and loading, for the entry point function: the record in resources, the host's token
+ * (FMI 2.0's GUID, FMI 3.0's instantiationToken: token_name) against it, a usable Python, the slave attached; 0, or
+ * -1 after logging why. */
+int load_fmu(Instance *inst, const char *function, const char *resources, const char *token, const char *token_name);
+/* pointer as an instance in one of allowed_states (the entry of every FMI function taking one), else NULL after
+ * logging why: on stderr for a pointer that is no instance, which has no logger. */
+Instance *entered_instance(void *pointer, const char *function, int allowed_states);
 /* Drop the Python side (calling the slave's terminate first unless Fatal) and free the instance. */
 void free_instance(Instance *inst);
 
@@ -127,8 +166,26 @@ fmi2Status log_python_exception(Instance *inst, fmi2Status status, const char *w
 fmi2Status refresh_initial_values(Instance *inst);
 /* The slave's step from t over h. */
 fmi2Status step_slave(Instance *inst, double t, double h);
+/* Model Exchange: the slave's derivatives() at the instance's time, reading back evaluate_pull. */
+fmi2Status evaluate_slave(Instance *inst);
 /* A fresh slave object (runtime.reset), forgetting what the host set. */
 fmi2Status reset_slave(Instance *inst);
+
+/* ---- the bodies of the life-cycle entry points after their state check, shared by FMI 2.0 and 3.0 (function names
+ * the entry point in messages) */
+
+/* The experiment's start (and the time), a stop time not before it; fmi2Error for a start that is not finite. */
+fmi2Status set_experiment(Instance *inst, const char *function, double start_time, int stop_time_defined,
+                          double stop_time);
+/* The slave's teardown, then Terminated. */
+fmi2Status terminate_instance(Instance *inst, const char *function);
+/* A fresh slave (reset_slave), then Instantiated with the times and flags of a new instance. */
+fmi2Status reset_instance(Instance *inst);
+/* One communication step from t over h after checking both: advance (step_slave, or what a clocked FMI 3.0 slave
+ * does instead) runs it; then the times move on, or a refused step (fmi2Discard) moves to StepFailed and asks the
+ * host to terminate. */
+fmi2Status do_step(Instance *inst, const char *function, double t, double h,
+                   fmi2Status (*advance)(Instance *inst, double t, double h));
 /* Read every Real, Integer and Boolean variable back. With the GIL.
  * checking (the FMI function's name, or NULL): the call ends a stretch of steps, so a parameter or
  * input whose value differs from the host's was assigned by step(), which FMI forbids and the

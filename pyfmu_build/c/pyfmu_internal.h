@@ -5,8 +5,11 @@
  * The same sources are compiled into every FMU binary; everything FMU-specific lives in
  * resources/ (pyfmu_record.txt and the Python code). The files:
  *
- *   fmi2_functions.c  the 34 FMI 2.0 CS entry points, the only exported symbols, and the table of
- *                     the states each one allows
+ *   fmi2_functions.c  the 34 FMI 2.0 CS entry points (exported, with fmi2_model_exchange.c's 10) and
+ *                     the table of the states each one allows; fmi2_entry.h their checked entry
+ *   fmi2_model_exchange.c, fmi3_model_exchange.c
+ *                     the Model Exchange entry points of a slave with continuous states
+ *   continuous.c      what they share: the states and derivatives, evaluating the slave's derivatives()
  *   values.c          fmi2Get/Set for the four types, written once
  *   fmu_state.c       fmi2GetFMUstate and its relatives: taking, restoring, serializing states
  *   instance.c        the instance: value buffers, pushing them to and pulling them from the
@@ -31,6 +34,8 @@
 #include <Python.h>
 
 #include "fmi2Functions.h"
+/* FMI 3.0's types only (the entry points are fmi3_functions.c's): the instance keeps an FMI 3.0 logger */
+#include "fmi3FunctionTypes.h"
 
 /* room for a path or a record value */
 #define PYFMU_TEXT 4096

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "continuous.h"
 #include "python_api.h"
 
 static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean", "String"};
@@ -43,9 +44,9 @@ static int check_access(Instance *inst, const char *function, ValueType type, in
         }
         if (setting && !(inst->settable[vr[i]] & bit)) {
             LOG_ERROR(inst, "%s: variable '%s' (value reference %u) cannot be set in state %s "
-                      "(FMI 2.0: before initialisation only start-valued variables, during it exact ones and inputs, "
+                      "(FMI: before initialisation only start-valued variables, during it exact ones and inputs, "
                       "while stepping inputs and tunable parameters)", function, variable_name(inst, vr[i]), vr[i],
-                      state_name(inst->state));
+                      instance_state_name(inst, inst->state));
             return -1;
         }
     }
@@ -74,10 +75,11 @@ static fmi2Status get_strings(Instance *inst, const fmi2ValueReference vr[], siz
 }
 
 /* Unlike the buffered types, written straight into the __dict__: nothing to push later. */
-static fmi2Status set_strings(Instance *inst, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+static fmi2Status set_strings(Instance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr,
+                              const fmi2String value[]) {
     for (size_t i = 0; i < nvr; ++i)
         if (!value[i]) {
-            LOG_ERROR(inst, "fmi2SetString: value for '%s' is NULL", variable_name(inst, vr[i]));
+            LOG_ERROR(inst, "%s: value for '%s' is NULL", function, variable_name(inst, vr[i]));
             return fmi2Error;
         }
     if (nvr == 0) return fmi2OK;
@@ -87,13 +89,14 @@ static fmi2Status set_strings(Instance *inst, const fmi2ValueReference vr[], siz
         PyObject *text = py.PyUnicode_FromString(value[i]);
         if (!text) {
             py.PyErr_Clear();
-            LOG_ERROR(inst, "fmi2SetString: the value for '%s' is not valid UTF-8", variable_name(inst, vr[i]));
+            LOG_ERROR(inst, "%s: the value for '%s' is not valid UTF-8", function, variable_name(inst, vr[i]));
             status = fmi2Error;
         } else if (py.PyDict_SetItem(inst->namespace, inst->keys[vr[i]], text)) {
-            log_python_exception(inst, fmi2Error, "fmi2SetString");
+            log_python_exception(inst, fmi2Error, function);
             status = fmi2Error;
         } else {
             mark_host_set(inst, vr[i]);
+            inst->evaluated = 0; /* Model Exchange: the derivatives follow what the host sets */
         }
         decref(text);
     }
@@ -105,8 +108,9 @@ fmi2Status get_values(Instance *inst, const char *function, ValueType type, cons
                       void *values) {
     size_t offset;
     if (check_access(inst, function, type, 0, vr, nvr, values, &offset)) return fmi2Error;
-    /* in initialisation mode what the host reads may depend on what it just set */
-    fmi2Status status = refresh_initial_values(inst);
+    /* in initialisation mode what the host reads may depend on what it just set, in Model Exchange on the
+     * states and time too */
+    fmi2Status status = refresh_values(inst);
     if (status > fmi2Warning) return status;
     if (type == T_STRING) return nvr ? get_strings(inst, vr, nvr, offset, values, status) : status;
     for (size_t i = 0; i < nvr; ++i) {
@@ -141,7 +145,7 @@ fmi2Status set_values(Instance *inst, const char *function, ValueType type, cons
     size_t offset;
     if (check_access(inst, function, type, 1, vr, nvr, values, &offset)) return fmi2Error;
     if (type == T_INTEGER && check_enumerations(inst, function, vr, nvr, values, offset)) return fmi2Error;
-    fmi2Status status = type == T_STRING ? set_strings(inst, vr, nvr, values) : fmi2OK;
+    fmi2Status status = type == T_STRING ? set_strings(inst, function, vr, nvr, values) : fmi2OK;
     for (size_t i = 0; type != T_STRING && i < nvr; ++i) {
         size_t index = vr[i] - offset;
         switch (type) {

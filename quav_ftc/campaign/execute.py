@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quav_ftc.campaign.fault_metrics import fault_columns
 from quav_ftc.campaign.spec import BACKENDS, DivergenceBounds, RunRow, SuccessCriterion
 from quav_ftc.campaign.table import METRICS, metric_column
 from quav_ftc.core import metrics
@@ -69,6 +70,11 @@ def simulate_task(task: RunTask):
     controller = task.row["controller"]
     if backend == "core":
         return simulate(task.scenario, task.preset, controller)
+    scenario = task.scenario
+    if (task.preset.coupling == "rotors" or scenario.rotor_faults.faults or scenario.sensors.faults
+            or scenario.wind is not None):
+        raise BackendUnavailable("backend 'fmu': the FMU system does not model the rotors coupling, rotor faults, "
+                                 "sensor faults, noise or wind; use backend 'core'")
     if task.ssp is None:
         raise BackendUnavailable("backend 'fmu' needs the .ssp archive of the FMU system "
                                  "(quav-ftc build writes build/quav_ftc.ssp)")
@@ -84,21 +90,27 @@ def require_backend(backend: str) -> None:
     raise BackendUnavailable(f"unknown backend {backend!r}")
 
 
-def run_task(task: RunTask):
+def run_task(task: RunTask, outcome=None):
     """Simulate one run; returns (its results-table record, the SimulationResult or None when the
-    run failed). Never raises."""
+    run failed). Never raises.
+
+    ``outcome``: the run's simulation done elsewhere (a batch, :mod:`.batches`): its SimulationResult, or
+    the exception its simulation raised; the record is then made from it as from a run simulated here.
+    """
     started = time.perf_counter()
     row = task.row
     record = {"run_id": row.run_id, "sample": row.sample, "seed": row.seed, **row.values}
     result = None
     try:
-        result = simulate_task(task)
+        result = simulate_task(task) if outcome is None else _given(outcome)
         record["status"] = result.status
         record["reason"] = "" if result.status == "ok" else result.message
+        escape = ""
         if result.status == "ok":
             escape = envelope_violation(result, task.divergence)
             if escape:
                 record["status"], record["reason"] = "diverged", escape
+        record.update(fault_columns(result, task.scenario.fault_onset, escape))
         if record["status"] == "ok":
             record.update(table_metrics(result, task.scenario, task.metric_settings))
     except Exception as exc:  # a run's failure is data for the table, not the end of the campaign
@@ -107,6 +119,13 @@ def run_task(task: RunTask):
     record["success"] = int(is_success(record, task.criterion))
     record["wall_time_s"] = time.perf_counter() - started
     return record, result
+
+
+def _given(outcome):
+    """A simulation outcome handed to :func:`run_task`: the result, or its exception raised again."""
+    if isinstance(outcome, BaseException):
+        raise outcome
+    return outcome
 
 
 def execute_run(task: RunTask) -> dict:

@@ -12,6 +12,13 @@ a campaign, exported as a scenario file, or replayed is the same run.
   ``[loss_start_s, loss_start_s + loss_duration_s]``.
 - ``disturbance_scale`` multiplies every disturbance amplitude; ``initial_error_*`` is added to
   the base initial position [m] and attitude [deg].
+- ``rotor_fault`` (if not ``none``) replaces the base scenario's rotor faults with one on ``rotor`` from
+  ``fault_onset_s`` on (for ``rotor_fault_duration_s``, 0: to the end): ``effectiveness`` at level
+  1 - ``rotor_severity`` with the row's ``fault_profile``, ``stuck`` at (1 - ``rotor_severity``) times
+  Table 1's hover thrust, ``float``, ``loss``; the ``sensor_*`` parameters add one sensor fault, the
+  ``noise_*`` ones white noise on the measured positions and angles, the ``wind_*`` ones Dryden
+  turbulence (replacing the base scenario's sensors and wind when set). A seed of -1 is the row's
+  sample seed: each sample meets new noise and wind, every grid point of a sample the same.
 - ``b0_scale`` is a controller setting, not part of a scenario: it multiplies every input gain
   B0/b0 in the preset (the controller's assumed input gain; the plant's is unchanged).
 """
@@ -19,11 +26,24 @@ a campaign, exported as a scenario file, or replayed is the same run.
 from __future__ import annotations
 
 import dataclasses
+import math
 
-from quav_ftc.campaign.spec import CampaignSpec, RunRow
+from quav_ftc.campaign.spec import SAMPLE_SEED, CampaignSpec, RunRow
+from quav_ftc.core.params import PlantParameters
+from quav_ftc.core.rotor_faults import RotorFault, RotorFaults
 from quav_ftc.core.scenario import FaultProfile, Faults, Scenario, TotalLoss
 from quav_ftc.core.scenario_file import load_scenario, paper_scenario
-from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, FAULT_CASES, POSITION_CHANNELS
+from quav_ftc.core.sensors import SensorFault, Sensors
+from quav_ftc.core.vocabulary import (
+    ATTITUDE_CHANNELS,
+    CHANNELS,
+    FAULT_CASES,
+    POSITION_CHANNELS,
+)
+from quav_ftc.core.wind import DrydenWind
+
+#: Table 1's hover thrust per rotor [N], the unit of a campaign's stuck-rotor thrust.
+HOVER_THRUST = PlantParameters().M * PlantParameters().G / 4.0
 
 #: Field names that hold a controller's assumed input gain, wherever they sit in a preset.
 INPUT_GAIN_FIELDS = ("B0", "b0")
@@ -73,7 +93,54 @@ def row_scenario(base: Scenario, row: RunRow, campaign_name: str = "campaign"
         initial=initial,
         disturbances=disturbances,
         faults=row_faults(row),
+        rotor_faults=row_rotor_faults(row) if v["rotor_fault"] != "none" else base.rotor_faults,
+        sensors=row_sensors(row) or base.sensors,
+        wind=row_wind(row) or base.wind,
     )
+
+
+def _end(onset: float, duration: float) -> float:
+    return onset + duration if duration > 0 else math.inf
+
+
+def _seed(row: RunRow, name: str) -> int:
+    return row.seed if row[name] == SAMPLE_SEED else int(row[name])
+
+
+def row_rotor_faults(row: RunRow) -> RotorFaults:
+    """The rotor fault of ``row`` (its ``rotor_*`` parameters; none for ``rotor_fault`` none)."""
+    v = row.values
+    kind = v["rotor_fault"]
+    if kind == "none":
+        return RotorFaults()
+    onset, severity = v["fault_onset_s"], v["rotor_severity"]
+    fault = RotorFault(
+        rotor=int(v["rotor"]), type=kind, onset=onset, end=_end(onset, v["rotor_fault_duration_s"]),
+        profile=_profile(v["fault_profile"], 1.0 - severity, v) if kind == "effectiveness" else None,
+        thrust=(1.0 - severity) * HOVER_THRUST if kind == "stuck" else 0.0)
+    return RotorFaults((fault,))
+
+
+def row_sensors(row: RunRow) -> Sensors | None:
+    """The sensor fault and noise of ``row``, or None when it has neither."""
+    v = row.values
+    faults = []
+    if v["sensor_fault"] != "none":
+        onset = v["fault_onset_s"]
+        faults.append(SensorFault(v["sensor_state"], v["sensor_fault"], v["sensor_value"], onset,
+                                  _end(onset, v["sensor_fault_duration_s"])))
+    for names, key in ((POSITION_CHANNELS, "noise_position_density"), (ATTITUDE_CHANNELS, "noise_attitude_density")):
+        if v[key] > 0:
+            faults += [SensorFault(name, "noise", v[key]) for name in names]
+    return Sensors(seed=_seed(row, "noise_seed"), faults=tuple(faults)) if faults else None
+
+
+def row_wind(row: RunRow) -> DrydenWind | None:
+    """The Dryden turbulence of ``row``, or None without wind."""
+    v = row.values
+    if v["wind_w20_m_s"] <= 0:
+        return None
+    return DrydenWind(seed=_seed(row, "wind_seed"), w20=v["wind_w20_m_s"], drag_rate=v["wind_drag_rate"])
 
 
 def row_faults(row: RunRow) -> Faults:

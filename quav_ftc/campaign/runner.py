@@ -1,9 +1,11 @@
 """Running a campaign on Dask distributed: a LocalCluster on this machine by default, or an
 existing cluster given by its scheduler address.
 
-Runs are submitted as independent tasks; each finished run is appended to the results table the
-moment its future completes (see :mod:`.table`), so an interrupted campaign keeps every finished
-run, and ``resume=True`` submits only the runs the table does not hold yet.
+Runs are submitted as independent tasks, by default in batches of core runs simulated in lockstep
+(:mod:`.batches`); each finished run (batch) is appended to the results table the moment its future
+completes (see :mod:`.table`), so an interrupted campaign keeps every finished run, and
+``resume=True`` submits only the runs the table does not hold yet (a batch is planned from the
+missing runs alone).
 
 Workers need ``quav_ftc`` importable (the same version as the client): on this machine the
 LocalCluster's worker processes import it from the client's environment; on a multi-machine
@@ -15,20 +17,25 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import signal
+import sys
 from collections import Counter
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
+from quav_ftc.campaign.batches import Batching, execute_batch, plan_batches
 from quav_ftc.campaign.execute import BackendUnavailable, RunTask, execute_run, require_backend
 from quav_ftc.campaign.lock import output_lock
 from quav_ftc.campaign.rows import base_scenario, row_scenario, scale_input_gains
 from quav_ftc.campaign.spec import CampaignSpec, parse_campaign
 from quav_ftc.campaign.table import ResultsTable, read_table, recorded_ids
+from quav_ftc.core.exact_math import ENABLE_FEATURES, baseline_numpy_environment, libm_exact
 from quav_ftc.core.presets import get_preset
 from quav_ftc.cosim.master import CoSimulation
 from quav_ftc.system.archive import SSP_NAME, build_ssp
@@ -171,7 +178,7 @@ def prepare_output(spec: CampaignSpec, out_dir: Path, resume: bool) -> set[int]:
 
 def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | None = None,
                  workers: int = 2, resume: bool = False, limit: int | None = None,
-                 progress: bool = True) -> CampaignProgress:
+                 progress: bool = True, batching: Batching | None = Batching()) -> CampaignProgress:
     """Run the campaign's missing runs on Dask and append each to ``out_dir/results.csv``.
 
     Parameters
@@ -191,6 +198,9 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
         Run at most this many of the missing runs (in run-id order), e.g. to do a campaign in parts.
     progress : bool
         Show a progress bar on stderr.
+    batching : Batching or None
+        Simulate the core runs in lockstep batches, with forks (the default; :mod:`.batches`), or, with
+        None, each run alone on the scalar simulator. The table is the same either way (to 1e-9).
 
     Raises
     ------
@@ -224,7 +234,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
             if pending:
                 with dask_client(scheduler, workers) as client:
                     execute_tasks(client, pending, table.append, statuses, progress=progress,
-                                  label=spec.name)
+                                  label=spec.name, batching=batching)
     return CampaignProgress(table=table_path, total=len(tasks), skipped=len(done),
                             done=sum(statuses.values()), statuses=dict(statuses), ssp=ssp)
 
@@ -259,10 +269,16 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
         The scheduler cannot be reached.
     """
     cluster = None
+    # Workers with numpy on its baseline CPU features: its pow, tanh, atan are then the C library's, and a
+    # batched run is the scalar run bit for bit (quav_ftc.core.exact_math). The nanny sets the variables in
+    # this process before each worker process starts (numpy reads them on import); they are put back after.
+    numpy_environ = baseline_numpy_environment()
+    saved = {key: os.environ.get(key) for key in numpy_environ}
     if scheduler is None:
         # ":0": the scheduler's HTTP endpoint on a free port, so that clusters of other programs
         # on the default port 8787 neither clash nor warn.
-        with _workers_ignore_interrupts():
+        environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **numpy_environ}
+        with _workers_ignore_interrupts(), dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.ERROR)
     try:
@@ -277,28 +293,54 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
         client.close()
         if cluster is not None:
             cluster.close()
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
 
 
 def execute_tasks(client, tasks: list[RunTask], record_sink, statuses: Counter | None = None, *,
-                  progress: bool = False, label: str = "") -> Counter:
+                  progress: bool = False, label: str = "", batching: Batching | None = None) -> Counter:
     """Run ``tasks`` on ``client``'s cluster, handing each record to ``record_sink`` (e.g.
-    :meth:`ResultsTable.append`) as soon as its run finishes; returns the status counts."""
+    :meth:`ResultsTable.append`) as soon as its run (its batch) finishes; returns the status counts.
+
+    ``batching``: simulate the core runs in lockstep batches (:mod:`.batches`, the unit of work is then a
+    batch); None: every run alone on the scalar simulator.
+    """
 
     statuses = Counter() if statuses is None else statuses
-    futures = client.map(execute_run, tasks, pure=False)
-    by_key = {future.key: task for future, task in zip(futures, tasks)}
+    if batching is None:
+        units = [[task] for task in tasks]
+        futures = client.map(_execute_alone, units, pure=False)
+    else:
+        workers = max(1, sum(client.nthreads().values()))
+        if not all(client.run(libm_exact).values()):
+            tqdm.write("campaign: numpy on the Dask workers uses its SIMD pow/tanh/atan, so their batches run each "
+                       f"run alone (scalar); start the workers with {ENABLE_FEATURES}="
+                       f"'{baseline_numpy_environment().get(ENABLE_FEATURES, '<baseline>')}' (docs/campaign.md)",
+                       file=sys.stderr)
+        units = plan_batches(tasks, batching, workers)
+        futures = client.map(execute_batch, units, pure=False, fork=batching.fork)
+    by_key = {future.key: unit for future, unit in zip(futures, units)}
     with tqdm(total=len(tasks), desc=f"campaign {label}", unit="run", disable=not progress) as bar:
         for future in as_completed(futures):
             try:
-                record = future.result()
+                records = future.result()
             except Exception as exc:  # the worker died or the task could not be shipped
-                record = failed_record(by_key[future.key], exc)
-            record_sink(record)
-            statuses[record["status"]] += 1
+                records = [failed_record(task, exc) for task in by_key[future.key]]
+            for record in records:
+                record_sink(record)
+                statuses[record["status"]] += 1
             bar.set_postfix(statuses, refresh=False)
-            bar.update(1)
+            bar.update(len(records))
             future.release()
     return statuses
+
+
+def _execute_alone(unit: list[RunTask]) -> list[dict]:
+    """A unit of one run on the scalar path (:func:`execute_run`)."""
+    return [execute_run(task) for task in unit]
 
 
 def failed_record(task: RunTask, exc: BaseException) -> dict:

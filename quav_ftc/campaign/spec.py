@@ -62,7 +62,16 @@ import numpy as np
 
 from quav_ftc.core.json_files import read_json
 from quav_ftc.core.metrics import MetricSettings
-from quav_ftc.core.vocabulary import CHANNELS, CONTROLLERS, FAULT_CASES, FAULT_PROFILES, REFERENCE_CHANNELS
+from quav_ftc.core.rotor_faults import ROTOR_FAULT_TYPES
+from quav_ftc.core.sensors import MAX_DELAY_SAMPLES, SENSOR_FAULT_TYPES
+from quav_ftc.core.vocabulary import (
+    CHANNELS,
+    CONTROLLERS,
+    FAULT_CASES,
+    FAULT_PROFILES,
+    REFERENCE_CHANNELS,
+    STATE_NAMES,
+)
 
 #: "core" is the reference simulator; "fmu" is the FMU co-simulation (quav_ftc.system.run).
 BACKENDS = ("core", "fmu")
@@ -127,7 +136,8 @@ def _parameters() -> tuple[Parameter, ...]:
         Parameter("controller", "cc2", _one_of(CONTROLLERS), "controller: adrc, cc1 or cc2"),
         Parameter("backend", "core", _one_of(BACKENDS),
                   "simulation backend: core (reference simulator) or fmu (FMU co-simulation)"),
-        Parameter("fault_onset_s", 0.0, _number(0.0), "time the effectiveness fault starts [s]"),
+        Parameter("fault_onset_s", 0.0, _number(0.0),
+                  "time the effectiveness fault starts [s] (the rotor and sensor faults' too)"),
         Parameter("fault_profile", "step", _one_of(FAULT_PROFILES),
                   "how each channel's effectiveness goes from 1 to its level: step, ramp, sine, "
                   "intermittent"),
@@ -161,7 +171,45 @@ def _parameters() -> tuple[Parameter, ...]:
     params += [Parameter("b0_scale", 1.0, _number(0.0, low_open=True),
                          "B0 mismatch: the controller's input gain B0 times this factor, in every "
                          "channel")]
+    params += _rotor_sensor_wind_parameters()
     return tuple(params)
+
+
+#: A seed parameter's value that means "the run's sample seed" (paired across a grid, new per sample).
+SAMPLE_SEED = -1
+
+
+def _rotor_sensor_wind_parameters() -> list:
+    """The rotor faults (``rotors`` coupling), sensor faults, noise and wind of a run (docs/faults.md)."""
+    seed = _number(SAMPLE_SEED, 2**63 - 1, integer=True)
+    return [
+        Parameter("rotor_fault", "none", _one_of(("none",) + ROTOR_FAULT_TYPES),
+                  "rotor fault from fault_onset_s on (rotors coupling): none, effectiveness, stuck, float, loss"),
+        Parameter("rotor", 1, _number(1, 4, integer=True), "the faulty rotor, 1..4 (PX4 quad-X numbering)"),
+        Parameter("rotor_severity", 0.5, _number(0.0, 1.0),
+                  "effectiveness: eta = 1 - severity (with fault_profile); stuck: at (1 - severity) times "
+                  "Table 1's hover thrust M G / 4 = 4.9 N"),
+        Parameter("rotor_fault_duration_s", 0.0, _number(0.0),
+                  "how long the rotor fault lasts [s]; 0 = to the end of the run"),
+        Parameter("sensor_fault", "none", _one_of(("none",) + SENSOR_FAULT_TYPES),
+                  "sensor fault from fault_onset_s on: none, bias, drift, noise, frozen, delay"),
+        Parameter("sensor_state", "Z", _one_of(STATE_NAMES), "the measured state the sensor fault acts on"),
+        Parameter("sensor_value", 0.0, _number(-1e6, 1e6),
+                  "bias [SI unit], drift [unit/s], noise density [unit/sqrt(Hz)] or delay [samples, integer "
+                  f"0..{MAX_DELAY_SAMPLES}] of the sensor fault"),
+        Parameter("sensor_fault_duration_s", 0.0, _number(0.0),
+                  "how long the sensor fault lasts [s]; 0 = to the end of the run"),
+        Parameter("noise_position_density", 0.0, _number(0.0, 1e3),
+                  "white measurement noise on X, Y, Z over the whole run [m/sqrt(Hz)] (0: none)"),
+        Parameter("noise_attitude_density", 0.0, _number(0.0, 1e3),
+                  "white measurement noise on theta, phi, psi over the whole run [rad/sqrt(Hz)] (0: none)"),
+        Parameter("noise_seed", SAMPLE_SEED, seed, "seed of the measurement noise; -1: the run's sample seed"),
+        Parameter("wind_w20_m_s", 0.0, _number(0.0, 100.0),
+                  "Dryden turbulence intensity: wind speed 20 ft above ground [m/s] (0: no wind)"),
+        Parameter("wind_drag_rate", 0.006, _number(0.0, 100.0),
+                  "wind acceleration per m/s of wind [1/s] (Table 1: KF / M = 0.006)"),
+        Parameter("wind_seed", SAMPLE_SEED, seed, "seed of the turbulence; -1: the run's sample seed"),
+    ]
 
 
 #: Every sweepable parameter, in results-table column order.

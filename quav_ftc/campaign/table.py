@@ -2,8 +2,9 @@
 
 Columns: ``run_id``, ``sample``, ``seed``, every parameter of :data:`~.spec.PARAMETERS`,
 ``status`` (``ok``, ``diverged`` or ``failed``), ``reason`` (why, when not ok), ``success``
-(1/0 per the campaign's criterion), ``wall_time_s`` and the metrics ``<metric>_<channel>``
-for :data:`METRICS` x CHANNELS (empty when the run produced none).
+(1/0 per the campaign's criterion), ``wall_time_s``, the metrics ``<metric>_<channel>``
+for :data:`METRICS` x CHANNELS (empty when the run produced none) and the fault benchmark's
+:data:`~.fault_metrics.FAULT_COLUMNS` (quav_ftc.campaign.fault_metrics).
 
 Each row is written and flushed on its own, so an interrupted campaign keeps every finished run;
 a row cut short by a kill (no final newline) is dropped when the table is reopened, and that run
@@ -18,6 +19,7 @@ import os
 from pathlib import Path
 from typing import Iterable
 
+from quav_ftc.campaign.fault_metrics import FAULT_COLUMNS
 from quav_ftc.campaign.spec import PARAMETER_BY_NAME, PARAMETERS
 from quav_ftc.core.vocabulary import CHANNELS
 
@@ -34,7 +36,7 @@ def metric_column(metric: str, channel: str) -> str:
 
 
 COLUMNS: tuple[str, ...] = (LEAD_COLUMNS + tuple(p.name for p in PARAMETERS) + RESULT_COLUMNS
-                            + tuple(metric_column(m, c) for m in METRICS for c in CHANNELS))
+                            + tuple(metric_column(m, c) for m in METRICS for c in CHANNELS) + FAULT_COLUMNS)
 
 
 def _format(value) -> str:

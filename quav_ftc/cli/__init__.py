@@ -21,6 +21,7 @@ from quav_ftc.errors import UserError
 SUBCOMMANDS = {
     "reproduce": ("reproduce", "run the paper's simulations and write figures and metrics"),
     "campaign": ("campaign", "run a fault campaign on Dask, or replay one of its runs"),
+    "benchmark": ("benchmark", "adrc, cc1, cc2 over Monte Carlo rotor and sensor faults: recovery and crash rates"),
     "analyze": ("analyze", "linearise each channel: LADRC vs the fixed-time design (python-control)"),
     "fmu-test": ("fmu_test", "regression-test one FMU in isolation against a reference trace"),
     "conformance": ("conformance", "write the FMUs' conformance evidence in the FMI cross-check layout"),
@@ -33,6 +34,8 @@ SUBCOMMANDS = {
 KEPT = "the files written before it are kept; free some space and run the command again"
 KEPT_ON_FULL_DISK = {
     "campaign": "results.csv keeps every run recorded before it; free some space and continue with --resume",
+    "benchmark": "each campaign's results.csv keeps every run recorded before it; free some space and continue "
+                 "with --resume",
 }
 
 

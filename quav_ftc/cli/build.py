@@ -1,8 +1,10 @@
-"""``quav-ftc build [--out DIR] [--linked] [--parameter-set FILE.ssv ...]``: the three FMUs and the .ssp archive.
+"""``quav-ftc build [--out DIR] [--linked] [--fmi-version {2,3}] [--parameter-set FILE.ssv ...]``: the three FMUs
+and the .ssp archive.
 
 Standalone FMUs by default (they run on a machine without Python; a user hands them on); ``--linked``
-for the small, fast-to-build FMUs that need this Python (quav_ftc.fmus.build). What is written and
-how a user's parameter sets are checked: :mod:`quav_ftc.system.archive`.
+for the small, fast-to-build FMUs that need this Python (quav_ftc.fmus.build). FMI 2.0 co-simulation
+FMUs by default, ``--fmi-version 3`` for FMI 3.0 ones (the controller with a periodic input clock).
+What is written and how a user's parameter sets are checked: :mod:`quav_ftc.system.archive`.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from pathlib import Path
 
 from pyfmu_build.builder import BuildError
 from quav_ftc.errors import UserError
+from quav_ftc.fmus.build import FMI_VERSIONS
 from quav_ftc.system.archive import build_ssp
 
 
@@ -23,6 +26,9 @@ def add_parser(subparsers, help_text: str) -> None:
                       help="FMUs that carry their Python runtime and run without Python (the default)")
     kind.add_argument("--linked", dest="standalone", action="store_false",
                       help="FMUs linked to this Python: a few MB, built in seconds, run only where it is installed")
+    parser.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
+                        help="FMI 2.0 (default) or FMI 3.0 co-simulation FMUs (3: the controller has a periodic input "
+                             "clock at its sample time)")
     parser.add_argument("--parameter-set", type=Path, nargs="+", action="extend", default=[], metavar="FILE.ssv",
                         help="also pack these parameter sets, each named <set>.<Component>.ssv (Component: "
                              "Scenario, Controller or Plant); quav-ftc simulate --parameter-set <set> applies them")
@@ -35,11 +41,12 @@ def run(args) -> int:
         raise UserError(f"--out {out}: exists and is not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        path = build_ssp(out, parameter_files=args.parameter_set, standalone=args.standalone)
+        path = build_ssp(out, parameter_files=args.parameter_set, standalone=args.standalone,
+                         fmi_version=args.fmi_version)
     except (BuildError, OSError, ValueError) as exc:
         raise UserError(f"building into {out}: {exc}") from None
     added = sorted({p.name.rsplit(".", 2)[0] for p in args.parameter_set})
     kind = "standalone" if args.standalone else "linked"
-    print(f"wrote {out}/fmus/*.fmu ({kind}) and {path}"
+    print(f"wrote {out}/fmus/*.fmu ({kind}, FMI {args.fmi_version}.0) and {path}"
           + (f" (with your parameter sets: {', '.join(added)})" if added else ""))
     return 0

@@ -3,7 +3,7 @@
 ::
 
     quav-ftc campaign FILE [--out DIR] [--workers N | --scheduler ADDRESS] [--resume] [--limit K]
-                           [--map PARAM PARAM] [--no-plots]
+                           [--map PARAM PARAM] [--no-plots] [--no-batch | --no-fork] [--batch-size N]
     quav-ftc campaign FILE --replay K [--out DIR]
 
 The first form runs the campaign's missing runs on Dask (a LocalCluster of N worker processes,
@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from quav_ftc.campaign.batches import DEFAULT_BATCH_SIZE, Batching
 from quav_ftc.campaign.execute import BackendUnavailable
 from quav_ftc.campaign.plots import write_plots
 from quav_ftc.campaign.replay import replay_run_file
@@ -52,6 +53,15 @@ def add_parser(subparsers, help_text: str) -> None:
     parser.add_argument("--replay", type=int, default=None, metavar="K",
                         help="run only run K, on this machine, and export it as a scenario file")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--no-batch", action="store_true",
+                        help="simulate every run alone on the scalar simulator (default: core runs in lockstep "
+                             "batches; the table is the same, bit for bit)")
+    parser.add_argument("--no-fork", action="store_true",
+                        help="batches simulate every run from t = 0 (default: the prefix runs share, up to their "
+                             "first fault or disturbance difference, once)")
+    parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE, metavar="N",
+                        help=f"runs per batch at most (default {DEFAULT_BATCH_SIZE}; fewer when memory or an even "
+                             "spread over the workers asks for it)")
     parser.set_defaults(run=run)
 
 
@@ -72,10 +82,14 @@ def _run_campaign(spec, args) -> int:
         for name in args.map:
             if name not in PARAMETER_BY_NAME:
                 raise UserError(f"--map: unknown parameter {name!r} (expected one of {', '.join(PARAMETER_BY_NAME)})")
+    if args.batch_size < 1:
+        raise UserError(f"--batch-size: {args.batch_size} is not a positive number of runs")
     out = args.out or Path(f"campaign-{spec.name}")
+    batching = None if args.no_batch else Batching(size=args.batch_size, fork=not args.no_fork)
     try:
         progress = run_campaign(spec, out, scheduler=args.scheduler, workers=args.workers,
-                                resume=args.resume, limit=args.limit, progress=not args.quiet)
+                                resume=args.resume, limit=args.limit, progress=not args.quiet,
+                                batching=batching)
     except (ValueError, BackendUnavailable) as exc:
         raise UserError(str(exc)) from None
     rows = read_table(progress.table)

@@ -18,13 +18,14 @@ from quav_ftc.core.params import (
     LinearESOGains,
     PlantParameters,
 )
+from quav_ftc.core.rotors import RotorParameters
 from quav_ftc.core.vocabulary import (
     ADRC_RATE_REFERENCES,
     ATTITUDE_REFERENCE_MODES,
     CHANNELS,
     CLOSURES,
-    COUPLINGS,
     FEEDBACK_DISCRETISATIONS,
+    PLANT_COUPLINGS,
     POSITION_ESO_INPUTS,
 )
 
@@ -43,8 +44,9 @@ class Preset:
         Identification; the description says what the preset is for.
     plant : PlantParameters
         Rigid-body parameters (Table 1).
-    coupling : {"paper", "rigid_body"}
-        Translation coupling of :class:`~quav_ftc.core.plant.Plant`.
+    coupling : {"paper", "rigid_body", "rotors"}
+        Translation coupling of :class:`~quav_ftc.core.plant.Plant`, or ``rotors``:
+        :class:`~quav_ftc.core.rotors.RotorPlant`.
     sample_time : float
         Controller sample time [s] (the paper: 1 ms). A scenario's own sample time wins.
     plant_substeps : int
@@ -84,6 +86,8 @@ class Preset:
     hover_initial_estimate : bool
         Start the Z channel's Z3 at its hover value (gravity) instead of 0
         (:meth:`~quav_ftc.core.controllers.Controller.reset`).
+    rotors : RotorParameters
+        The rotors of the ``rotors`` coupling (unused by the others).
     """
 
     name: str = "custom"
@@ -108,10 +112,11 @@ class Preset:
     max_tilt: float = math.radians(60.0)
     hover_initial_estimate: bool = True
     input_limits: tuple = _six(math.inf)
+    rotors: RotorParameters = field(default_factory=RotorParameters)
 
     def __post_init__(self) -> None:
         choices = {
-            "coupling": COUPLINGS,
+            "coupling": PLANT_COUPLINGS,
             "feedback_discretisation": FEEDBACK_DISCRETISATIONS,
             "closure": CLOSURES,
             "adrc_rate_reference": ADRC_RATE_REFERENCES,
@@ -216,9 +221,27 @@ def _all_presets() -> dict:
 PRESET_NAMES = tuple(_all_presets())
 
 
+def _rotor_presets() -> dict:
+    """The ``rotors`` coupling with the rigid_body tuning (``rotors``) and with Table 1's (``rotors_paper``)."""
+    rigid, paper = _rigid_body(), _paper()
+    return {
+        "rotors": dataclasses.replace(
+            rigid, name="rotors", coupling="rotors",
+            description="four-rotor F450-class airframe (quav_ftc.core.rotors) with the rigid_body tuning, 1 ms"),
+        "rotors_paper": dataclasses.replace(
+            paper, name="rotors_paper", coupling="rotors",
+            description="four-rotor F450-class airframe with the paper preset's tuning (Table 1), 1 ms"),
+    }
+
+
+#: Presets of the core only (the rotors coupling has no Plant FMU): :func:`get_preset` knows them, the
+#: FMUs' Preset enumeration (:data:`PRESET_NAMES`) does not.
+CORE_PRESET_NAMES = tuple(_rotor_presets())
+
+
 def get_preset(name: str) -> Preset:
-    """The named preset (:data:`PRESET_NAMES`)."""
-    presets = _all_presets()
+    """The named preset (:data:`PRESET_NAMES` or :data:`CORE_PRESET_NAMES`)."""
+    presets = {**_all_presets(), **_rotor_presets()}
     if name not in presets:
         raise ValueError(f"unknown preset {name!r}; choose one of {tuple(presets)}")
     return presets[name]

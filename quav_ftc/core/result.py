@@ -10,6 +10,7 @@ Column conventions (every array's first axis is time):
 - ``effectiveness``, ``disturbance``: (N, 6) rho_i and F_i per channel as applied to the plant.
 - ``eso``: (N, 6, 3) the ESO estimates Z1, Z2, Z3 per channel.
 - ``total_disturbance``: (N, 6) the true value of what Z3 estimates (the simulator knows it).
+- ``rotor_thrust``: (N, 4) applied rotor thrusts, ``rotors`` coupling only (None otherwise).
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ class SimulationResult:
     message: str = ""
     #: Free-form description: preset, controller, scenario name, sample time, ...
     meta: dict = field(default_factory=dict)
+    #: (N, 4) the applied rotor thrusts [N] (``rotors`` coupling only, else None).
+    rotor_thrust: np.ndarray | None = None
 
     def channel_error(self, channel: str) -> np.ndarray:
         """Tracking error ``y - y_d`` of one channel."""

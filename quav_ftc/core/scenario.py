@@ -47,7 +47,10 @@ from functools import cached_property
 
 import numpy as np
 
+from quav_ftc.core.rotor_faults import RotorFaults
+from quav_ftc.core.sensors import Sensors
 from quav_ftc.core.vocabulary import ATTITUDE_CHANNELS, CHANNELS, POSITION_CHANNELS, REFERENCE_CHANNELS
+from quav_ftc.core.wind import DrydenWind
 
 SCENARIO_VERSION = 1
 #: Slack [s] on window edges and fault onsets (sampled times are k * dt with rounding errors).
@@ -243,6 +246,12 @@ class Scenario:
     reference_spec: HelixReference = field(default_factory=HelixReference)
     disturbances: Disturbances = field(default_factory=Disturbances)
     faults: Faults = field(default_factory=Faults)
+    #: Per-rotor faults of the ``rotors`` coupling (:mod:`quav_ftc.core.rotor_faults`); other couplings ignore them.
+    rotor_faults: RotorFaults = field(default_factory=RotorFaults)
+    #: Sensor faults and noise on the measured state (:mod:`quav_ftc.core.sensors`).
+    sensors: Sensors = field(default_factory=Sensors)
+    #: Dryden turbulence added to the X, Y, Z disturbance (:mod:`quav_ftc.core.wind`), or None.
+    wind: DrydenWind | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration) and self.duration > 0):
@@ -264,6 +273,9 @@ class Scenario:
         """The earliest onset of any effectiveness fault, or ``inf`` when there is none."""
         onsets = [self.faults.onset if p.onset is None else p.onset for p in self.faults.profiles.values()]
         onsets += [loss.start for loss in self.faults.losses]
+        onsets += [fault.onset for fault in self.rotor_faults.faults]
+        # Noise is not a fault that starts; the other sensor faults are.
+        onsets += [fault.start for fault in self.sensors.faults if fault.type != "noise"]
         return min(onsets, default=math.inf)
 
     @cached_property
@@ -324,8 +336,16 @@ class Scenario:
         return self.faults.trace(_as_time_array(t))
 
     def disturbance_trace(self, t) -> np.ndarray:
-        """Disturbance over a time array, shape (N, 6)."""
-        return self.disturbances.trace(_as_time_array(t))
+        """Disturbance over a time array, shape (N, 6): eq. (37)'s terms, plus the wind's X, Y, Z part if any."""
+        t = _as_time_array(t)
+        out = self.disturbances.trace(t)
+        if self.wind is not None:
+            out[:, :3] += self.wind.acceleration_trace(t, self.sample_time, self.duration)
+        return out
+
+    def rotor_trace(self, t) -> np.ndarray:
+        """The 8 rotor inputs (eta_1..4, stuck_1..4) over a time array, shape (N, 8)."""
+        return self.rotor_faults.trace(_as_time_array(t))
 
     # ---- the per-sample fast path ------------------------------------------------------
 
@@ -392,6 +412,14 @@ class Scenario:
                 },
                 **({"losses": [_fields_of(loss) for loss in self.faults.losses]} if self.faults.losses else {}),
             },
+            # The optional parts, written only when present (files without them stay as they were).
+            **({"rotor_faults": [_rotor_fault_to_dict(f) for f in self.rotor_faults.faults]}
+               if self.rotor_faults.faults else {}),
+            **({"sensors": {"seed": self.sensors.seed, "faults": [_without_infinite_end(_fields_of(f))
+                                                                   for f in self.sensors.faults]}}
+               if self.sensors.faults else {}),
+            **({"wind": _without_infinite_end({**_fields_of(self.wind), "mean_m_s": list(self.wind.mean_m_s)})}
+               if self.wind is not None else {}),
         }
 
 
@@ -401,6 +429,20 @@ def _as_time_array(t) -> np.ndarray:
 
 def _fields_of(obj) -> dict:
     return {name: getattr(obj, name) for name in obj.__dataclass_fields__}
+
+
+def _without_infinite_end(values: dict) -> dict:
+    """``values`` without an ``end`` of inf (JSON has no inf; an omitted end means "to the end of the run")."""
+    return {key: value for key, value in values.items() if not (key == "end" and value == math.inf)}
+
+
+def _rotor_fault_to_dict(fault) -> dict:
+    out = {"rotor": fault.rotor, "type": fault.type, "onset": fault.onset, "end": fault.end}
+    if fault.type == "effectiveness":
+        out["profile"] = _profile_to_dict(fault.profile)
+    if fault.type == "stuck":
+        out["thrust"] = fault.thrust
+    return _without_infinite_end(out)
 
 
 def _term_to_dict(term: DisturbanceTerm) -> dict:

@@ -25,8 +25,21 @@ File schema (version 1), every angle in degrees, every frequency in rad/s, every
       "disturbances": {"start": 10.0, "end": 20.0,
                        "channels": {"X": [{"type": "sign_sin", "amplitude": 0.5, "frequency": 0.9}]}},
       "faults": {"onset": 25.0,
-                 "profiles": {"X": {"type": "step", "value": 0.5}}}
+                 "profiles": {"X": {"type": "step", "value": 0.5}}},
+      "rotor_faults": [                  # optional: per-rotor faults of the rotors coupling
+        {"rotor": 1, "type": "effectiveness", "onset": 5, "profile": {"type": "step", "value": 0.5}},
+        {"rotor": 2, "type": "stuck", "onset": 5, "end": 8, "thrust": 3.0}
+      ],
+      "sensors": {"seed": 1,             # optional: sensor faults and noise (SI units of the state)
+                  "faults": [{"state": "Z", "type": "noise", "value": 0.001}]},
+      "wind": {"seed": 1, "w20": 7.7}    # optional: Dryden turbulence (quav_ftc.core.wind)
     }
+
+``rotor_faults`` (quav_ftc.core.rotor_faults): ``rotor`` 1..4, ``type`` effectiveness (with a
+``profile`` as under ``faults.profiles``), stuck (with ``thrust`` [N]), float or loss; ``onset``,
+``end`` (optional). ``sensors.faults`` (quav_ftc.core.sensors): ``state`` one of the 12 state names,
+``type`` bias, drift, noise, frozen or delay, ``value``, ``start``, ``end`` (optional). ``wind``: the
+fields of quav_ftc.core.wind.DrydenWind (every one optional).
 """
 
 from __future__ import annotations
@@ -37,6 +50,7 @@ import warnings
 from pathlib import Path
 
 from quav_ftc.core.json_files import read_json
+from quav_ftc.core.rotor_faults import ROTOR_FAULT_TYPES, RotorFault, RotorFaults
 from quav_ftc.core.scenario import (
     PROFILE_KEYS,
     SCENARIO_VERSION,
@@ -49,6 +63,7 @@ from quav_ftc.core.scenario import (
     Scenario,
     TotalLoss,
 )
+from quav_ftc.core.sensors import SENSOR_FAULT_TYPES, SensorFault, Sensors
 from quav_ftc.core.vocabulary import (
     ATTITUDE_CHANNELS,
     CHANNELS,
@@ -56,7 +71,9 @@ from quav_ftc.core.vocabulary import (
     FAULT_PROFILES,
     POSITION_CHANNELS,
     SINE_TIME_ORIGINS,
+    STATE_NAMES,
 )
+from quav_ftc.core.wind import DrydenWind
 
 REFERENCE_TYPES = ("helix",)
 
@@ -143,7 +160,7 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
     """
     root = _Element(data, source).object(
         ("version", "name", "description", "duration", "sample_time", "initial_state", "reference",
-         "disturbances", "faults"),
+         "disturbances", "faults", "rotor_faults", "sensors", "wind"),
         required=("version",),
     )
     version = root.child("version")
@@ -166,6 +183,9 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
             _read_disturbances(root.child("disturbances")) if "disturbances" in data else Disturbances()
         ),
         faults=_read_faults(root.child("faults")) if "faults" in data else Faults(profiles={}),
+        rotor_faults=_read_rotor_faults(root.child("rotor_faults")) if "rotor_faults" in data else RotorFaults(),
+        sensors=_read_sensors(root.child("sensors")) if "sensors" in data else Sensors(),
+        wind=_read_wind(root.child("wind")) if "wind" in data else None,
     )
     _warn_about_clipping(scenario, source)
     return scenario
@@ -274,6 +294,97 @@ def _read_profile(element: _Element) -> FaultProfile:
     if "onset" in element.value:
         values["onset"] = element.number("onset")
     return FaultProfile(type=kind, **values)
+
+
+def _items(element: _Element, what: str) -> list:
+    """The elements of a JSON list, each with its path."""
+    if not isinstance(element.value, list):
+        element.fail(f"expected a list of {what}")
+    return [_Element(item, element.source, f"{element.path}[{i}]") for i, item in enumerate(element.value)]
+
+
+def _integer(element: _Element, key: str, low: int, high: int) -> int:
+    child = element.child(key)
+    value = child.value
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        child.fail(f"expected an integer in [{low}, {high}], got {value!r}")
+    return value
+
+
+def _optional_end(element: _Element, start: float) -> float:
+    if "end" not in element.value:
+        return math.inf
+    end = element.number("end")
+    if end < start:
+        element.child("end").fail(f"must not be before the start ({start}), got {end}")
+    return end
+
+
+def _read_rotor_faults(element: _Element) -> RotorFaults:
+    faults = []
+    for item in _items(element, "rotor faults"):
+        item.object(("rotor", "type", "onset", "end", "profile", "thrust"), required=("rotor", "type", "onset"))
+        rotor = _integer(item, "rotor", 1, 4)
+        kind = item.choice("type", ROTOR_FAULT_TYPES, "rotor fault type")
+        onset = item.number("onset")
+        end = _optional_end(item, onset)
+        allowed = {"effectiveness": "profile", "stuck": "thrust"}.get(kind)
+        for key in ("profile", "thrust"):
+            if key in item.value and key != allowed:
+                item.child(key).fail(f"a {kind} fault has no {key}")
+        profile, thrust = None, 0.0
+        if kind == "effectiveness":
+            if "profile" not in item.value:
+                item.fail("missing key 'profile'")
+            if isinstance(item.value["profile"], dict) and "onset" in item.value["profile"]:
+                item.child("profile").child("onset").fail("a rotor fault's profile starts at the fault's onset")
+            profile = _read_profile(item.child("profile"))
+        if kind == "stuck":
+            thrust = item.number("thrust")
+            if thrust < 0:
+                item.child("thrust").fail(f"must not be negative, got {thrust}")
+        faults.append(RotorFault(rotor=rotor, type=kind, onset=onset, end=end, profile=profile, thrust=thrust))
+    return RotorFaults(faults=tuple(faults))
+
+
+def _read_sensors(element: _Element) -> Sensors:
+    element.object(("seed", "faults"))
+    seed = _integer(element, "seed", 0, 2**63 - 1) if "seed" in element.value else 0
+    faults = []
+    if "faults" in element.value:
+        for item in _items(element.child("faults"), "sensor faults"):
+            item.object(("state", "type", "value", "start", "end"), required=("state", "type"))
+            state = item.choice("state", STATE_NAMES, "state")
+            kind = item.choice("type", SENSOR_FAULT_TYPES, "sensor fault type")
+            if kind != "frozen" and "value" not in item.value:
+                item.fail("missing key 'value'")
+            start = item.number("start", 0.0)
+            try:
+                faults.append(SensorFault(state=state, type=kind, value=item.number("value", 0.0), start=start,
+                                          end=_optional_end(item, start)))
+            except ValueError as exc:
+                item.child("value").fail(str(exc).removeprefix("sensor fault: "))
+    return Sensors(seed=seed, faults=tuple(faults))
+
+
+def _read_wind(element: _Element) -> DrydenWind:
+    keys = tuple(DrydenWind.__dataclass_fields__)
+    element.object(keys)
+    defaults = DrydenWind()
+    values = {key: element.number(key, getattr(defaults, key)) for key in keys
+              if key not in ("seed", "mean_m_s", "end")}
+    values["seed"] = _integer(element, "seed", 0, 2**63 - 1) if "seed" in element.value else 0
+    values["end"] = _optional_end(element, values["start"])
+    if "mean_m_s" in element.value:
+        mean = element.child("mean_m_s")
+        if not isinstance(mean.value, list) or len(mean.value) != 3:
+            mean.fail("expected a list of 3 numbers (X, Y, Z) [m/s]")
+        values["mean_m_s"] = tuple(_Element({"v": v}, mean.source, f"{mean.path}[{i}]").number("v")
+                                   for i, v in enumerate(mean.value))
+    try:
+        return DrydenWind(**values)
+    except ValueError as exc:
+        element.fail(str(exc).removeprefix("wind: "))
 
 
 def _warn_about_clipping(scenario: Scenario, source: str) -> None:

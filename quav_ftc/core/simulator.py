@@ -3,7 +3,8 @@
 :func:`simulate` runs controller and plant on the sample grid ``t_k = k dt``, k = 0 .. N-1
 (N = round(duration/dt) + 1, so the last sample is at ``duration``):
 
-1. the controller reads the state ``x_k`` (perfect measurement) and the reference ``r(t_k)``;
+1. the controller reads the measured state (``x_k``, or what the scenario's sensor faults and noise
+   make of it, :mod:`quav_ftc.core.sensors`) and the reference ``r(t_k)``;
 2. its output ``u_k`` and the scenario's ``rho(t_k)``, ``F(t_k)`` are zero-order held over
    ``[t_k, t_k+1)``: the effectiveness and the disturbance are sampled too, exactly as an FMU
    co-simulation with a 1 ms communication step sees them;
@@ -11,6 +12,11 @@
 
 Row k of the result holds ``x_k``, ``u_k``, the estimates the controller used at ``t_k`` and the
 true total disturbance at ``t_k`` (:func:`~quav_ftc.core.plant.total_disturbance` with ``u_k``).
+
+With the ``rotors`` coupling the plant is :class:`~quav_ftc.core.rotors.RotorPlant`: the controller's
+inputs are allocated to four rotors and the scenario's ``rotor_trace`` (per-rotor faults) is held
+over each sample in place of the channel effectiveness (recorded as given, unused by that plant);
+the result's ``rotor_thrust`` holds the four applied rotor thrusts at each sample.
 
 The sample time is the scenario's ``sample_time`` when it has one, else the preset's.
 A non-finite or absurd state (:data:`DIVERGENCE_LIMITS`) or a failure inside the controller ends
@@ -32,6 +38,8 @@ from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import Preset, get_preset
 from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.rotors import HEALTHY_ROTOR_INPUTS, RotorPlant
+from quav_ftc.core.sensors import Measurement
 from quav_ftc.limits import available_memory
 
 #: |position| [m], |angle| [rad], |velocity| [m/s], |angular rate| [rad/s] beyond which a run has diverged.
@@ -67,6 +75,18 @@ def _scenario_series(scenario, t: np.ndarray):
 
 
 _SMALLEST_LIMIT = min(DIVERGENCE_LIMITS)
+
+
+def _rotor_series(scenario, t: np.ndarray, max_thrust: float) -> np.ndarray:
+    """The rotor inputs (N, 8) on the grid: the scenario's ``rotor_trace`` if it has one, else healthy."""
+    if not hasattr(scenario, "rotor_trace"):
+        return np.tile(np.asarray(HEALTHY_ROTOR_INPUTS, dtype=float), (t.size, 1))
+    if hasattr(scenario, "rotor_faults"):
+        scenario.rotor_faults.check_thrust(max_thrust)
+    series = np.asarray(scenario.rotor_trace(t), dtype=float)
+    if series.shape != (t.size, 8) or not np.all(np.isfinite(series)):
+        raise ValueError(f"scenario rotor inputs must be finite, shape ({t.size}, 8), got shape {series.shape}")
+    return series
 
 
 def _divergence_reason(x) -> str:
@@ -123,6 +143,25 @@ def check_memory(need: float, what: str, runs: int = 1) -> None:
                          "this machine has available; shorten the duration or raise the sample time")
 
 
+def resolve_timing(scenario, preset) -> tuple:
+    """``(preset, dt, n)`` of a run: the preset (resolved from its name) with the sample time ``dt`` that wins
+    (the scenario's, else the preset's), and the number of samples ``n``.
+
+    Raises
+    ------
+    ValueError
+        An unknown preset, or a duration shorter than the sample time.
+    """
+    preset = _resolve_preset(preset)
+    dt = float(getattr(scenario, "sample_time", None) or preset.sample_time)
+    if dt != preset.sample_time:
+        preset = dataclasses.replace(preset, sample_time=dt)
+    duration = float(scenario.duration)
+    if not (math.isfinite(duration) and duration >= dt):
+        raise ValueError(f"scenario duration {duration!r} must be >= the sample time {dt!r}")
+    return preset, dt, int(round(duration / dt)) + 1
+
+
 def simulate(scenario, preset, controller_name: str, *, progress=None) -> SimulationResult:
     """Run one closed-loop scenario (module docstring).
 
@@ -149,30 +188,32 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     ValueError
         A bad scenario, or one whose samples do not fit in this machine's memory (:func:`check_memory`).
     """
-    preset = _resolve_preset(preset)
-    dt = float(getattr(scenario, "sample_time", None) or preset.sample_time)
-    if dt != preset.sample_time:
-        preset = dataclasses.replace(preset, sample_time=dt)
-    duration = float(scenario.duration)
-    if not (math.isfinite(duration) and duration >= dt):
-        raise ValueError(f"scenario duration {duration!r} must be >= the sample time {dt!r}")
+    preset, dt, n = resolve_timing(scenario, preset)
     check_memory(run_memory(scenario, preset), f"scenario {getattr(scenario, 'name', '?')}")
-    n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
     ref, rho, dist = _scenario_series(scenario, t)
     x0 = np.asarray(scenario.initial_state, dtype=float).reshape(-1)
     if x0.size != 12 or not np.all(np.isfinite(x0)):
         raise ValueError(f"scenario initial_state must be 12 finite numbers, got {scenario.initial_state!r}")
 
-    plant = Plant(preset.plant, preset.coupling)
+    rotor_plant = preset.coupling == "rotors"
+    plant = RotorPlant(preset.plant, preset.rotors) if rotor_plant else Plant(preset.plant, preset.coupling)
+    sensors = getattr(scenario, "sensors", None)
+    measurement = Measurement(sensors, t, dt) if sensors is not None and sensors.faults else None
     controller = make_controller(controller_name, preset)
-    controller.reset(x0)
+    measured0 = None if measurement is None else measurement.measure(0, x0.tolist())
+    controller.reset(x0 if measurement is None else measured0)
     substeps = preset.plant_substeps
+    # What the plant takes per sample besides u and F: the channel effectiveness (6), or the rotor inputs (8).
+    plant_rho, rho_width = rho, 6
+    if rotor_plant:
+        plant_rho, rho_width = _rotor_series(scenario, t, preset.rotors.max_thrust), 8
+    thrusts = array("d")
 
     # The tables as flat lists, sliced per sample: ``tolist()`` of the (n, 4, 3) and (n, 6) arrays
     # would make 300 000 small lists up front, and scanning those kept the garbage collector busy
     # for about a tenth of a 50 s run; seven slices per sample cost a tenth of that.
-    ref_flat, rho_flat, dist_flat = ref.reshape(-1).tolist(), rho.reshape(-1).tolist(), dist.reshape(-1).tolist()
+    ref_flat, rho_flat, dist_flat = ref.reshape(-1).tolist(), plant_rho.reshape(-1).tolist(), dist.reshape(-1).tolist()
     # Recorded into flat arrays of doubles, viewed as numpy arrays at the end without a copy:
     # per-sample tuples/lists would each be a container the cyclic garbage collector keeps
     # scanning as the run grows (about 15 % of a 50 s run), and converting Python lists to numpy
@@ -190,8 +231,10 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
             status, message = "diverged", f"{reason} at t={t[k]:.6g} s"
             break
         r = ref_flat[12 * k: 12 * k + 12]
+        # The measurement of sample 0 was taken for the reset; the controller's first sample sees the same.
+        measured = x if measurement is None else (measurement.measure(k, x) if k else measured0)
         try:
-            u, theta_d, phi_d, eso, fed = step(x, (r[0:3], r[3:6], r[6:9], r[9:12]))
+            u, theta_d, phi_d, eso, fed = step(measured, (r[0:3], r[3:6], r[6:9], r[9:12]))
         except (ArithmeticError, ValueError) as exc:
             status, message = "diverged", f"controller failed at t={t[k]:.6g} s: {exc}"
             break
@@ -203,10 +246,14 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
         attitude_refs.extend((theta_d, phi_d))
         esos.extend(eso)
         feds.extend(fed)
-        rho_k, dist_k = rho_flat[6 * k: 6 * k + 6], dist_flat[6 * k: 6 * k + 6]
+        rho_k, dist_k = rho_flat[rho_width * k: rho_width * k + rho_width], dist_flat[6 * k: 6 * k + 6]
         try:
+            if rotor_plant:
+                thrusts.extend(plant.held_thrust(u, rho_k))
             if k + 1 < n:
                 x_next, acc = advance(x, u, rho_k, dist_k, dt, substeps)
+            elif rotor_plant:
+                acc = plant.accelerations_now(x, u, rho_k, dist_k)
             else:
                 drive, thrust = plant.held_drive(u, rho_k, dist_k)
                 acc = plant.accelerations_fast(x, drive, thrust)
@@ -222,6 +269,7 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
 
     # A failure inside the plant step leaves sample k without its acceleration: stop before it.
     m = len(accelerations) // 6
+    extra = {"rotor_thrust": _rows(thrusts, m, 4).copy()} if rotor_plant else {}
     state = _rows(states, m, 12)
     control = _rows(controls, m, 7)
     fed = _rows(feds, m, 6)
@@ -242,6 +290,7 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
         total_disturbance=truth,
         status=status,
         message=message,
+        **extra,
         meta={
             "preset": preset.name,
             "controller": controller_name,

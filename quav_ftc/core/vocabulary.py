@@ -31,6 +31,9 @@ FAULT_PROFILES = ("step", "ramp", "sine", "intermittent")
 SINE_TIME_ORIGINS = ("absolute", "since_onset")
 #: Plant couplings: eq. (5) as printed, or the rigid body the paper derives it from.
 COUPLINGS = ("paper", "rigid_body")
+#: Every coupling of the core: COUPLINGS (12-state plants, also the Plant FMU's choices) and ``rotors``,
+#: the rigid body driven by four lagged, saturating, possibly faulty rotors (quav_ftc.core.rotors).
+PLANT_COUPLINGS = COUPLINGS + ("rotors",)
 #: How the ESO's Z3 and B0 enter the applied input (eq. 15 contains neither).
 #: ``input_gain``: B0 is the observer's estimate of the channel's input gain, the standard ADRC
 #: closure ``u = (U0 + r'' - Z3) / B0`` and the ESO is fed ``u`` (its ``B0 u`` term models the
@@ -53,6 +56,6 @@ POSITION_ESO_INPUTS = ("commanded", "realised")
 __all__ = [
     "ADRC_RATE_REFERENCES", "ATTITUDE_CHANNELS", "ATTITUDE_REFERENCE_MODES", "ATTITUDE_REFERENCE_NAMES", "CHANNELS",
     "CLOSURES", "CONTROLLERS", "CONTROL_NAMES", "COUPLINGS", "FAULT_CASES", "FAULT_PROFILES",
-    "FEEDBACK_DISCRETISATIONS", "POSITION_CHANNELS", "POSITION_ESO_INPUTS", "REFERENCE_CHANNELS",
+    "FEEDBACK_DISCRETISATIONS", "PLANT_COUPLINGS", "POSITION_CHANNELS", "POSITION_ESO_INPUTS", "REFERENCE_CHANNELS",
     "SINE_TIME_ORIGINS", "STATE_NAMES",
 ]

@@ -3,8 +3,11 @@
 Run
 ---
 1. Read and check the .ssp (:func:`~quav_ftc.cosim.system.read_system`), extract it and every FMU,
-   instantiate each component with :class:`fmpy.fmi2.FMU2Slave`, ``setupExperiment(start)``
-   without a stop time (the sampled components take one more sample at the stop time, below).
+   instantiate each component (:class:`~quav_ftc.cosim.components.Component`: FMPy's
+   :class:`~fmpy.fmi2.FMU2Slave` for an FMI 2.0 FMU, :class:`~fmpy.fmi3.FMU3Slave` for FMI 3.0; both
+   may be mixed in one system), ``setupExperiment(start)`` (FMI 3.0: the start time of
+   ``fmi3EnterInitializationMode``) without a stop time (the sampled components take one more sample
+   at the stop time, below).
 2. Apply parameters: every binding of the SSD in order, then each selected parameter set
    (``resources/<set>.<Component>.ssv``), then explicit overrides; a later value wins.
 3. Initialise with output propagation: enter initialisation mode, then repeatedly, in the
@@ -23,6 +26,15 @@ reads its inputs at ``t`` and its outputs afterwards are the values it holds ove
 ``doStep(t, h)`` are the values at ``t + h`` (Scenario, QuadrotorPlant). FMI 2.0 has no attribute
 for this distinction, hence the annotation.
 
+An FMI 3.0 component with periodic input clocks (:mod:`quav_ftc.cosim.clocks`) says so itself: it
+is sampled, annotated or not. It is instantiated with ``eventModeUsed``; at each communication
+point ``t_k`` at which its clocks tick (interval and shift read from the FMU after initialisation,
+whole numbers of steps), the master enters its event mode, sets its inputs (an FMU with input
+clocks gets its inputs only at its ticks), activates every input clock (``fmi3SetClock``), calls
+``fmi3UpdateDiscreteStates`` until no discrete state needs an update, and returns it to step mode
+before ``fmi3DoStep(t_k, h)``; its outputs change only at ticks. The first tick at the start time
+runs in the event mode ``fmi3ExitInitializationMode`` leaves it in.
+
 - ``gauss-seidel`` (default): the components step in an order in which every sampled component
   comes before the components it feeds (a topological order of the connections out of sampled
   components; ties in SSD order). A sampled component's outputs are passed on as soon as it has
@@ -38,7 +50,7 @@ at ``t_k`` and the sampled outputs the consumers used. The last row (``t_N``) ho
 outputs at ``t_N``; under Gauss-Seidel the sampled components step once more from ``t_N`` so that it
 also holds their response to them (the rows of :func:`quav_ftc.core.simulator.simulate`).
 
-A component that returns fmi2Discard/fmi2Error/fmi2Fatal ends the run: the rows stop before the
+A component that returns fmi2Discard/fmi2Error/fmi2Fatal (fmi3 alike) ends the run: the rows stop before the
 failing step, ``status`` is ``"failed"`` and ``message`` holds the component's last log line.
 """
 
@@ -55,7 +67,8 @@ from pathlib import Path
 
 import numpy as np
 
-from quav_ftc.cosim.components import Component, value_references
+from quav_ftc.cosim.clocks import clock_schedule
+from quav_ftc.cosim.components import FMI_VERSIONS, Component, value_references
 from quav_ftc.cosim.system import (
     Parameter,
     ParameterBinding,
@@ -164,19 +177,23 @@ class CoSimulation:
         by_component = _overrides_by_component(self.system, overrides or {})
         self._tmp = Path(tempfile.mkdtemp(prefix="quav-cosim-"))
         self.components: dict = {}
+        self._labels: dict = {}
         try:
             self._extract(self.system.path, self._tmp / "ssp", str(self.system.path))
             for description in self.system.components:
                 fmu_path = self._tmp / "ssp" / description.source
                 unzip = self._tmp / "fmus" / description.name
-                label = f"{self.system.path}:{description.source}"
+                label = self._labels[description.name] = f"{self.system.path}:{description.source}"
                 self._extract(fmu_path, unzip, label)
                 try:
-                    component = Component(description.name, fmu_path, unzip, label=label)
-                except RuntimeError as exc:  # fmi2Instantiate failed: the FMU's logged reason
+                    component = Component(description.name, fmu_path, unzip, label=label, fmi_versions=FMI_VERSIONS)
+                except RuntimeError as exc:  # the instantiation failed: the FMU's logged reason
                     raise ValueError(f"{label}: component {exc}") from None
                 self.components[description.name] = component
-                component.fmu.setupExperiment(startTime=self.system.start_time)
+                try:
+                    component.setup_experiment(self.system.start_time)
+                except RuntimeError as exc:
+                    raise ValueError(f"{label}: component {exc}") from None
                 for binding in description.bindings:
                     component.apply(binding)
                 for chosen in selected:
@@ -203,7 +220,8 @@ class CoSimulation:
 
     def _wire(self) -> None:
         system = self.system
-        self.sampled = {c.name: c.sampled for c in system.components}
+        # a component with input clocks is sampled by its own declaration (module docstring)
+        self.sampled = {c.name: c.sampled or bool(self.components[c.name].clocks) for c in system.components}
         self.order = evaluation_order(system, self.sampled)
         self.names, offsets = [], {}
         for description in system.components:
@@ -213,7 +231,8 @@ class CoSimulation:
         self.buffer = (ctypes.c_double * max(1, len(self.names)))()
         self.buffer_np = np.ctypeslib.as_array(self.buffer)
         column = {name: i for i, name in enumerate(self.names)}
-        driver = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}" for c in system.connections}
+        driver = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}"
+                  for c in system.connections}
         self._plan = {}
         for description in system.components:
             component = self.components[description.name]
@@ -228,22 +247,26 @@ class CoSimulation:
             in_vrs = value_references([component.variable(n, "input", where).valueReference for n in in_names])
             in_values = (ctypes.c_double * max(1, len(in_names)))()
             gather = np.array([column[driver[(description.name, n)]] for n in in_names], dtype=np.intp)
-            # the counts as c_size_t: the component's FMI calls take ctypes arguments only (components.py)
+            # the counts as c_size_t: the component's FMI calls take ctypes arguments only (components.py);
+            # the argument tuples of the set and get calls are built once (no set call without inputs, no
+            # get call without outputs: None)
+            n_in, n_out = ctypes.c_size_t(len(in_names)), ctypes.c_size_t(len(outputs))
             self._plan[description.name] = (
-                component, gather, np.ctypeslib.as_array(in_values)[:len(in_names)], in_vrs,
-                ctypes.c_size_t(len(in_names)), in_values, out_vrs, ctypes.c_size_t(len(outputs)), out_ptr,
+                component, gather, np.ctypeslib.as_array(in_values)[:len(in_names)],
+                component.value_arguments(in_vrs, n_in, in_values) if in_names else None,
+                component.value_arguments(out_vrs, n_out, out_ptr) if outputs else None,
             )
 
     def _exchange_inputs(self, name: str) -> int:
-        component, gather, in_np, in_vrs, n_in, in_values, *_ = self._plan[name]
-        if not n_in.value:
+        component, gather, in_np, set_args, _ = self._plan[name]
+        if set_args is None:
             return 0
         self.buffer_np.take(gather, out=in_np, mode="clip")
-        return component.set_real(component.handle, in_vrs, n_in, in_values)
+        return component.set_real(*set_args)
 
     def _read_outputs(self, name: str) -> int:
-        component, *_, out_vrs, n_out, out_ptr = self._plan[name]
-        return component.get_real(component.handle, out_vrs, n_out, out_ptr) if n_out.value else 0
+        component, *_, get_args = self._plan[name]
+        return component.get_real(*get_args) if get_args is not None else 0
 
     def initialise(self) -> int:
         """Initialisation with output propagation (module docstring); returns the sweeps it took.
@@ -260,16 +283,17 @@ class CoSimulation:
 
     def _initialise(self) -> int:
         for component in self.components.values():
-            component.check(component.fmu.fmi2EnterInitializationMode(component.component), "fmi2EnterInitializationMode")
+            component.enter_initialization()
         order = initialisation_order(self.system)
         for name in order:
-            self.components[name].check(self._read_outputs(name), "fmi2GetReal (initialisation)")
+            component = self.components[name]
+            component.check(self._read_outputs(name), f"{component.get_call} (initialisation)")
         for sweep in range(1, MAX_INITIALISATION_SWEEPS + 1):
             before = self.buffer_np.copy()
             for name in order:
                 component = self.components[name]
-                component.check(self._exchange_inputs(name), "fmi2SetReal (initialisation)")
-                component.check(self._read_outputs(name), "fmi2GetReal (initialisation)")
+                component.check(self._exchange_inputs(name), f"{component.set_call} (initialisation)")
+                component.check(self._read_outputs(name), f"{component.get_call} (initialisation)")
             if np.array_equal(before, self.buffer_np, equal_nan=True):
                 break
         else:
@@ -277,9 +301,10 @@ class CoSimulation:
             raise RuntimeError(f"{self.system.path}: initialisation did not reach consistent outputs in "
                                f"{MAX_INITIALISATION_SWEEPS} sweeps ({self.names[worst]} still changes)")
         for component in self.components.values():
-            component.check(component.fmu.fmi2ExitInitializationMode(component.component), "fmi2ExitInitializationMode")
+            component.exit_initialization()
         for name in order:
-            self.components[name].check(self._read_outputs(name), "fmi2GetReal (after initialisation)")
+            component = self.components[name]
+            component.check(self._read_outputs(name), f"{component.get_call} (after initialisation)")
         return sweep
 
     # ----------------------------------------------------------------------------------------
@@ -303,7 +328,8 @@ class CoSimulation:
         stop = self.system.stop_time if stop_time is None else float(stop_time)
         h = self.system.step_size if step_size is None else float(step_size)
         if stop is None or h is None:
-            raise ValueError(f"{self.system.path}: no stop time / step size given and none in the SSD's DefaultExperiment")
+            raise ValueError(f"{self.system.path}: no stop time / step size given and none in the SSD's "
+                             "DefaultExperiment")
         steps = int(round((stop - start) / h))
         if not (h > 0 and steps >= 1 and abs(start + steps * h - stop) <= 1e-9 * max(1.0, abs(stop))):
             raise ValueError(f"{self.system.path}: stop time {stop!r} must be start time {start!r} plus a positive "
@@ -312,16 +338,19 @@ class CoSimulation:
         sweeps = self.initialise()
         record = np.empty((steps + 1, len(self.names)))
         gauss_seidel = self.algorithm == "gauss-seidel"
-        # One flat tuple per component, unpacked in the loop: no per-step object creation.
-        # n_in and n_out are c_size_t (false when zero); t and h go to fmi2DoStep as c_double
+        t_c, h_c = ctypes.c_double(), ctypes.c_double(h)
+        schedules = self._clock_schedules(h)
+        # One flat tuple per component, unpacked in the loop: no per-step object creation. The FMI calls
+        # take prebuilt argument tuples (Component.value_arguments / step_arguments; None: no inputs or no
+        # outputs); t and h go to the step call as the c_doubles t_c and h_c, read at each call
         stepping = []
         for name in self.order:
-            component, gather, in_np, in_vrs, n_in, in_values, out_vrs, n_out, out_ptr = self._plan[name]
-            now = gauss_seidel and self.sampled[name] and n_out.value > 0
-            stepping.append((component, gather, in_np, in_vrs, n_in, in_values, component.handle,
-                             component.set_real, component.do_step, component.get_real, now, out_vrs, n_out, out_ptr))
-        late = [(e[0], e[6], e[9], e[11], e[12], e[13]) for e in stepping if not e[10] and e[12].value > 0]
-        t_c, h_c = ctypes.c_double(), ctypes.c_double(h)
+            component, gather, in_np, set_args, get_args = self._plan[name]
+            now = gauss_seidel and self.sampled[name] and get_args is not None
+            stepping.append((component, gather, in_np, component.set_real, set_args, component.do_step,
+                             component.step_arguments(t_c, h_c), component.get_real, get_args, now, component.fmi3,
+                             schedules.get(name)))
+        late = [(e[0], e[7], e[8]) for e in stepping if not e[9] and e[8] is not None]
         # the bound method: numpy's np.take function adds microseconds of dispatch per call;
         # mode="clip" avoids the buffered copy of the bounds-checking default (indices are valid)
         buffer_np, take = self.buffer_np, self.buffer_np.take
@@ -332,34 +361,52 @@ class CoSimulation:
         try:
             for k in range(steps):
                 t = t_c.value = start + k * h
-                for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
-                     out_vrs, n_out, out_ptr) in stepping:
-                    if n_in:
-                        take(gather, out=in_np, mode="clip")
-                        if set_real(c, in_vrs, n_in, in_values) > 1:
-                            raise _StepFailed(component, "fmi2SetReal", t)
-                    if do_step(c, t_c, h_c, 1) > 1:
-                        raise _StepFailed(component, "fmi2DoStep", t)
-                    if now and get_real(c, out_vrs, n_out, out_ptr) > 1:
-                        raise _StepFailed(component, "fmi2GetReal", t)
+                for (component, gather, in_np, set_real, set_args, do_step, step_args, get_real, get_args, now, fmi3,
+                     clock) in stepping:
+                    if clock is None:
+                        if set_args is not None:
+                            take(gather, out=in_np, mode="clip")
+                            if set_real(*set_args) > 1:
+                                raise _StepFailed(component, component.set_call, t)
+                    elif clock.ticks(k):
+                        if set_args is not None:
+                            take(gather, out=in_np, mode="clip")
+                        failed = component.tick(set_args)
+                        if failed:
+                            raise _StepFailed(component, failed, t)
+                    if do_step(*step_args) > 1:
+                        raise _StepFailed(component, component.step_call, t)
+                    if fmi3:
+                        failed = component.step_request()
+                        if failed:
+                            raise _StepFailed(component, failed, t)
+                    if now and get_real(*get_args) > 1:
+                        raise _StepFailed(component, component.get_call, t)
                 record[k] = buffer_np
-                for component, c, get_real, out_vrs, n_out, out_ptr in late:
-                    if get_real(c, out_vrs, n_out, out_ptr) > 1:
-                        raise _StepFailed(component, "fmi2GetReal", t)
+                for component, get_real, get_args in late:
+                    if get_real(*get_args) > 1:
+                        raise _StepFailed(component, component.get_call, t)
                 if progress is not None and k % every == 0:
                     progress(k + 1, steps)
             k = steps
             t = t_c.value = start + steps * h
-            for (component, gather, in_np, in_vrs, n_in, in_values, c, set_real, do_step, get_real, now,
-                 out_vrs, n_out, out_ptr) in stepping:
+            for (component, gather, in_np, set_real, set_args, do_step, step_args, get_real, get_args, now, fmi3,
+                 clock) in stepping:
                 if not now:
                     continue
-                if n_in:
-                    take(gather, out=in_np, mode="clip")
-                    if set_real(c, in_vrs, n_in, in_values) > 1:
-                        raise _StepFailed(component, "fmi2SetReal", t)
-                if do_step(c, t_c, h_c, 1) > 1 or get_real(c, out_vrs, n_out, out_ptr) > 1:
-                    raise _StepFailed(component, "fmi2DoStep", t)
+                if clock is None:
+                    if set_args is not None:
+                        take(gather, out=in_np, mode="clip")
+                        if set_real(*set_args) > 1:
+                            raise _StepFailed(component, component.set_call, t)
+                    if do_step(*step_args) > 1 or get_real(*get_args) > 1:
+                        raise _StepFailed(component, component.step_call, t)
+                elif clock.ticks(steps):  # a clocked component's sample at t_N is its tick there, no step
+                    if set_args is not None:
+                        take(gather, out=in_np, mode="clip")
+                    failed = component.tick(set_args)
+                    if failed or get_real(*get_args) > 1:
+                        raise _StepFailed(component, failed or component.get_call, t)
             record[steps] = buffer_np
             if progress is not None:
                 progress(steps, steps)
@@ -371,8 +418,27 @@ class CoSimulation:
             meta={"ssp": str(self.system.path), "algorithm": self.algorithm, "order": list(self.order),
                   "sampled": [n for n in self.order if self.sampled[n]], "step_size": h, "stop_time": stop,
                   "steps": steps, "parameter_sets": list(self.parameter_sets), "initialisation_sweeps": sweeps,
-                  "wall_time_s": wall},
+                  "clocks": {n: {"interval": c.interval, "shift": c.shift} for n, c in schedules.items()},
+                  "fmi_versions": {n: c.model.fmiVersion for n, c in self.components.items()}, "wall_time_s": wall},
         )
+
+    def _clock_schedules(self, h: float) -> dict:
+        """``{component: ClockSchedule}`` of every component with input clocks, at step ``h`` (after initialisation).
+
+        A component whose clocks do not tick at the start time leaves the event mode of its initialisation here.
+        """
+        schedules = {}
+        for name, component in self.components.items():
+            if not component.clocks:
+                continue
+            schedule = component.schedule = clock_schedule(component, h, self._labels[name])
+            if not schedule.ticks(0):
+                failed = component.leave_event_mode()
+                if failed:
+                    raise ValueError(f"{self._labels[name]}: component {name}: {failed} failed after initialisation: "
+                                     f"{component.last_log()}")
+            schedules[name] = schedule
+        return schedules
 
     def _check_memory(self, steps: int, stop: float, h: float) -> None:
         """Refuse, before any work, a run whose record (and time column) does not fit in the available memory."""

@@ -9,6 +9,11 @@ library and numpy as far as the slave needs them) and run on any x86-64 Linux ma
 without Python (``needsExecutionTool="false"``); *linked* FMUs start the interpreter that built
 them and run only where it is installed (``needsExecutionTool="true"``), but build in a second and
 are a few MB instead of about 20: the development and test default.
+
+Two FMI versions (``fmi_version``): FMI 2.0 co-simulation (the default), or FMI 3.0 co-simulation from
+the same slaves, in which the FaultTolerantController has a periodic input clock at its sample time
+(event mode; its outputs change only at the clock's ticks) and the other two step as in FMI 2.0
+(docs/fmus.md, "FMI 3.0").
 """
 
 from __future__ import annotations
@@ -51,7 +56,11 @@ def project_license() -> list[Path]:
     return [path for path in found if path.is_file()][:1]
 
 
-def build_fmus(out_dir, names=None, *, standalone: bool = False) -> dict:
+#: The FMI versions :func:`build_fmus` writes (pyfmu_build's ``fmi_version``).
+FMI_VERSIONS = (2, 3)
+
+
+def build_fmus(out_dir, names=None, *, standalone: bool = False, fmi_version: int = 2) -> dict:
     """Build the project's FMUs into ``out_dir``.
 
     Parameters
@@ -62,17 +71,22 @@ def build_fmus(out_dir, names=None, *, standalone: bool = False) -> dict:
         A subset of :data:`FMU_SLAVES` (default: all three).
     standalone : bool
         Standalone FMUs (module docstring); default linked.
+    fmi_version : {2, 3}
+        FMI 2.0 or FMI 3.0 co-simulation FMUs (module docstring).
 
     Returns
     -------
     dict of str to pathlib.Path
         FMU name -> the written ``<name>.fmu``.
     """
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be one of {FMI_VERSIONS}, got {fmi_version!r}")
     chosen = tuple(FMU_SLAVES) if names is None else tuple(names)
     licenses = project_license()
-    return {name: build_fmu(slave_path(name), out_dir, standalone=standalone, license_files=licenses)
+    return {name: build_fmu(slave_path(name), out_dir, standalone=standalone, license_files=licenses,
+                            fmi_version=fmi_version)
             for name in chosen}
 
 
-__all__ = ["CONTROLLER_FMU", "FMU_SLAVES", "PLANT_FMU", "SCENARIO_FMU", "SLAVE_PACKAGE", "build_fmus", "project_license",
-           "slave_path"]
+__all__ = ["CONTROLLER_FMU", "FMI_VERSIONS", "FMU_SLAVES", "PLANT_FMU", "SCENARIO_FMU", "SLAVE_PACKAGE", "build_fmus",
+           "project_license", "slave_path"]

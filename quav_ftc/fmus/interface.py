@@ -6,7 +6,11 @@ every connection of the loop joins two variables of the same name,
 - Scenario ``X_ref``, ``X_ref_dot``, ``X_ref_ddot``, ... ``psi_ref_ddot`` -> FaultTolerantController,
 - Scenario ``rho_X`` .. ``rho_psi`` and ``F_X`` .. ``F_psi`` -> QuadrotorPlant,
 - FaultTolerantController ``U1``, ``U_X`` .. ``U_psi`` -> QuadrotorPlant,
-- QuadrotorPlant ``X`` .. ``psi_dot`` (the 12 states) -> FaultTolerantController.
+- Scenario ``eta_rotor1`` .. ``eta_rotor4`` and ``stuck_rotor1`` .. ``stuck_rotor4`` (the per-rotor faults of the
+  ``rotors`` coupling) -> QuadrotorPlant,
+- QuadrotorPlant ``measured_X`` .. ``measured_psi_dot`` (the 12 states as the sensors measure them) ->
+  FaultTolerantController ``X`` .. ``psi_dot``: the one connection between differently named variables (the
+  Plant's ``X`` .. ``psi_dot`` stay the true states).
 
 Names, units and descriptions only (no FMI library): the slaves in ``fmu_src/`` declare each group
 of Real variables as one ``pyfmu_build.RealBlock`` with the units and descriptions given here.
@@ -14,6 +18,7 @@ of Real variables as one ``pyfmu_build.RealBlock`` with the units and descriptio
 
 from __future__ import annotations
 
+from quav_ftc.core.rotors import ROTOR_INPUT_NAMES
 from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CHANNELS, CONTROL_NAMES, REFERENCE_CHANNELS, STATE_NAMES
 
 _REFERENCE_ORDERS = (("", "value"), ("_dot", "first derivative"), ("_ddot", "second derivative"))
@@ -25,6 +30,8 @@ DISTURBANCE_NAMES = tuple(f"F_{c}" for c in CHANNELS)
 ESO_NAMES = tuple(f"Z{k}_{c}" for c in CHANNELS for k in (1, 2, 3))
 #: The input each channel's ESO was fed at the sample (``B0 * eso_input`` is its modelled input effect).
 ESO_INPUT_NAMES = tuple(f"eso_input_{c}" for c in CHANNELS)
+#: The Plant's measured states (what the controller reads), in state order: ``measured_X`` ...
+MEASURED_NAMES = tuple(f"measured_{name}" for name in STATE_NAMES)
 
 _POSITION = {"X", "Y", "Z"}
 
@@ -104,6 +111,10 @@ def unit_of(name: str) -> str:
         return "rad"
     if name in ESO_INPUT_NAMES:
         return channel_unit(name[10:], 2)
+    if name in ROTOR_INPUT_NAMES:
+        return "1" if name.startswith("eta_") else "N"
+    if name in MEASURED_NAMES:
+        return state_unit(name[9:])
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
@@ -126,10 +137,19 @@ def description_of(name: str) -> str:
     if name in ESO_INPUT_NAMES:
         return (f"input u_eso fed to the ESO of channel {name[10:]} (the ESO models B0 u_eso as the input effect): "
                 "true total disturbance = acceleration - B0 u_eso")
+    if name in ROTOR_INPUT_NAMES:
+        rotor = name.rsplit("rotor", 1)[1]
+        if name.startswith("eta_"):
+            return f"effectiveness of rotor {rotor} in [0, 1] (rotors coupling): the rotor delivers it times its thrust"
+        return (f"stuck thrust of rotor {rotor} (rotors coupling): >= 0 replaces the rotor's thrust (stuck; 0: "
+                "float), < 0 free")
+    if name in MEASURED_NAMES:
+        return f"measured {state_description(name[9:])} (the true state after the sensor faults and noise)"
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
 __all__ = [
     "CHANNELS", "CONTROL_NAMES", "STATE_NAMES", "REFERENCE_CHANNELS", "REFERENCE_NAMES", "EFFECTIVENESS_NAMES",
-    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "unit_of", "description_of",
+    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "MEASURED_NAMES", "ROTOR_INPUT_NAMES",
+    "unit_of", "description_of",
 ]

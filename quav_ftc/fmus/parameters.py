@@ -98,7 +98,8 @@ def choice_name(parameter: str, value) -> str:
 #: The preset whose values are the controller parameters' start values.
 DEFAULT_PRESET = "paper"
 #: Preset fields the controller does not read (plant side or identification) or that come from the step size.
-NOT_CONTROLLER_FIELDS = frozenset({"name", "description", "coupling", "sample_time", "plant_substeps", "plant"})
+NOT_CONTROLLER_FIELDS = frozenset({"name", "description", "coupling", "sample_time", "plant_substeps", "plant",
+                                   "rotors"})
 #: Prefix of the per-channel gain parameters of each per-channel Preset field.
 GAIN_PREFIX = {"eso": "eso", "feedback": "feedback", "linear_eso": "leso", "adrc_law": "adrc"}
 _GAIN_GROUP_TEXT = {"eso": "fixed-time ESO (eq. 11)", "feedback": "fixed-time feedback (eq. 15)",

@@ -164,7 +164,8 @@ def interface_table(fmu, fold: bool = True, heading_level: int = 3) -> str:
     lines = [f"{'#' * heading_level} {description.modelName}.fmu", ""]
     if description.description:
         lines += [_cell(description.description), ""]
-    lines += [f"{summary}. FMI {description.fmiVersion} co-simulation, model identifier "
+    interfaces = "Model Exchange and co-simulation" if description.modelExchange else "co-simulation"
+    lines += [f"{summary}. FMI {description.fmiVersion} {interfaces}, model identifier "
               f"`{description.coSimulation.modelIdentifier}`." if description.coSimulation else f"{summary}.", ""]
     lines.append("| " + " | ".join(COLUMNS) + " |")
     lines.append("|" + "---|" * len(COLUMNS))

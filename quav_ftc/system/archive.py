@@ -18,6 +18,13 @@
 The SSD and .ssv files are the installed copy of the repository's ``ssp/``
 (:func:`quav_ftc.system.quadrotor.system_files`).
 
+``fmi_version=3`` (``quav-ftc build --fmi-version 3``) packs FMI 3.0 co-simulation FMUs of the same
+slaves into the same system: the SSD, the parameter sets and the variants are the same files (SSP 1.0's
+``ssc:Real`` connectors are the FMUs' Float64 variables, the Enumerations are bound as ``ssv:Integer``),
+and the Controller carries its sampling as a periodic input clock, which our master ticks
+(:mod:`quav_ftc.cosim.clocks`); its SSD annotation as a sampled component stays for FMI 2.0 hosts
+reading the same SSD.
+
 ``--parameter-set FILE.ssv ...`` packs a user's own parameter sets too, each file named
 ``<set>.<Component>.ssv`` (Component: ``Scenario``, ``Controller`` or ``Plant``) and stored as
 ``resources/<set>.<Component>.ssv``, so that ``quav-ftc simulate ARCHIVE --parameter-set <set>``
@@ -44,7 +51,8 @@ from quav_ftc.system.quadrotor import COMPONENT_FMUS, parameter_set_names, syste
 SSP_NAME = "quav_ftc.ssp"
 
 
-def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: bool = False) -> Path:
+def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: bool = False,
+              fmi_version: int = 2) -> Path:
     """Pack ``<out>/quav_ftc.ssp`` from the FMUs ``{FMU name: path}`` (built into ``<out>/fmus`` if None).
 
     Parameters
@@ -55,6 +63,8 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: 
         A user's own ``<set>.<Component>.ssv`` files to pack as well (module docstring).
     standalone : bool
         Build standalone FMUs (:mod:`quav_ftc.fmus.build`) when ``fmus`` is None.
+    fmi_version : {2, 3}
+        The FMI version of the FMUs built when ``fmus`` is None (module docstring).
 
     Returns
     -------
@@ -68,13 +78,14 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: 
     """
     out = Path(out)
     if fmus is None:
-        fmus = build_fmus(out / "fmus", standalone=standalone)
+        fmus = build_fmus(out / "fmus", standalone=standalone, fmi_version=fmi_version)
     user_sets = check_parameter_files(parameter_files, fmus)
     described = system_files()
     resources = {f"resources/{name}.fmu": fmus[name] for name in COMPONENT_FMUS.values()}
     resources.update({f"resources/{name[len('parameters/'):]}": data for name, data in described.items()
                       if name.startswith("parameters/")})
-    resources.update({name[len("variants/"):]: data for name, data in described.items() if name.startswith("variants/")})
+    resources.update({name[len("variants/"):]: data for name, data in described.items()
+                      if name.startswith("variants/")})
     resources.update({f"resources/{path.name}": path.read_bytes() for path in parameter_files})
     archive = pack_ssp(out / SSP_NAME, described["SystemStructure.ssd"].decode(), resources)
     try:
@@ -130,6 +141,6 @@ def _check_set_initialises(archive: Path, set_name: str, files: list) -> None:
         raise ValueError(f"parameter set {set_name!r} ({named}): {exc}") from None
 
 
-def default_ssp() -> Path:
-    """A freshly built archive in a temporary folder (for tests and benchmarks)."""
-    return build_ssp(Path(tempfile.mkdtemp(prefix="quav-build-")))
+def default_ssp(fmi_version: int = 2) -> Path:
+    """A freshly built archive (FMI ``fmi_version`` FMUs, linked) in a temporary folder (for tests and benchmarks)."""
+    return build_ssp(Path(tempfile.mkdtemp(prefix="quav-build-")), fmi_version=fmi_version)

@@ -44,13 +44,15 @@ def make_toy_ssp(path, fmus: dict, *, ssd: str | None = None, resources: dict | 
     return pack_ssp(path, text, {**toy_resources(fmus), **(resources or {})})
 
 
-def expected_loop(steps: int, h: float, kp: float = KP, delayed: bool = False):
-    """``(x, u)`` rows k = 0..steps of the toy loop; ``delayed``: the plant applies the previous u (Jacobi)."""
+def expected_loop(steps: int, h: float, kp: float = KP, delayed: bool = False, period: int = 1):
+    """``(x, u)`` rows k = 0..steps of the toy loop; ``delayed``: the plant applies the previous u (Jacobi);
+    ``period``: the controller samples every ``period`` steps and holds u in between (a clocked controller)."""
     x, xs, us = X0, [], []
-    u_applied = kp * (A - X0)  # Jacobi's first step applies the initial output u(x0, r0)
+    u_applied = u = kp * (A - X0)  # Jacobi's first step applies the initial output u(x0, r0)
     for k in range(steps + 1):
         r = A + B * (k * h)
-        u = kp * (r - x)
+        if k % period == 0:
+            u = kp * (r - x)
         applied = u_applied if delayed else u
         xs.append(x)
         us.append(applied)

@@ -87,9 +87,14 @@ def test_initial_unknowns_declare_which_inputs_set_up_reads(quadrotor_fmus):
         model = read_model_description(str(fmu))
         parameters = {v.name for v in model.modelVariables if v.causality == "parameter"}
         unknowns = model.initialUnknowns
+        # the plant's state derivatives (Model Exchange) are initial unknowns too, each depending on every Known
+        derivatives = {d.variable.name for d in model.derivatives}
         assert [u.variable.name for u in unknowns] == [v.name for v in model.modelVariables
-                                                       if v.causality == "output"], name
+                                                       if v.causality == "output" or v.name in derivatives], name
         for unknown in unknowns:
+            if unknown.variable.name in derivatives:
+                assert unknown.dependencies is None, (name, unknown.variable.name)
+                continue
             names = [v.name for v in unknown.dependencies]
             assert {n for n in names if n not in parameters} == expected_inputs[name], (name, unknown.variable.name)
             assert parameters <= set(names) and unknown.dependenciesKind == ["dependent"] * len(names)

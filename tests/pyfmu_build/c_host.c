@@ -11,24 +11,12 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
-#include "fmi2Functions.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...) {
-    (void)env;
-    va_list args;
-    va_start(args, message);
-    fprintf(stderr, "[%s|%d|%s] ", name ? name : "?", (int)status, category ? category : "?");
-    vfprintf(stderr, message, args);
-    fputc('\n', stderr);
-    va_end(args);
-}
+#define HOST_NAME "c_host"
+#include "c_host_common.h"
 
 static size_t parse_vrs(const char *text, fmi2ValueReference *out, size_t capacity) {
     size_t n = 0;
@@ -39,26 +27,6 @@ static size_t parse_vrs(const char *text, fmi2ValueReference *out, size_t capaci
     free(copy);
     return n;
 }
-
-static double now(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-static int compare(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-#define CHECK(call)                                                                 \
-    do {                                                                            \
-        fmi2Status status_ = (call);                                                \
-        if (status_ != fmi2OK) {                                                    \
-            fprintf(stderr, "c_host: %s returned status %d\n", #call, (int)status_); \
-            return 1;                                                               \
-        }                                                                           \
-    } while (0)
 
 /* One FMU of the process: its library, functions, instance and the variables it is driven by. */
 typedef struct {
@@ -164,8 +132,7 @@ int main(int argc, char **argv) {
             if (count > 1) printf("output %s %u %.17g\n", fmus[i].identifier, fmus[i].outputs[k], fmus[i].out[k]);
             else printf("output %u %.17g\n", fmus[i].outputs[k], fmus[i].out[k]);
         }
-    qsort(seconds, (size_t)repeats, sizeof(double), compare);
-    printf("seconds_per_step %.9g\n", seconds[repeats / 2]);
+    printf("seconds_per_step %.9g\n", median(seconds, (size_t)repeats));
     free(seconds);
     for (size_t i = 0; i < count; ++i) dlclose(fmus[i].library);
     free(fmus);

@@ -16,6 +16,7 @@ from pyfmu_test_support import SLAVE_FILES
 from pyfmu_build import build_fmu
 from pyfmu_build.builder import WRAPPER_DIR, WRAPPER_HEADERS, WRAPPER_SOURCES, BuildError, compile_wrapper
 from pyfmu_build.cli import main as cli_main
+from pyfmu_build.wrapper_files import FMI3_WRAPPER_SOURCES
 
 
 def test_every_built_fmu_passes_fmpy_validate(fmus):
@@ -32,9 +33,11 @@ def test_archive_holds_binary_resources_and_sources(fmus):
     assert {"modelDescription.xml", "binaries/linux64/TwinA.so", "resources/python/model.py",
             "resources/python/helper.py", "resources/python/pyfmu_build/runtime.py",
             "sources/fmi2_functions.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names
-    # every file of the wrapper is compiled or shipped, and sources/ holds all of them
+    # every file of the wrapper is compiled or shipped (the FMI 3.0 entry points in FMI 3.0 FMUs only), and
+    # sources/ holds all of them
     wrapper_files = {path.name for path in (*WRAPPER_SOURCES, *WRAPPER_HEADERS)}
-    assert wrapper_files == {path.name for path in WRAPPER_DIR.iterdir() if path.suffix in (".c", ".h")}
+    assert wrapper_files | {path.name for path in FMI3_WRAPPER_SOURCES} == {
+        path.name for path in WRAPPER_DIR.iterdir() if path.suffix in (".c", ".h")}
     assert {f"sources/{name}" for name in wrapper_files} <= names
     # FMPy reads an FMI 2.0 <SourceFiles> as one build configuration
     (source_set,) = read_model_description(str(fmus["TwinA"])).buildConfigurations[0].sourceFileSets
@@ -113,7 +116,8 @@ def test_wrapper_compiles_without_warnings_and_links_no_python(tmp_path):
         undefined = subprocess.run(["nm", "-D", "--undefined-only", str(binary)], capture_output=True, text=True).stdout
         assert "Py" not in undefined, undefined
         exported = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True).stdout
-        assert sum(" fmi2" in line for line in exported.splitlines()) == 34
+        # the 34 functions of co-simulation and the 10 of Model Exchange only (FMI 2.0 has 44 in all)
+        assert sum(" fmi2" in line for line in exported.splitlines()) == 44
 
 
 def _write_slave(tmp_path, body: str):

@@ -1,0 +1,422 @@
+"""The reference simulator's loop for many runs in lockstep: :func:`simulate_batch`.
+
+Each run is what :func:`quav_ftc.core.simulator.simulate` would do with it (the same sampled-data
+loop, the same checks and the same :class:`~quav_ftc.core.result.SimulationResult`); the runs
+advance together as numpy arrays over a run axis (plant :mod:`.batch_plant`, observers
+:mod:`.batch_observers`, laws :mod:`.batch_laws`, controllers :mod:`.batch_controllers`). Runs are
+grouped by what a lockstep batch must share (controller kind, the preset's structural choices and
+coupling, sample time and number of samples; :func:`batch_key`) and each group is one batch; gains,
+B0, bounds, faults, disturbances and initial states may differ from run to run.
+
+Failures are reported as the scalar simulator reports them. A run whose state leaves the limits is
+stopped with the scalar's reason; a run in which anything of the controller's sample is not finite
+(or the AISC's floored U_Z is not positive) has that one sample redone by the scalar controller from
+the run's saved state, which then decides: its exception ("controller failed at t=...: ..."), its
+non-finite output, or, if it returns normally, its values replace the batch's for that run. A
+stopped run does not disturb the others (its lane is reset to its initial state and ignored). A run
+the scalar simulator would refuse (a bad scenario, not enough memory) gets that exception as its
+outcome instead of a result.
+
+Forks (``fork=True``, :mod:`.forks`): runs that share everything up to the first sample at which
+their scenarios' signals can differ (typically the fault onset) are simulated as one lane up to
+that sample; the lane is then copied into one lane per run (plant state, controller state, its
+solver's warm start) and each continues with its own signals. Every element's arithmetic is
+independent of the lane it sits in, so a forked run equals the unforked run bit for bit
+(tests/core/test_forks.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from quav_ftc.core.batch_controllers import BatchController, structure
+from quav_ftc.core.batch_plant import BATCH_COUPLINGS, BatchPlant
+from quav_ftc.core.controllers import make_controller
+from quav_ftc.core.forks import fork_groups
+from quav_ftc.core.plant import Plant
+from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.simulator import (
+    DIVERGENCE_LIMITS,
+    _divergence_reason,
+    _resolve_preset,
+    _scenario_series,
+    check_memory,
+    resolve_timing,
+    run_memory,
+)
+
+#: Below the smallest of the divergence limits a state needs no closer look.
+_SMALLEST_LIMIT = min(DIVERGENCE_LIMITS)
+#: Recorded doubles per run and sample: state 12, control 7, attitude references 2, ESO 18, true total
+#: disturbance 6.
+_RECORD_WIDTH = 45
+_STATE, _CONTROL, _ATTITUDE, _ESO, _TRUTH = slice(0, 12), slice(12, 19), slice(19, 21), slice(21, 39), slice(39, 45)
+#: A run's signals on the grid (:class:`_Run`): reference (samples, 12), effectiveness and disturbance (samples, 6).
+_SIGNALS = ("reference", "effectiveness", "disturbance")
+#: Scenario fields the batched simulator knows how to run; any other field must keep its default.
+_KNOWN_FIELDS = {"name", "description", "duration", "sample_time", "initial", "reference_spec", "disturbances",
+                 "faults", "wind", "rotor_faults", "sensors"}
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchRun:
+    """One run of a batch: what :func:`~quav_ftc.core.simulator.simulate` takes."""
+
+    scenario: object
+    preset: object
+    controller: str
+
+
+def batch_refusal(scenario, preset) -> str:
+    """Why the batched simulator cannot run ``scenario`` on ``preset`` exactly as the scalar one ('' if it can).
+
+    Refused: a plant coupling other than :data:`~quav_ftc.core.batch_plant.BATCH_COUPLINGS` (``rotors``),
+    sensor faults or noise (the scalar simulator's measurement model), and any scenario field this module
+    does not know with a value other than its default. A refused run goes to the scalar simulator.
+    """
+    preset = _resolve_preset(preset)
+    if preset.coupling not in BATCH_COUPLINGS:
+        return f"the batched plant implements the couplings {', '.join(BATCH_COUPLINGS)}, not {preset.coupling!r}"
+    sensors = getattr(scenario, "sensors", None)
+    if sensors is not None and getattr(sensors, "faults", ()):
+        return "sensor faults and noise are simulated by the scalar simulator only"
+    if dataclasses.is_dataclass(scenario):
+        for f in dataclasses.fields(scenario):
+            if f.name in _KNOWN_FIELDS:
+                continue
+            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+            if getattr(scenario, f.name) != default:
+                return f"scenario field {f.name!r} is not simulated by the batched simulator"
+    for name in ("reference_trace", "effectiveness_trace", "disturbance_trace"):
+        if not hasattr(scenario, name):
+            return f"the scenario has no vectorised {name}"
+    return ""
+
+
+def batch_key(run: BatchRun) -> tuple:
+    """What the runs of one lockstep batch share: controller structure, coupling, substeps and samples (the
+    sample time is part of the structure)."""
+    preset, _, n = resolve_timing(run.scenario, run.preset)
+    return _key(make_controller(run.controller, preset), preset, n)
+
+
+def _key(controller, preset, samples: int) -> tuple:
+    return (structure(controller), preset.coupling, preset.plant_substeps, samples)
+
+
+def batch_memory(samples: int, runs: int) -> float:
+    """Bytes a batch of ``runs`` runs of ``samples`` samples holds: the records and the scenario series of every
+    run, and one result being assembled (the scalar simulator's per-sample figure)."""
+    # per run: the records, its signals and at most as much again in the lanes' time-major signal tables
+    from_batch = samples * runs * (_RECORD_WIDTH + 48) * 8.0
+    return from_batch + samples * 2048.0
+
+
+def batch_runs_fitting(samples: int, memory: float) -> int:
+    """How many runs of ``samples`` samples one batch may hold in ``memory`` bytes (:func:`batch_memory`; >= 1)."""
+    per_run = batch_memory(samples, 2) - batch_memory(samples, 1)
+    return max(1, int((memory - batch_memory(samples, 0)) // per_run))
+
+
+@dataclasses.dataclass
+class _Run:
+    """A prepared run: its resolved preset, grid, signals and scalar controller (for replays and state)."""
+
+    index: int
+    run: BatchRun
+    preset: object
+    t: np.ndarray
+    reference: np.ndarray  # (n, 12): rows X, Y, Z, psi x (value, rate, acceleration)
+    effectiveness: np.ndarray  # (n, 6)
+    disturbance: np.ndarray  # (n, 6)
+    x0: np.ndarray
+    controller: object
+    plant: Plant
+    samples: int = 0
+    status: str = "ok"
+    message: str = ""
+    error: Exception | None = None
+
+
+def _prepare(index: int, run: BatchRun) -> _Run:
+    """Everything the scalar simulator checks before its loop, in its order; raises what it raises."""
+    preset, dt, n = resolve_timing(run.scenario, run.preset)
+    check_memory(run_memory(run.scenario, preset), f"scenario {getattr(run.scenario, 'name', '?')}")
+    t = np.arange(n) * dt
+    ref, rho, dist = _scenario_series(run.scenario, t)
+    x0 = np.asarray(run.scenario.initial_state, dtype=float).reshape(-1)
+    if x0.size != 12 or not np.all(np.isfinite(x0)):
+        raise ValueError(f"scenario initial_state must be 12 finite numbers, got {run.scenario.initial_state!r}")
+    plant = Plant(preset.plant, preset.coupling)
+    controller = make_controller(run.controller, preset)
+    controller.reset(x0)
+    return _Run(index, run, preset, t, ref.reshape(n, 12), rho, dist, x0, controller, plant)
+
+
+def _share_signals(runs: list[_Run]) -> None:
+    """Let runs whose signal arrays are equal to the first run's hold that one array (memory; the lanes' signal
+    tables then need no transposition)."""
+    first = runs[0]
+    for run in runs[1:]:
+        for name in _SIGNALS:
+            if np.array_equal(getattr(run, name), getattr(first, name)):
+                setattr(run, name, getattr(first, name))
+
+
+def simulate_batch(runs, *, fork: bool = True) -> list:
+    """Simulate ``runs`` (:class:`BatchRun`, or ``(scenario, preset, controller)`` tuples) in lockstep batches.
+
+    Parameters
+    ----------
+    runs : sequence
+        The runs; any mix of controllers and presets (grouped by :func:`batch_key`).
+    fork : bool
+        Simulate the prefix that runs share once (module docstring).
+
+    Returns
+    -------
+    list
+        Per run, in order: its :class:`SimulationResult` (``meta["wall_time_s"]`` is its share of the
+        batch's wall time), or the exception :func:`~quav_ftc.core.simulator.simulate` would raise for it.
+
+    Raises
+    ------
+    ValueError
+        A run the batched simulator refuses (:func:`batch_refusal`), or a batch that does not fit in memory.
+    """
+    outcomes: list = [None] * len(runs)
+    for i, outcome in iter_batch(runs, fork=fork):
+        outcomes[i] = outcome
+    return outcomes
+
+
+def iter_batch(runs, *, fork: bool = True):
+    """:func:`simulate_batch` as a generator of ``(run index, outcome)``: a result is assembled only when it is
+    yielded, so a caller that reduces each one (a campaign's table record) holds one at a time."""
+    runs = [r if isinstance(r, BatchRun) else BatchRun(*r) for r in runs]
+    # A preset name resolved once per run (get_preset builds every preset).
+    runs = [dataclasses.replace(r, preset=_resolve_preset(r.preset)) for r in runs]
+    for i, run in enumerate(runs):
+        reason = batch_refusal(run.scenario, run.preset)
+        if reason:
+            raise ValueError(f"run {i}: {reason}")
+    groups: dict = {}
+    for i, run in enumerate(runs):
+        try:
+            prepared = _prepare(i, run)
+        except (ValueError, TypeError) as exc:  # what simulate raises before its loop
+            yield i, exc
+            continue
+        groups.setdefault(_key(prepared.controller, prepared.preset, prepared.t.size), []).append(prepared)
+    for prepared in groups.values():
+        _share_signals(prepared)
+        check_memory(batch_memory(prepared[0].t.size, len(prepared)), "batch", runs=1)
+        lockstep = _Lockstep(prepared, fork)
+        lockstep.simulate()
+        for j, run in enumerate(prepared):
+            yield run.index, lockstep.outcome(j)
+
+
+class _Lockstep:
+    """One batch: runs of one :func:`batch_key`, advanced sample by sample, with an optional fork."""
+
+    def __init__(self, runs: list[_Run], fork: bool):
+        self.runs = runs
+        self.n = runs[0].t.size
+        self.t = runs[0].t
+        self.dt = float(runs[0].preset.sample_time)
+        self.substeps = runs[0].preset.plant_substeps
+        # Lanes before the fork: one per group of runs that share their prefix (each run alone when not forking).
+        groups, fork_at = fork_groups([(r.run.scenario, r.preset, r.run.controller, r.x0) for r in runs], self.t) \
+            if fork else ([[i] for i in range(len(runs))], 0)
+        self.fork_at = fork_at if fork_at > 0 and len(groups) < len(runs) else 0
+        if self.fork_at == 0:
+            groups = [[i] for i in range(len(runs))]
+        self.lane_runs = groups
+        self.run_lane = np.empty(len(runs), dtype=int)
+        for lane, members in enumerate(groups):
+            self.run_lane[members] = lane
+
+    def simulate(self) -> None:
+        """Advance every run to its end (or its stop); the records stay for :meth:`outcome`."""
+        started = time.perf_counter()
+        with np.errstate(all="ignore"):
+            self.prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs]) if self.fork_at else None
+            self.post = self._phase(self.fork_at, self.n, list(range(len(self.runs))), self.prefix)
+        self.wall_share = (time.perf_counter() - started) / len(self.runs)
+
+    # -- one phase: samples [k0, k1) for the lanes' runs ----------------------------------------------
+    def _phase(self, k0: int, k1: int, lane_of: list[int], previous=None) -> dict:
+        """Advance lanes (``lane_of[l]`` = the run whose signals lane l follows) over samples [k0, k1).
+
+        ``previous``: the phase before a fork, whose lanes are copied into these (by :attr:`run_lane`).
+        Returns the phase's records and its end state.
+        """
+        runs = [self.runs[i] for i in lane_of]
+        lanes = len(runs)
+        # The runs each lane stands for: before the fork a lane is its whole group.
+        members = self.lane_runs if previous is None and self.fork_at else [[i] for i in lane_of]
+        if previous is None:
+            x = np.array([r.x0 for r in runs]).T.copy()
+            controller = BatchController([r.controller for r in runs])
+            plant = BatchPlant.from_plants([r.plant for r in runs])
+            alive = np.ones(lanes, dtype=bool)
+        else:
+            index = self.run_lane[lane_of]
+            x = previous["x"][:, index].copy()
+            controller, plant = previous["controller"], previous["plant"]
+            controller.take(index)
+            plant.take(index)
+            alive = previous["alive"][index].copy()
+        # A stopped lane keeps being computed (garbage, ignored): the scalar fallback skips it.
+        controller.active = alive
+        stop = _Stopper(self.runs, members, alive, self.t)
+        record = np.empty((k1 - k0, _RECORD_WIDTH, lanes))
+        references, effectiveness, disturbance = _signal_sources(runs, k0, k1)
+        rigid = plant.coupling != "paper"
+        for k in range(k0, k1):
+            rho, dist = effectiveness[k - k0], disturbance[k - k0]
+            limit_ok = np.abs(x).max(axis=0) < _SMALLEST_LIMIT
+            if not limit_ok.all():
+                for lane in np.flatnonzero(~limit_ok & alive):
+                    reason = _divergence_reason(x[:, lane].tolist())
+                    if reason:
+                        stop(lane, k, f"{reason} at t={self.t[k]:.6g} s")
+            ref = references[k - k0].reshape(4, 3, -1)
+            u, theta_d, phi_d, eso, fed, vertical = controller.step(x, ref)
+            suspect = ~(np.isfinite(u.sum(axis=0) + eso.sum(axis=(0, 1))) & controller.finite() & (vertical > 0.0))
+            if suspect.any():
+                for lane in np.flatnonzero(suspect & alive):
+                    self._replay(runs[lane].controller, stop, lane, k, x, _lane(ref, lane), controller,
+                                 (u, theta_d, phi_d, eso, fed))
+            rows = record[k - k0]
+            rows[_STATE] = x
+            rows[_CONTROL] = u
+            rows[19], rows[20] = theta_d, phi_d
+            rows[_ESO] = eso.reshape(18, lanes)
+            drive, thrust = plant.held_drive(u, rho, dist)
+            x_now = x
+            if k + 1 < self.n:
+                x, acc = plant.advance(x, drive, thrust, self.dt, self.substeps)
+                if rigid:
+                    bad = ~np.isfinite(x.sum(axis=0)) & alive
+                    for lane in np.flatnonzero(bad):
+                        self._replay_plant(runs[lane].plant, stop, lane, k, x_now, u, _lane(rho, lane),
+                                           _lane(dist, lane))
+            else:
+                acc = plant.accelerations(x, drive, thrust)
+            # The true total disturbance (simulator.simulate): acceleration minus B0 * what the ESO was fed.
+            rows[_TRUTH] = acc - controller.b * fed
+        return {"record": record, "k0": k0, "x": x, "controller": controller, "plant": plant, "alive": alive}
+
+    def _replay(self, scalar, stop, lane, k, x, ref, controller, outputs) -> None:
+        """Redo sample k of ``lane`` with its scalar controller (module docstring) and take its verdict."""
+        u, theta_d, phi_d, eso, fed = outputs
+        scalar.set_state(controller.previous_run_state(lane))
+        try:
+            us, ts, ps, es, fs = scalar.step(x[:, lane].tolist(), ref.tolist())
+        except (ArithmeticError, ValueError) as exc:
+            stop(lane, k, f"controller failed at t={self.t[k]:.6g} s: {exc}")
+            return
+        if not math.isfinite(sum(us) + sum(es)):
+            stop(lane, k, f"non-finite controller output at t={self.t[k]:.6g} s")
+            return
+        u[:, lane], theta_d[lane], phi_d[lane] = us, ts, ps
+        eso[:, :, lane], fed[:, lane] = np.array(es).reshape(6, 3), fs
+        controller.set_run_state(lane, scalar.get_state())
+
+    def _replay_plant(self, scalar, stop, lane, k, x, u, rho, dist) -> None:
+        """Redo the rigid-body plant step of ``lane`` that went non-finite: the scalar one may raise (math.cos(inf))."""
+        try:
+            scalar.advance_fast_with_accelerations(x[:, lane].tolist(), u[:, lane].tolist(), rho.tolist(),
+                                                   dist.tolist(), self.dt, self.substeps)
+        except ArithmeticError as exc:
+            stop(lane, k, f"plant integration failed after t={self.t[k]:.6g} s: {exc}")
+        except ValueError as exc:  # the scalar simulator does not catch it: simulate raises
+            stop(lane, k, "", error=exc)
+
+    # -- results ------------------------------------------------------------------------------------
+    def outcome(self, j: int):
+        """Run ``j``'s :class:`SimulationResult` (or the exception it raised), assembled from the records."""
+        prefix, post, wall = self.prefix, self.post, self.wall_share
+        run = self.runs[j]
+        if run.error is not None:
+            return run.error
+        m = self.n if run.status == "ok" else run.samples
+        parts = []
+        if prefix is not None:
+            parts.append(prefix["record"][:min(m, self.fork_at), :, self.run_lane[j]])
+        if m > self.fork_at:
+            parts.append(post["record"][:m - self.fork_at, :, j])
+        rec = np.concatenate(parts) if len(parts) > 1 else (parts[0].copy() if parts else np.empty((0, _RECORD_WIDTH)))
+        reference = np.empty((m, 6))
+        reference[:, [0, 1, 2, 5]] = run.reference[:m, 0:12:3]
+        reference[:, 3:5] = rec[:, _ATTITUDE]
+        preset = run.preset
+        return SimulationResult(
+            t=run.t[:m].copy(),
+            state=np.ascontiguousarray(rec[:, _STATE]),
+            reference=reference,
+            control=np.ascontiguousarray(rec[:, _CONTROL]),
+            effectiveness=run.effectiveness[:m].copy(),
+            disturbance=run.disturbance[:m].copy(),
+            eso=np.ascontiguousarray(rec[:, _ESO]).reshape(m, 6, 3),
+            total_disturbance=np.ascontiguousarray(rec[:, _TRUTH]),
+            status=run.status,
+            message=run.message,
+            meta={
+                "preset": preset.name,
+                "controller": run.run.controller,
+                "scenario": getattr(run.run.scenario, "name", ""),
+                "sample_time": self.dt,
+                "plant_substeps": self.substeps,
+                "coupling": preset.coupling,
+                "feedback_discretisation": preset.feedback_discretisation,
+                "closure": preset.closure,
+                "samples": m,
+                "wall_time_s": wall,
+                "batch_runs": len(self.runs),
+                "forked_at_sample": self.fork_at,
+            },
+        )
+
+
+def _lane(values, lane: int):
+    """Lane ``lane`` of per-lane signals (last axis), or the one column of signals all lanes share."""
+    return values[..., lane if values.shape[-1] > 1 else 0]
+
+
+def _signal_sources(runs: list[_Run], k0: int, k1: int) -> list[np.ndarray]:
+    """The lanes' reference, effectiveness and disturbance over samples [k0, k1), time-major: (samples, width, lanes).
+
+    A signal every lane has alike (one array, :func:`_share_signals`) is one shared column (width, 1), broadcast
+    over the lanes: the reference usually is, and each per-lane table costs a transposition of the runs' arrays.
+    """
+    out = []
+    for name in _SIGNALS:
+        first = getattr(runs[0], name)
+        if all(getattr(r, name) is first for r in runs[1:]):
+            out.append(first[k0:k1, :, None])
+            continue
+        table = np.empty((k1 - k0, first.shape[1], len(runs)))
+        for lane, r in enumerate(runs):
+            table[:, :, lane] = getattr(r, name)[k0:k1]
+        out.append(table)
+    return out
+
+
+class _Stopper:
+    """Ends the runs a lane stands for at sample k (they keep the samples before k)."""
+
+    def __init__(self, runs: list[_Run], members: list[list[int]], alive: np.ndarray, t: np.ndarray):
+        self.runs, self.members, self.alive, self.t = runs, members, alive, t
+
+    def __call__(self, lane: int, k: int, message: str, error: Exception | None = None) -> None:
+        self.alive[lane] = False
+        for i in self.members[lane]:
+            run = self.runs[i]
+            run.samples, run.status, run.message, run.error = k, "diverged", message, error

@@ -1,0 +1,228 @@
+"""The batched core backend against the scalar reference simulator: a mixed batch (every controller,
+several presets and couplings, fault forms, B0 mismatch, initial errors) equals the scalar runs to 1e-9
+relative, diverging runs are reported exactly as the scalar simulator reports them and do not disturb the
+others, and the vectorised laws equal the scalar ones element by element."""
+
+import dataclasses
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from quav_ftc.campaign.rows import scale_input_gains
+from quav_ftc.core import laws
+from quav_ftc.core.batch_controllers import BatchController
+from quav_ftc.core.batch_laws import BatchFixedTimeFeedback, fhan
+from quav_ftc.core.batch_simulator import batch_refusal, simulate_batch
+from quav_ftc.core.controllers import make_controller
+from quav_ftc.core.exact_math import baseline_numpy_environment
+from quav_ftc.core.params import FixedTimeFeedbackGains
+from quav_ftc.core.presets import get_preset, with_gains
+from quav_ftc.core.scenario import FaultProfile, Faults, TotalLoss
+from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.simulator import simulate
+
+RESULT_ARRAYS = ("t", "state", "reference", "control", "effectiveness", "disturbance", "eso", "total_disturbance")
+DURATION = 1.2
+
+
+def _scenario(case="constant", **faults):
+    base = paper_scenario(case)
+    sc = dataclasses.replace(base, duration=DURATION,
+                             disturbances=dataclasses.replace(base.disturbances, start=0.3, end=0.8))
+    if faults:
+        sc = dataclasses.replace(sc, faults=Faults(**faults))
+    elif sc.faults.profiles:
+        sc = dataclasses.replace(sc, faults=dataclasses.replace(sc.faults, onset=0.6))
+    return sc
+
+
+def _initial_error(sc, dz=0.3, dpsi=5.0):
+    initial = dataclasses.replace(sc.initial, position_m=(sc.initial.position_m[0], sc.initial.position_m[1],
+                                                          sc.initial.position_m[2] + dz),
+                                  attitude_deg=(0.0, 0.0, sc.initial.attitude_deg[2] + dpsi))
+    return dataclasses.replace(sc, initial=initial)
+
+
+def _ozone_preset():
+    """A psi ESO so fast that its estimate overflows while the bounded psi input keeps the plant sane:
+    the scalar controller raises OverflowError at t = 0.026 s."""
+    p = with_gains(get_preset("paper"), "eso", ("psi",), M1=1e4, N1=1e4)
+    return dataclasses.replace(p, input_limits=(math.inf,) * 5 + (0.5,))
+
+
+def mixed_runs():
+    paper, rigid = get_preset("paper"), get_preset("rigid_body")
+    ramp = {"onset": 0.5, "profiles": {"Z": FaultProfile(type="ramp", value=0.4, duration=0.3)}}
+    sine = {"onset": 0.4, "profiles": {"X": FaultProfile(type="sine", base=0.6, amplitude=0.3, frequency=6.0,
+                                                         time="since_onset")}}
+    intermittent = {"onset": 0.5, "profiles": {"phi": FaultProfile(type="intermittent", value=0.3, period=0.2,
+                                                                   duty=0.5)},
+                    "losses": (TotalLoss(channel="theta", start=0.9, end=1.0),)}
+    runs = []
+    for controller in ("adrc", "cc1", "cc2"):
+        runs += [(_scenario("none"), paper, controller),
+                 (_scenario("time_varying"), paper, controller),
+                 (_scenario(**ramp), scale_input_gains(paper, 1.4), controller),
+                 (_initial_error(_scenario(**sine)), get_preset("paper_explicit"), controller),
+                 (_scenario(**intermittent), get_preset("paper_unit_b0"), controller),
+                 (_scenario("constant"), rigid, controller),
+                 (_initial_error(_scenario("time_varying")), scale_input_gains(rigid, 0.7), controller),
+                 (_scenario("constant"), get_preset("paper_input_gain_explicit"), controller)]
+    # Diverging runs: adrc with B0 assumed 20 times too small (|angular rate| > 1e5 rad/s), and an observer
+    # whose estimate overflows inside the scalar controller (reported as its OverflowError).
+    runs += [(_scenario("constant"), scale_input_gains(paper, 0.05), "adrc"),
+             (_scenario("constant"), scale_input_gains(rigid, 0.05), "adrc"),
+             (_scenario("constant"), _ozone_preset(), "cc2"),
+             (_scenario("constant"), _ozone_preset(), "cc1")]
+    return runs
+
+
+def assert_close(reference, batched, rtol=1e-9):
+    assert batched.status == reference.status and batched.message == reference.message
+    for name in RESULT_ARRAYS:
+        a, b = getattr(reference, name), getattr(batched, name)
+        assert a.shape == b.shape, name
+        # relative to each column's largest value over the run (a column through 0 has no per-sample scale)
+        scale = np.abs(a).max(axis=0, keepdims=True) if a.size else 1.0
+        assert np.all(np.abs(a - b) <= rtol * np.maximum(scale, 1e-300)), name
+
+
+@pytest.fixture(scope="module")
+def mixed():
+    runs = mixed_runs()
+    return runs, simulate_batch(runs, fork=False)
+
+
+def test_a_mixed_batch_equals_the_scalar_simulator(mixed):
+    runs, batched = mixed
+    statuses = []
+    for (scenario, preset, controller), result in zip(runs, batched):
+        reference = simulate(scenario, preset, controller)
+        assert_close(reference, result)
+        statuses.append(result.status)
+    assert statuses.count("diverged") == 4 and statuses.count("ok") == len(runs) - 4
+
+
+def test_diverging_runs_are_reported_as_the_scalar_simulator_reports_them(mixed):
+    runs, batched = mixed
+    messages = [r.message for r in batched[-4:]]
+    assert messages[0].startswith("|angular rate| > 100000 rad/s at t=")
+    assert messages[2] == messages[3] == "controller failed at t=0.026 s: (34, 'Numerical result out of range')"
+    assert all(r.t.size == r.state.shape[0] == r.meta["samples"] for r in batched[-4:])
+
+
+def test_a_diverging_run_does_not_disturb_the_others(mixed):
+    runs, batched = mixed
+    alone = simulate_batch(runs[:-4], fork=False)
+    for a, b in zip(alone, batched[:-4]):
+        for name in RESULT_ARRAYS:
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_bad_runs_get_the_exception_simulate_raises_and_the_rest_still_runs():
+    good = (_scenario("constant"), get_preset("paper"), "cc2")
+    sc = _scenario("constant")
+    nan_start = (dataclasses.replace(sc, initial=dataclasses.replace(sc.initial, position_m=(math.nan, 0.0, 0.0))),
+                 "paper", "cc2")
+    unknown = (sc, "paper", "pid")
+    outcomes = simulate_batch([good, nan_start, unknown])
+    assert outcomes[0].status == "ok"
+    for outcome, (scenario, preset, controller) in zip(outcomes[1:], [nan_start, unknown]):
+        with pytest.raises(ValueError) as raised:
+            simulate(scenario, preset, controller)
+        assert isinstance(outcome, ValueError) and str(outcome) == str(raised.value)
+
+
+def test_runs_the_batch_cannot_simulate_are_refused_with_the_reason():
+    assert "rotors" in batch_refusal(_scenario(), "rotors")
+    assert batch_refusal(_scenario(), "paper") == ""
+    with pytest.raises(ValueError, match="run 0: the batched plant implements the couplings paper, rigid_body"):
+        simulate_batch([(_scenario(), "rotors", "cc2")])
+
+
+def test_the_implicit_law_equals_the_scalar_solver_element_by_element():
+    rng = np.random.default_rng(5)
+    shape = (3, 400)
+    gains = FixedTimeFeedbackGains().time_scaled(1.0, input_gain=0.09)
+    terms = laws._feedback_terms(gains)
+    xi1 = rng.normal(0.0, 1.0, shape) * 10.0 ** rng.uniform(-8, 1, shape)
+    xi2 = rng.normal(0.0, 1.0, shape) * 10.0 ** rng.uniform(-8, 2, shape)
+    guess = rng.normal(0.0, 50.0, shape)
+    xi1[0, :5], xi2[1, :5], guess[2, :5] = 0.0, 0.0, 0.0  # zero arguments: the bracketed path
+    xi1[0, 5:8], xi2[0, 5:8] = 0.0, 0.0
+    law = BatchFixedTimeFeedback([[terms] * shape[1]] * shape[0], implicit=True)
+    with np.errstate(all="ignore"):
+        batched = law.control(xi1, xi2, 1e-3, guess)
+    scalar = np.array([[laws.implicit_fixed_time_feedback(xi1[c, j], xi2[c, j], 1e-3, terms=terms,
+                                                          guess=guess[c, j])[0] for j in range(shape[1])]
+                       for c in range(shape[0])])
+    assert law.fallbacks > 8
+    np.testing.assert_allclose(batched, scalar, rtol=1e-12, atol=1e-12)
+
+
+def test_fhan_equals_the_scalar_fhan_in_every_branch():
+    rng = np.random.default_rng(3)
+    r, h = 100.0, 0.01
+    d = r * h * h
+    x1 = np.concatenate([rng.normal(0, 0.05, 500), [d, -d, 0.0, 0.0, -h * 0.5]])
+    x2 = np.concatenate([rng.normal(0, 2.0, 500), [0.0, 0.0, d / h, 0.0, 50.0]])
+    batched = fhan(x1, x2, np.full(x1.size, r), np.full(x1.size, h))
+    scalar = np.array([laws.fhan(a, b, r, h) for a, b in zip(x1.tolist(), x2.tolist())])
+    np.testing.assert_array_equal(batched, scalar)
+
+
+def test_the_batched_controller_state_round_trips_through_the_scalar_layout():
+    preset = get_preset("paper")
+    x0 = _scenario().initial_state
+    for kind in ("adrc", "cc1", "cc2"):
+        controllers = [make_controller(kind, preset) for _ in range(3)]
+        for c in controllers:
+            c.reset(x0)
+        batch = BatchController(controllers)
+        ref = np.repeat(_scenario().reference(0.0)[:, :, None], 3, axis=2)
+        x = np.repeat(x0[:, None], 3, axis=1)
+        for _ in range(5):
+            batch.step(x, ref)
+        state = batch.get_state()
+        assert state.shape == (48, 3)
+        twin = BatchController(controllers)
+        twin.set_state(state)
+        np.testing.assert_array_equal(twin.get_state(), state)
+        np.testing.assert_array_equal(batch.step(x, ref)[0], twin.step(x, ref)[0])
+
+
+BITWISE = textwrap.dedent("""
+    import dataclasses, numpy as np
+    from quav_ftc.campaign.rows import scale_input_gains
+    from quav_ftc.core.batch_simulator import simulate_batch
+    from quav_ftc.core.exact_math import libm_exact
+    from quav_ftc.core.presets import get_preset
+    from quav_ftc.core.scenario_file import paper_scenario
+    from quav_ftc.core.simulator import simulate
+    assert libm_exact()
+    runs = [(dataclasses.replace(paper_scenario(case), duration=4.0), get_preset(preset), controller)
+            for case in ("constant", "time_varying") for preset in ("paper", "rigid_body")
+            for controller in ("adrc", "cc1", "cc2")]
+    runs.append((runs[0][0], scale_input_gains(get_preset("paper"), 0.05), "adrc"))
+    for (scenario, preset, controller), batched in zip(runs, simulate_batch(runs)):
+        scalar = simulate(scenario, preset, controller)
+        assert batched.message == scalar.message, (batched.message, scalar.message)
+        for name in %r:
+            assert np.array_equal(getattr(batched, name), getattr(scalar, name)), (preset.name, controller, name)
+    print("bitwise", len(runs))
+""" % (RESULT_ARRAYS,))
+
+
+def test_with_numpy_on_its_baseline_cpu_features_the_batch_is_the_scalar_simulator_bit_for_bit():
+    environment = baseline_numpy_environment()
+    if not environment:
+        pytest.skip("this numpy does not name its baseline CPU features")
+    done = subprocess.run([sys.executable, "-c", BITWISE], env={**os.environ, **environment},
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split() == ["bitwise", "13"]
