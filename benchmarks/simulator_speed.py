@@ -51,7 +51,10 @@ _ONE_RUN = """
 import dataclasses, json, sys, time
 import numpy as np
 import quav_ftc
-from quav_ftc.core.scenario import paper_scenario
+try:
+    from quav_ftc.core.scenario_file import paper_scenario
+except ImportError:   # a --baseline from before the layout of issue 10
+    from quav_ftc.core.scenario import paper_scenario
 from quav_ftc.core.simulator import simulate
 preset, controller, duration = sys.argv[1], sys.argv[2], float(sys.argv[3])
 scenario = dataclasses.replace(paper_scenario("constant"), duration=duration)

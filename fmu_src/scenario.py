@@ -20,6 +20,13 @@ An effectiveness profile that asks for rho outside [0, 1] is clipped there, as t
 (the reference simulator runs the same clipped values): the FMU logs the core's warning once
 (fmi2Warning) and runs. The outputs are checked to be finite after initialisation and each step;
 a non-finite one is an fmi2Error naming it and the parameters it comes from.
+
+Rotor faults (the ``rotors`` coupling's, ``rotor_faults`` of a scenario document given in
+``scenario_json``): the outputs ``eta_rotor1..4`` and ``stuck_rotor1..4`` are the core scenario's
+``rotor_trace`` (healthy without rotor faults: eta 1, stuck -1), on the grid from a table filled by
+the first lookup, off it evaluated directly, with the same time semantics as the other outputs.
+Sensor faults are not the Scenario's: the Plant FMU's measurement block takes them as parameters
+(docs/fmus.md).
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from math import isfinite
 import numpy as np
 
 from pyfmu_build import Enumeration, Real, RealBlock, Slave, String, VariableGroup
+from quav_ftc.core.rotors import HEALTHY_ROTOR_INPUTS, ROTOR_INPUT_NAMES
 from quav_ftc.core.scenario_file import ScenarioWarning, scenario_from_dict
 from quav_ftc.core.vocabulary import CHANNELS
 from quav_ftc.fmus.interface import (
@@ -114,6 +122,8 @@ def _parameters() -> dict:
 _OUTPUTS = RealBlock(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES, "output", units=unit_of,
                      descriptions=description_of)
 _write_outputs = _OUTPUTS.write
+_ROTOR_OUTPUTS = RealBlock(ROTOR_INPUT_NAMES, "output", units=unit_of, descriptions=description_of)
+_write_rotor_outputs = _ROTOR_OUTPUTS.write
 
 
 class Scenario(Slave):
@@ -123,9 +133,10 @@ class Scenario(Slave):
     bundle = ("quav_ftc",)
 
     outputs = _OUTPUTS
+    rotor_outputs = _ROTOR_OUTPUTS
     parameters = VariableGroup(_parameters())
     # no inputs at all: no output depends on one, at initialisation (initial_dependencies, from these) neither
-    output_dependencies = {name: () for name in _OUTPUTS.names}
+    output_dependencies = {name: () for name in _OUTPUTS.names + _ROTOR_OUTPUTS.names}
 
     def scenario_document(self) -> dict:
         """The parameters as a core scenario document (the JSON schema of quav_ftc.core.scenario)."""
@@ -155,6 +166,9 @@ class Scenario(Slave):
     def setup(self, start_time):
         self._scenario, self._document = self._built_scenario()
         self._finite_table = self._checked_table = 0
+        self._rotor_table = None
+        if not self._scenario.rotor_faults.faults:   # healthy rotors throughout: written once (and kept in FMU states)
+            _write_rotor_outputs(self, HEALTHY_ROTOR_INPUTS)
         self._publish(start_time)
 
     def _publish(self, time: float) -> None:
@@ -167,6 +181,20 @@ class Scenario(Slave):
                 and (bad := _OUTPUTS.first_non_finite(values)) is not None:
             raise ValueError(self._non_finite(bad, values, time))
         _write_outputs(self, values)
+        if self._scenario.rotor_faults.faults:
+            self._publish_rotors(time)
+
+    def _publish_rotors(self, time: float) -> None:
+        """The rotor outputs at ``time`` (the scenario has rotor faults): row k of the core's ``rotor_trace`` on the
+        grid (the table filled by the first lookup), the direct evaluation off it."""
+        scenario = self._scenario
+        k = scenario.grid_index(time)
+        if k is None:
+            _write_rotor_outputs(self, scenario.rotor_trace(time)[0].tolist())
+            return
+        if self._rotor_table is None:
+            self._rotor_table = scenario.rotor_trace(scenario.times()).tolist()
+        _write_rotor_outputs(self, self._rotor_table[k])
 
     def _finite(self, table) -> bool:
         """Whether ``table`` (a row's base: the core's signal table, or None off the grid) is finite throughout. The
@@ -206,7 +234,7 @@ class Scenario(Slave):
 
     def restore(self, snapshot) -> None:
         if snapshot == {}:
-            for name in ("_scenario", "_document", "_finite_table", "_checked_table"):
+            for name in ("_scenario", "_document", "_finite_table", "_checked_table", "_rotor_table"):
                 self.__dict__.pop(name, None)
             return
         if type(snapshot) is not dict or set(snapshot) != {"warned"} or type(snapshot["warned"]) is not list \
@@ -217,3 +245,4 @@ class Scenario(Slave):
             return
         self._scenario, self._document = self._built_scenario()
         self._finite_table = self._checked_table = 0
+        self._rotor_table = None

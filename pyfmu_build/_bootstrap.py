@@ -159,4 +159,5 @@ def start(resources_dir: str, instance_name: str):
         slave_class = getattr(module, record["slave_class"])
     except AttributeError:
         raise ValueError(f"{module.__file__} defines no class {record['slave_class']!r}") from None
-    return runtime.Instance(slave_class, resources_dir, instance_name, record["guid"])
+    # "clocks=step": the build left the slave's clock out (pyfmu_build.clocks); absent in older FMUs
+    return runtime.Instance(slave_class, resources_dir, instance_name, record["guid"], record.get("clocks", "clock"))

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import fmpy
 
+from .clocks import CLOCK_MODES
 from .model_description import LOG_CATEGORIES, model_description, model_description3
 from .slave import Slave
 from .standalone import Runtime, StandaloneError, build_runtime
@@ -246,28 +247,48 @@ def compile_wrapper(output: Path, compiler: str | None = None, use_cache: bool =
 
 
 # ---------------------------------------------------------------------------- the FMU
-def check_expressible(slave_path: Path, slave_class: type, fmi_version: int) -> None:
-    """BuildError, naming the declaration and the reason, for what FMI ``fmi_version`` cannot express."""
+def clock_mode(fmi_version: int, clocks: str | None) -> str:
+    """How the build expresses the slave's clock (:data:`~pyfmu_build.clocks.CLOCK_MODES`): ``clocks``, or by
+    default the version's own way (FMI 3.0 an input clock, FMI 2.0 steps); BuildError for another value."""
+    if clocks is not None and clocks not in CLOCK_MODES:
+        raise BuildError(f"clocks must be one of {CLOCK_MODES} (or None: the FMI version's default), not {clocks!r}")
+    if clocks == "clock" and fmi_version == 2:
+        raise BuildError("clocks='clock' (--clocks clock) needs fmi_version=3 (--fmi-version 3): FMI 2.0 has no "
+                         "clocks (its build expresses a clock as steps, clocks='step')")
+    return clocks or ("clock" if fmi_version == 3 else "step")
+
+
+def check_expressible(slave_path: Path, slave_class: type, fmi_version: int, clocks: str | None = None) -> None:
+    """BuildError, naming the declaration and the reason, for what FMI ``fmi_version`` cannot express, its clock
+    expressed as ``clocks`` (:func:`clock_mode`)."""
     if fmi_version not in FMI_VERSIONS:
         raise BuildError(f"{slave_path}: fmi_version must be one of {FMI_VERSIONS}, not {fmi_version!r}")
-    if fmi_version == 3 and slave_class._pyfmu_states and slave_class._pyfmu_clocks:
+    try:
+        mode = clock_mode(fmi_version, clocks)
+    except BuildError as exc:
+        raise BuildError(f"{slave_path}: {exc}") from None
+    if mode == "clock" and slave_class._pyfmu_states and slave_class._pyfmu_clocks:
         clock = slave_class._pyfmu_clocks[0]
         raise BuildError(f"{slave_path}: {slave_class.__name__} declares continuous states (state_derivatives) and the "
                          f"clock {clock.attribute!r}: its FMI 3.0 Model Exchange would have to tick the clock in Event "
                          "Mode between the host's integration steps, which pyfmu_build does not implement; declare the "
-                         "states in a slave without the clock, or build with fmi_version=2")
+                         "states in a slave without the clock, or build with clocks='step' or fmi_version=2")
     if fmi_version == 3:
         taken = [variable.attribute for variable, _ in slave_class.variables() if variable.name == "time"]
         if taken:
             raise BuildError(f"{slave_path}: {slave_class.__name__}.{taken[0]} is named 'time', the name of FMI 3.0's "
                              "independent variable in the modelDescription; give it another FMI name (name=...)")
-    if fmi_version == 2:
-        for clock in slave_class._pyfmu_clocks:
-            if clock.fmi2 is None:
+    for clock in slave_class._pyfmu_clocks:
+        if mode == "step" and clock.fmi2 is None:
+            what = f"{slave_path}: {slave_class.__name__}.{clock.attribute} (Clock '{clock.name}')"
+            if fmi_version == 2:
                 raise BuildError(
-                    f"{slave_path}: {slave_class.__name__}.{clock.attribute} (Clock '{clock.name}') cannot be "
-                    "expressed in FMI 2.0, which has no clocks; build with fmi_version=3 (--fmi-version 3), or "
-                    "declare the clock with fmi2='step' to let every fmi2DoStep be a sample")
+                    f"{what} cannot be expressed in FMI 2.0, which has no clocks; build with fmi_version=3 "
+                    "(--fmi-version 3), or declare the clock with fmi2='step' to let every fmi2DoStep be a sample")
+            # the declaration's fmi2="step" is the slave's statement that a step of the host's length is a sample
+            raise BuildError(f"{what} cannot be left out (clocks='step'): it is not declared with fmi2='step', the "
+                             "slave's statement that every doStep may be a sample; build with the clock (clocks="
+                             "'clock', the default), or declare it with fmi2='step'")
 
 
 def _guid(interface: str, files: dict[str, Path], runtime_files: dict | None = None, fmi_version: int = 2) -> str:
@@ -290,7 +311,8 @@ def _write(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = 
 
 
 def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=(),
-              compiler: str | None = None, standalone: bool = False, license_files=(), fmi_version: int = 2) -> Path:
+              compiler: str | None = None, standalone: bool = False, license_files=(), fmi_version: int = 2,
+              clocks: str | None = None) -> Path:
     """Build ``<out_dir>/<modelIdentifier>.fmu`` from the slave in ``slave_path``.
 
     Parameters
@@ -314,6 +336,10 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
     fmi_version : int
         2 (FMI 2.0 co-simulation, the default) or 3 (FMI 3.0 co-simulation, with event mode and the slave's
         clock). A declaration the version cannot express is a BuildError naming it (:func:`check_expressible`).
+    clocks : {None, "clock", "step"}
+        How the slave's clock is expressed (:mod:`pyfmu_build.clocks`): "clock", FMI 3.0's input clock ticked in
+        event mode; "step", left out, every doStep a sample (FMI 2.0's only way; in FMI 3.0 for hosts without event
+        mode, such as ecos). None (default): "clock" for FMI 3.0, "step" for FMI 2.0.
 
     Returns
     -------
@@ -329,11 +355,14 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
         raise BuildError(f"{slave_path}: model identifier {model_identifier!r} is not a C identifier")
     if not slave_class.variables():
         raise BuildError(f"{slave_path}: {slave_class.__name__} declares no variables")
-    check_expressible(slave_path, slave_class, fmi_version)
+    check_expressible(slave_path, slave_class, fmi_version, clocks)
+    mode = clock_mode(fmi_version, clocks)
     names = list(dict.fromkeys([*slave_class.bundle, *bundle]))
     files = _bundle_sources(slave_path, names)
     identity = [f"slave_module={slave_path.stem}", f"slave_class={slave_class.__name__}",
                 f"model_identifier={model_identifier}"]
+    if fmi_version == 3 and mode == "step":
+        identity.append("clocks=step")  # the runtime then reports no clock (pyfmu_build.clocks)
     licenses = {f"{Path(p).name}": Path(p).read_bytes() for p in license_files}
     runtime = None
     if standalone:
@@ -343,10 +372,14 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
             raise BuildError(f"{slave_path}: {exc}") from None
         files = _closure_only(files, runtime, keep=(slave_path.name, *(f"pyfmu_build/{m}" for m in RUNTIME_MODULES)))
         licenses.update(runtime.licenses)
-    describe = model_description3 if fmi_version == 3 else model_description
-    interface = describe(slave_class, "", model_identifier, standalone)
+    def describe(token):
+        if fmi_version == 3:
+            return model_description3(slave_class, token, model_identifier, standalone, clock_mode=mode)
+        return model_description(slave_class, token, model_identifier, standalone)
+
+    interface = describe("")
     guid = _guid(interface, files, runtime.files if runtime else {}, fmi_version)
-    description = describe(slave_class, guid, model_identifier, standalone)
+    description = describe(guid)
     interpreter = ([f"python_version={sys.version_info.major}.{sys.version_info.minor}", *runtime.record]
                    if runtime else _interpreter_record())
     record = [f"guid={guid}", *identity, *interpreter]
@@ -388,5 +421,5 @@ def build_fmu(slave_path, out_dir=".", *, class_name: str | None = None, bundle=
     return fmu_path
 
 
-__all__ = ["BuildError", "build_fmu", "check_expressible", "load_slave_class", "model_description",
+__all__ = ["BuildError", "build_fmu", "check_expressible", "clock_mode", "load_slave_class", "model_description",
            "model_description3", "compile_wrapper", "LOG_CATEGORIES", "WRAPPER_DIR", "WRAPPER_SOURCES"]

@@ -1,4 +1,4 @@
-"""``pyfmu-build SLAVE.py [--out DIR] [--fmi-version 3]``: build an FMI 2.0 or 3.0 co-simulation FMU from a slave."""
+"""``pyfmu-build SLAVE.py [--out DIR] [--fmi-version 3 [--clocks step]]``: build an FMI 2.0 or 3.0 FMU from a slave."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from .builder import BuildError, build_fmu
+from .clocks import CLOCK_MODES
 from .wrapper_files import FMI_VERSIONS
 
 
@@ -25,6 +26,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
                         help="FMI version of the FMU: 2 (FMI 2.0 co-simulation, the default) or 3 (FMI 3.0 "
                              "co-simulation with event mode and the slave's clock)")
+    parser.add_argument("--clocks", choices=CLOCK_MODES, default=None,
+                        help="the slave's clock as an FMI 3.0 input clock ticked in event mode ('clock', the FMI 3.0 "
+                             "default) or left out, every doStep a sample ('step', FMI 2.0's way; for FMI 3.0 hosts "
+                             "without event mode)")
     return parser
 
 
@@ -32,7 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         path = build_fmu(args.slave, args.out, class_name=args.class_name, bundle=args.bundle,
-                         standalone=args.standalone, license_files=args.license, fmi_version=args.fmi_version)
+                         standalone=args.standalone, license_files=args.license, fmi_version=args.fmi_version,
+                         clocks=args.clocks)
     except (BuildError, OSError) as exc:
         print(f"pyfmu-build: error: {exc}", file=sys.stderr)
         return 2

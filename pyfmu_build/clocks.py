@@ -24,6 +24,13 @@ FMI 2.0 has no clocks, so the builder refuses a slave with a clock for FMI 2.0, 
 says ``fmi2="step"``: then the FMI 2.0 FMU has no clock and every ``fmi2DoStep(t, h)`` is a sample of length
 ``h`` (the host's step is the sample time), exactly as without the declaration.
 
+An FMI 3.0 build may leave the clock out in the same way (``build_fmu(..., fmi_version=3, clocks="step")``,
+``pyfmu-build --fmi-version 3 --clocks step``): no ``<Clock>`` variable, the clocked outputs keep their declared
+variability, and every ``fmi3DoStep(t, h)`` is a sample of length ``h``, so a host without event mode (ecos
+instantiates every FMU with ``eventModeUsed = false``) runs it. Like FMI 2.0 this needs the declaration's
+``fmi2="step"``, the slave's statement that a step of the host's length is a valid sample. The build writes
+``clocks=step`` into ``resources/pyfmu_record.txt``, and the runtime then reports no clock to the C wrapper.
+
 One input clock per slave; output clocks, countdown and triggered clocks are not provided.
 """
 
@@ -33,6 +40,9 @@ import math
 
 #: What an FMI 2.0 build does with a clock: nothing but refuse (None), or leave it out, each fmi2DoStep a sample.
 FMI2_CHOICES = (None, "step")
+#: How a build expresses a slave's clock (build_fmu's ``clocks``): as an FMI 3.0 input clock the host ticks in event
+#: mode, or left out, each doStep a sample (the only way of FMI 2.0).
+CLOCK_MODES = ("clock", "step")
 
 
 class Clock:
@@ -146,4 +156,4 @@ def declared_clocks(slave_class) -> tuple:
     return clocks
 
 
-__all__ = ["Clock", "clock_references", "declared_clocks", "time_reference"]
+__all__ = ["CLOCK_MODES", "Clock", "clock_references", "declared_clocks", "time_reference"]

@@ -206,16 +206,19 @@ FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Enumeration
               "String": "String"}
 
 
-def model_description3(slave_class: type, token: str, model_identifier: str, standalone: bool = False) -> str:
+def model_description3(slave_class: type, token: str, model_identifier: str, standalone: bool = False,
+                       clock_mode: str = "clock") -> str:
     """The FMI 3.0 co-simulation (and, for a slave with continuous states, Model Exchange) modelDescription.xml text
     of ``slave_class`` (instantiation token ``token``).
 
     ``hasEventMode`` is true (the host may use event mode; a slave with a clock needs it). A clocked output is
     written ``variability="discrete"`` with ``clocks`` its clock's value reference, and its ModelStructure
     dependencies are its clock and every input: the tick runs ``step``, which reads the inputs set in event mode.
+    ``clock_mode="step"`` leaves the clock out (:mod:`pyfmu_build.clocks`): no ``<Clock>``, every variable as
+    declared; the time keeps its value reference.
     """
     variables = slave_class.variables()
-    clocks = slave_class._pyfmu_clocks
+    clocks = slave_class._pyfmu_clocks if clock_mode == "clock" else ()
     clock_vr = clock_references(slave_class)
     clocked_by = {attribute: clock_vr[clock.attribute] for clock in clocks for attribute in clock.clocks}
     capable = "true" if slave_class.can_get_and_set_state else "false"

@@ -98,7 +98,7 @@ def _enumeration_table(variable):
 class Instance:
     """One FMU instance: owns the slave object and translates its outcomes into FMI statuses."""
 
-    def __init__(self, slave_class, resources_dir: str, instance_name: str, guid: str):
+    def __init__(self, slave_class, resources_dir: str, instance_name: str, guid: str, clock_mode: str = "clock"):
         self.slave_class = slave_class
         self.resources = Path(resources_dir)
         self.instance_name = instance_name
@@ -117,9 +117,10 @@ class Instance:
         self.continuous_states = tuple(reference_of[state] for state, _ in slave_class._pyfmu_states)
         self.state_derivatives = tuple(reference_of[derivative] for _, derivative in slave_class._pyfmu_states)
         #: FMI 3.0: the slave's input clock as (FMI name, value reference, interval or None when a method of the
-        #: slave gives it, clock_interval), or None (pyfmu_build.clocks)
+        #: slave gives it, clock_interval), or None (pyfmu_build.clocks); None too when the build left the clock out
+        #: (clock_mode "step", the record's ``clocks=step``: every doStep is a sample)
         clocks = slave_class._pyfmu_clocks
-        self._clock = clocks[0] if clocks else None
+        self._clock = clocks[0] if clocks and clock_mode == "clock" else None
         #: the FMI functions the refusals of a state name (use_fmi3 switches to FMI 3.0's)
         self.set_state_function, self.deserialize_function = "fmi2SetFMUstate", "fmi2DeSerializeFMUstate"
         self.clock = None if self._clock is None else (

@@ -112,12 +112,14 @@ def test_campaign_rows_make_rotor_sensor_noise_and_wind_faults():
     assert not plain.rotor_faults.faults and not plain.sensors.faults and plain.wind is None
 
 
-def test_the_fmu_backend_refuses_what_it_does_not_model():
+def test_the_fmu_backend_takes_benchmark_rows_and_needs_only_the_archive():
+    # the FMUs model the rotors coupling, rotor and sensor faults, noise and wind (tests/fmus/test_fmu_rotors.py
+    # runs such a row on them against the core); without the .ssp the backend refuses in one line
     spec = _spec()
     task = build_tasks(spec)[0]
     fmu = RunTask(row=task.row.__class__(0, 0, 0, {**task.row.values, "backend": "fmu"}), scenario=task.scenario,
                   preset=task.preset, criterion=SuccessCriterion(), metric_settings=MetricSettings())
-    with pytest.raises(BackendUnavailable, match="does not model the rotors coupling"):
+    with pytest.raises(BackendUnavailable, match="backend 'fmu' needs the .ssp archive of the FMU system"):
         simulate_task(fmu)
 
 

@@ -112,7 +112,7 @@ def test_an_enumeration_row_names_its_type_items_and_start_item(fmu_dir):
     markdown = interfaces_markdown(project_fmus(fmu_dir))
     assert ("| `controller` | parameter | fixed | Enumeration (Controller: adrc, cc1, cc2) |  | `cc2 (3)` |"
             in markdown)
-    assert "| `coupling` | parameter | fixed | Enumeration (Coupling: paper, rigid_body) |  | `paper (1)` |" in markdown
+    assert "| `coupling` | parameter | fixed | Enumeration (Coupling: paper, rigid_body, rotors) |  | `paper (1)` |" in markdown
     assert "Enumeration (FaultCase: none, constant, time_varying) |  | `constant (2)` |" in markdown
     assert "| `scenario_json` | parameter | fixed | String |" in markdown
 

@@ -11,8 +11,9 @@ The quadrotor SSP system: wiring, parameter sets generated from the core, result
 
 System (``ssp/SystemStructure.ssd``): components ``Scenario`` (Scenario.fmu), ``Controller``
 (FaultTolerantController.fmu, annotated as sampled) and ``Plant`` (QuadrotorPlant.fmu); every
-connection joins two variables of the same name (docs/fmus.md): Scenario references ->
-Controller, Scenario rho/F -> Plant, Controller controls -> Plant, Plant states -> Controller.
+connection but one kind joins two variables of the same name (docs/fmus.md): Scenario references ->
+Controller, Scenario rho/F and rotor faults (eta_rotor*, stuck_rotor*) -> Plant, Controller controls
+-> Plant, and Plant ``measured_<state>`` (the states after the sensor block) -> Controller ``<state>``.
 
 Parameter sets (``ssp/parameters/<set>.<Component>.ssv``, generated from the core presets and
 the paper scenarios by :func:`parameter_set_files`; groups replace each other because every set
@@ -21,8 +22,9 @@ of a group sets the same parameters):
 ========================  ==========================  ==============================================
 group                     sets                        components
 ========================  ==========================  ==============================================
-preset                    ``table1``, ``rigid_body``  Plant (Table 1 values, coupling, x0, RK4 steps)
-                                                      and Controller (every gain of the core preset)
+preset                    ``table1``, ``rigid_body``, Plant (Table 1 values, coupling, rotors, x0,
+                          ``rotors``                  RK4 steps) and Controller (every gain of the
+                                                      core preset)
 controller                ``adrc``, ``cc1``, ``cc2``  Controller
 fault case                ``none``, ``constant``,     Scenario (the whole paper scenario of section 4)
                           ``time_varying``
@@ -53,15 +55,27 @@ from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CONTROL_NAMES, CONTROLLERS, FAULT_CASES, STATE_NAMES
 from quav_ftc.cosim.ssp_files import ssd_text, ssv_text
 from quav_ftc.cosim.system import ComponentDescription
-from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_NAMES, REFERENCE_NAMES
-from quav_ftc.fmus.parameters import (SELECTORS, controller_parameter_values, plant_parameter_values,
-                                      scenario_parameter_values)
+from quav_ftc.fmus.interface import (
+    DISTURBANCE_NAMES,
+    EFFECTIVENESS_NAMES,
+    ESO_NAMES,
+    MEASURED_NAMES,
+    MOTOR_NAMES,
+    REFERENCE_NAMES,
+    ROTOR_INPUT_NAMES,
+)
+from quav_ftc.fmus.parameters import (
+    SELECTORS,
+    controller_parameter_values,
+    plant_parameter_values,
+    scenario_parameter_values,
+)
 from quav_ftc.system.quadrotor import COMPONENT_FMUS
 
 SYSTEM_NAME = "QuadrotorFTC"
 #: Parameter-set groups: group -> (sets, components).
 GROUPS = {
-    "preset": (("table1", "rigid_body"), ("Plant", "Controller")),
+    "preset": (("table1", "rigid_body", "rotors"), ("Plant", "Controller")),
     "controller": (CONTROLLERS, ("Controller",)),
     "fault case": (FAULT_CASES, ("Scenario",)),
 }
@@ -69,7 +83,7 @@ GROUPS = {
 DEFAULT_SETS = ("table1", "cc2", "constant")
 DEFAULT_SET = "default"
 #: Core preset behind each preset set.
-PRESET_OF_SET = {"table1": "paper", "rigid_body": "rigid_body"}
+PRESET_OF_SET = {"table1": "paper", "rigid_body": "rigid_body", "rotors": "rotors"}
 STOP_TIME = 50.0
 STEP_SIZE = 1e-3
 CONTROLLER_OUTPUTS = CONTROL_NAMES + ATTITUDE_REFERENCE_NAMES + ESO_NAMES
@@ -89,21 +103,23 @@ def system_components() -> list:
     """The three components with their connectors and default bindings."""
     bindings = {c: [f"resources/{set_file(DEFAULT_SET, c)}"] for c in COMPONENT_FMUS}
     return [
-        ComponentDescription("Scenario", fmu_source("Scenario"), [], list(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
-                      bindings["Scenario"]),
+        ComponentDescription("Scenario", fmu_source("Scenario"), [],
+                             list(REFERENCE_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES + ROTOR_INPUT_NAMES),
+                             bindings["Scenario"]),
         ComponentDescription("Controller", fmu_source("Controller"), list(STATE_NAMES + REFERENCE_NAMES), list(CONTROLLER_OUTPUTS),
                       bindings["Controller"], sampled=True),
-        ComponentDescription("Plant", fmu_source("Plant"), list(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES),
-                      list(STATE_NAMES), bindings["Plant"]),
+        ComponentDescription("Plant", fmu_source("Plant"),
+                             list(CONTROL_NAMES + EFFECTIVENESS_NAMES + DISTURBANCE_NAMES + ROTOR_INPUT_NAMES),
+                             list(STATE_NAMES + MEASURED_NAMES + MOTOR_NAMES), bindings["Plant"]),
     ]
 
 
 def system_connections() -> list:
     """Every connection of the loop, as (start element, start connector, end element, end connector)."""
     return ([("Scenario", n, "Controller", n) for n in REFERENCE_NAMES]
-            + [("Scenario", n, "Plant", n) for n in EFFECTIVENESS_NAMES + DISTURBANCE_NAMES]
+            + [("Scenario", n, "Plant", n) for n in EFFECTIVENESS_NAMES + DISTURBANCE_NAMES + ROTOR_INPUT_NAMES]
             + [("Controller", n, "Plant", n) for n in CONTROL_NAMES]
-            + [("Plant", n, "Controller", n) for n in STATE_NAMES])
+            + [("Plant", m, "Controller", n) for m, n in zip(MEASURED_NAMES, STATE_NAMES)])
 
 
 def system_ssd() -> str:

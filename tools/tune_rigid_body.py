@@ -16,7 +16,7 @@ on the ``rigid_body`` item, for ``quav-ftc build --parameter-set``) to ``--out``
     python3 tools/tune_rigid_body.py                      # about 8 min of CPU time
     python3 tools/tune_rigid_body.py --controllers cc2 --evaluations 30
 
-and, after a deliberate change, refresh the test data (tests/analysis/data/tuning: adrc and cc1 from
+and, after a deliberate change, refresh the shipped sets (quav_ftc/data/parameter_sets; pinned.json in tests/analysis/data/tuning: adrc and cc1 from
 the default run, cc2 from ``--controllers cc2 --evaluations 40 --tune-on-held-out``; docs/analysis.md).
 """
 
@@ -27,14 +27,18 @@ import dataclasses
 import json
 from pathlib import Path
 
-from quav_ftc.analysis.tuning import RIGID_BODY_SCALES, TIME_SCALES, scaled_preset, tune
-from quav_ftc.core.metrics import run_metrics
+from quav_ftc.analysis.tuning import (
+    REPORTED,
+    RIGID_BODY_SCALES,
+    TIME_SCALES,
+    preset_from_ssv,
+    rmse_row,
+    scaled_preset,
+    tune,
+)
 from quav_ftc.core.scenario_file import paper_scenario
-from quav_ftc.core.simulator import simulate
 from quav_ftc.cosim.ssp_files import ssv_text
-from quav_ftc.cosim.system import read_parameter_file
-from quav_ftc.cosim.values import parse_value
-from quav_ftc.fmus.parameters import controller_parameter_values, resolve_preset
+from quav_ftc.fmus.parameters import controller_parameter_values
 
 CASES = ("constant", "time_varying")
 #: The held-out helix of the validation (the paper's: radius 0.5 m, 0.5 rad/s).
@@ -44,27 +48,11 @@ SECOND_HELD_OUT_HELIX = {"radius": 1.5, "angular_rate": 0.6}
 #: The short run whose RMSE the tests reproduce from the shipped .ssv files.
 PIN_CASE, PIN_DURATION = "constant", 8.0
 CONTROLLERS = ("adrc", "cc1", "cc2")
-REPORTED = ("X", "Y", "Z", "theta", "phi", "psi")
-
-
-def rmse_row(scenario, preset, controller: str) -> dict:
-    result = simulate(scenario, preset, controller)
-    if result.status != "ok":
-        return {"status": f"{result.status}: {result.message}"}
-    metrics = run_metrics(result, scenario)
-    return {"status": "ok", **{c: metrics[c]["rmse"] for c in REPORTED}}
 
 
 def ssv_values(preset) -> dict:
     """Every Controller FMU parameter of ``preset``, on top of the ``rigid_body`` preset item (its choices)."""
     return {**controller_parameter_values(preset), "preset": controller_parameter_values("rigid_body")["preset"]}
-
-
-def preset_from_ssv(path):
-    """The preset a Controller .ssv written by this script stands for (as the Controller FMU resolves it)."""
-    binding = read_parameter_file(path)
-    values = {p.name: parse_value(p.type, p.value) for p in binding.parameters}
-    return resolve_preset(values["preset"], values)
 
 
 def pin_runs(out: Path, controllers) -> dict:

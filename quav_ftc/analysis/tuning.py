@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -34,6 +35,12 @@ from quav_ftc.core.metrics import MetricSettings, run_metrics, total_variation_r
 from quav_ftc.core.presets import Preset, get_preset
 from quav_ftc.core.simulator import DIVERGENCE_LIMITS, simulate
 from quav_ftc.core.vocabulary import CHANNELS
+from quav_ftc.cosim.system import read_parameter_file
+from quav_ftc.cosim.values import parse_value
+from quav_ftc.fmus.parameters import resolve_preset
+
+#: The tuned Controller parameter sets shipped with the package (``quav-ftc build --parameter-set``).
+TUNED_PARAMETER_SETS = Path(__file__).resolve().parents[1] / "data" / "parameter_sets"
 
 #: The four time scales (how many times slower than Table 1): X/Y observer, X/Y law, theta/phi observer, theta/phi law.
 TIME_SCALES = ("eso_xy", "law_xy", "eso_att", "law_att")
@@ -164,3 +171,23 @@ def tune(controller: str, scenarios, *, max_evaluations: int = 60, chatter_facto
     best = min(evaluations, key=lambda e: e.cost)
     return {"baseline": baseline, "best": best, "evaluations": evaluations, "chatter_limit": limit,
             "message": str(outcome.message)}
+
+
+def preset_from_ssv(path) -> Preset:
+    """The preset a Controller ``.ssv`` stands for, resolved as the Controller FMU resolves it."""
+    binding = read_parameter_file(path)
+    values = {p.name: parse_value(p.type, p.value) for p in binding.parameters}
+    return resolve_preset(values["preset"], values)
+
+
+#: The channels :func:`rmse_row` reports.
+REPORTED = ("X", "Y", "Z", "theta", "phi", "psi")
+
+
+def rmse_row(scenario, preset, controller: str) -> dict:
+    """``{"status": "ok", channel: RMSE ...}`` of one core run, or ``{"status": "<status>: <message>"}``."""
+    result = simulate(scenario, preset, controller)
+    if result.status != "ok":
+        return {"status": f"{result.status}: {result.message}"}
+    metrics = run_metrics(result, scenario)
+    return {"status": "ok", **{c: metrics[c]["rmse"] for c in REPORTED}}

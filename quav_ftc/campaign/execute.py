@@ -70,11 +70,8 @@ def simulate_task(task: RunTask):
     controller = task.row["controller"]
     if backend == "core":
         return simulate(task.scenario, task.preset, controller)
-    scenario = task.scenario
-    if (task.preset.coupling == "rotors" or scenario.rotor_faults.faults or scenario.sensors.faults
-            or scenario.wind is not None):
-        raise BackendUnavailable("backend 'fmu': the FMU system does not model the rotors coupling, rotor faults, "
-                                 "sensor faults, noise or wind; use backend 'core'")
+    # the FMUs run every coupling (rotors too), rotor faults (Scenario FMU), sensor faults and noise (the Plant
+    # FMU's measurement block) and wind (in the Scenario FMU's F_X .. F_Z): docs/fmus.md
     if task.ssp is None:
         raise BackendUnavailable("backend 'fmu' needs the .ssp archive of the FMU system "
                                  "(quav-ftc build writes build/quav_ftc.ssp)")

@@ -36,6 +36,7 @@ import numpy as np
 from quav_ftc.core.batch_controllers import BatchController, structure
 from quav_ftc.core.batch_plant import BATCH_COUPLINGS, BatchPlant
 from quav_ftc.core.controllers import make_controller
+from quav_ftc.core.exact_math import libm_exact
 from quav_ftc.core.forks import fork_groups
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.result import SimulationResult
@@ -47,6 +48,7 @@ from quav_ftc.core.simulator import (
     check_memory,
     resolve_timing,
     run_memory,
+    simulate,
 )
 
 #: Below the smallest of the divergence limits a state needs no closer look.
@@ -245,9 +247,59 @@ class _Lockstep:
         """Advance every run to its end (or its stop); the records stay for :meth:`outcome`."""
         started = time.perf_counter()
         with np.errstate(all="ignore"):
-            self.prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs]) if self.fork_at else None
+            self.prefix = None
+            if self.fork_at:
+                self.prefix = self._scalar_prefix() if libm_exact() else None
+                if self.prefix is None:
+                    self.prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs])
             self.post = self._phase(self.fork_at, self.n, list(range(len(self.runs))), self.prefix)
         self.wall_share = (time.perf_counter() - started) / len(self.runs)
+
+    def _scalar_prefix(self) -> dict | None:
+        """The prefix of every lane on the scalar simulator: what :meth:`_phase` would record and end in, bit for
+        bit where numpy is libm-exact (quav_ftc.core.exact_math), at a fraction of its per-sample cost for a few
+        lanes. None where it does not apply: a scenario that is not a dataclass, or whose signals a shorter
+        run would change."""
+        k = self.fork_at
+        reps = [self.runs[g[0]] for g in self.lane_runs]
+        if k < 2 or not all(dataclasses.is_dataclass(r.run.scenario) for r in reps):
+            return None
+        record = np.empty((k, _RECORD_WIDTH, len(reps)))
+        x = np.array([r.x0 for r in reps]).T.copy()
+        alive = np.ones(len(reps), dtype=bool)
+        stop = _Stopper(self.runs, self.lane_runs, alive, self.t)
+        controllers = []
+        for lane, rep in enumerate(reps):
+            short = dataclasses.replace(rep.run.scenario, duration=(k - 1) * self.dt)
+            ref, rho, dist = _scenario_series(short, self.t[:k])
+            if not (np.array_equal(ref.reshape(k, 12), rep.reference[:k]) and np.array_equal(rho, rep.effectiveness[:k])
+                    and np.array_equal(dist, rep.disturbance[:k])):
+                return None
+            controller = make_controller(rep.run.controller, rep.preset)
+            controllers.append(controller)
+            try:
+                result = simulate(short, rep.preset, rep.run.controller, controller=controller)
+            except (ValueError, ArithmeticError) as exc:  # what the whole scalar run would raise in its prefix
+                stop(lane, 0, "", error=exc)
+                continue
+            m = result.t.size
+            record[:m, _STATE, lane], record[:m, _CONTROL, lane] = result.state, result.control
+            record[:m, _ATTITUDE, lane], record[:m, _TRUTH, lane] = result.reference[:, 3:5], result.total_disturbance
+            record[:m, _ESO, lane] = result.eso.reshape(m, 18)
+            if result.status != "ok":
+                stop(lane, m, result.message)
+                continue
+            # The scalar loop's plant step from the prefix's last sample, as simulate takes it.
+            try:
+                x[:, lane] = rep.plant.advance_fast_with_accelerations(
+                    tuple(result.state[-1].tolist()), result.control[-1].tolist(), rho[-1].tolist(),
+                    dist[-1].tolist(), self.dt, self.substeps)[0]
+            except ArithmeticError as exc:
+                stop(lane, k - 1, f"plant integration failed after t={self.t[k - 1]:.6g} s: {exc}")
+            except ValueError as exc:
+                stop(lane, k - 1, "", error=exc)
+        return {"record": record, "x": x, "controller": BatchController(controllers),
+                "plant": BatchPlant.from_plants([r.plant for r in reps]), "alive": alive}
 
     # -- one phase: samples [k0, k1) for the lanes' runs ----------------------------------------------
     def _phase(self, k0: int, k1: int, lane_of: list[int], previous=None) -> dict:

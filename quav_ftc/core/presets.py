@@ -234,8 +234,8 @@ def _rotor_presets() -> dict:
     }
 
 
-#: Presets of the core only (the rotors coupling has no Plant FMU): :func:`get_preset` knows them, the
-#: FMUs' Preset enumeration (:data:`PRESET_NAMES`) does not.
+#: Presets of the core only: :func:`get_preset` knows them, the FMUs' Preset enumeration (:data:`PRESET_NAMES`)
+#: does not (the FMUs run them from every parameter set explicitly: the .ssp's parameter set ``rotors``).
 CORE_PRESET_NAMES = tuple(_rotor_presets())
 
 

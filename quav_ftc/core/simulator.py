@@ -162,7 +162,7 @@ def resolve_timing(scenario, preset) -> tuple:
     return preset, dt, int(round(duration / dt)) + 1
 
 
-def simulate(scenario, preset, controller_name: str, *, progress=None) -> SimulationResult:
+def simulate(scenario, preset, controller_name: str, *, progress=None, controller=None) -> SimulationResult:
     """Run one closed-loop scenario (module docstring).
 
     Parameters
@@ -176,6 +176,10 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     controller_name : {"adrc", "cc1", "cc2"}
     progress : callable, optional
         Called as ``progress(samples_done, samples_total)`` about a hundred times per run.
+    controller : Controller, optional
+        The controller to run (``make_controller(controller_name, preset)`` by default; it is reset here).
+        Afterwards it holds its state after the last sample: how a batch's fork continues a run
+        (:mod:`quav_ftc.core.batch_simulator`).
 
     Returns
     -------
@@ -200,7 +204,7 @@ def simulate(scenario, preset, controller_name: str, *, progress=None) -> Simula
     plant = RotorPlant(preset.plant, preset.rotors) if rotor_plant else Plant(preset.plant, preset.coupling)
     sensors = getattr(scenario, "sensors", None)
     measurement = Measurement(sensors, t, dt) if sensors is not None and sensors.faults else None
-    controller = make_controller(controller_name, preset)
+    controller = make_controller(controller_name, preset) if controller is None else controller
     measured0 = None if measurement is None else measurement.measure(0, x0.tolist())
     controller.reset(x0 if measurement is None else measured0)
     substeps = preset.plant_substeps

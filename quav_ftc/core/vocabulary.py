@@ -31,7 +31,7 @@ FAULT_PROFILES = ("step", "ramp", "sine", "intermittent")
 SINE_TIME_ORIGINS = ("absolute", "since_onset")
 #: Plant couplings: eq. (5) as printed, or the rigid body the paper derives it from.
 COUPLINGS = ("paper", "rigid_body")
-#: Every coupling of the core: COUPLINGS (12-state plants, also the Plant FMU's choices) and ``rotors``,
+#: Every coupling of the core (and the Plant FMU's choices): COUPLINGS (12-state plants) and ``rotors``,
 #: the rigid body driven by four lagged, saturating, possibly faulty rotors (quav_ftc.core.rotors).
 PLANT_COUPLINGS = COUPLINGS + ("rotors",)
 #: How the ESO's Z3 and B0 enter the applied input (eq. 15 contains neither).

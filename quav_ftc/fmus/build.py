@@ -13,7 +13,8 @@ are a few MB instead of about 20: the development and test default.
 Two FMI versions (``fmi_version``): FMI 2.0 co-simulation (the default), or FMI 3.0 co-simulation from
 the same slaves, in which the FaultTolerantController has a periodic input clock at its sample time
 (event mode; its outputs change only at the clock's ticks) and the other two step as in FMI 2.0
-(docs/fmus.md, "FMI 3.0").
+(docs/fmus.md, "FMI 3.0"). ``clocks="step"`` builds the FMI 3.0 controller without its clock, every
+``fmi3DoStep`` a sample as in FMI 2.0, for FMI 3.0 hosts without event mode (ecos; docs/cosim.md).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from importlib.resources import files
 from pathlib import Path
 
 from pyfmu_build import build_fmu
+from pyfmu_build.builder import clock_mode
 
 #: The three FMUs' names (each FMU's modelIdentifier and file stem).
 PLANT_FMU, CONTROLLER_FMU, SCENARIO_FMU = "QuadrotorPlant", "FaultTolerantController", "Scenario"
@@ -60,7 +62,8 @@ def project_license() -> list[Path]:
 FMI_VERSIONS = (2, 3)
 
 
-def build_fmus(out_dir, names=None, *, standalone: bool = False, fmi_version: int = 2) -> dict:
+def build_fmus(out_dir, names=None, *, standalone: bool = False, fmi_version: int = 2,
+               clocks: str | None = None) -> dict:
     """Build the project's FMUs into ``out_dir``.
 
     Parameters
@@ -73,6 +76,9 @@ def build_fmus(out_dir, names=None, *, standalone: bool = False, fmi_version: in
         Standalone FMUs (module docstring); default linked.
     fmi_version : {2, 3}
         FMI 2.0 or FMI 3.0 co-simulation FMUs (module docstring).
+    clocks : {None, "clock", "step"}
+        How the controller's sample clock is expressed (pyfmu_build's ``build_fmu(clocks=...)``): None, the
+        version's default (FMI 3.0 an input clock, FMI 2.0 steps), or "step": no clock, every doStep a sample.
 
     Returns
     -------
@@ -81,10 +87,11 @@ def build_fmus(out_dir, names=None, *, standalone: bool = False, fmi_version: in
     """
     if fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be one of {FMI_VERSIONS}, got {fmi_version!r}")
+    clock_mode(fmi_version, clocks)  # a bad choice is refused before any FMU is built
     chosen = tuple(FMU_SLAVES) if names is None else tuple(names)
     licenses = project_license()
     return {name: build_fmu(slave_path(name), out_dir, standalone=standalone, license_files=licenses,
-                            fmi_version=fmi_version)
+                            fmi_version=fmi_version, clocks=clocks)
             for name in chosen}
 
 

@@ -18,7 +18,7 @@ of Real variables as one ``pyfmu_build.RealBlock`` with the units and descriptio
 
 from __future__ import annotations
 
-from quav_ftc.core.rotors import ROTOR_INPUT_NAMES
+from quav_ftc.core.rotors import ROTOR_INPUT_NAMES, ROTOR_NAMES
 from quav_ftc.core.vocabulary import ATTITUDE_REFERENCE_NAMES, CHANNELS, CONTROL_NAMES, REFERENCE_CHANNELS, STATE_NAMES
 
 _REFERENCE_ORDERS = (("", "value"), ("_dot", "first derivative"), ("_ddot", "second derivative"))
@@ -32,6 +32,8 @@ ESO_NAMES = tuple(f"Z{k}_{c}" for c in CHANNELS for k in (1, 2, 3))
 ESO_INPUT_NAMES = tuple(f"eso_input_{c}" for c in CHANNELS)
 #: The Plant's measured states (what the controller reads), in state order: ``measured_X`` ...
 MEASURED_NAMES = tuple(f"measured_{name}" for name in STATE_NAMES)
+#: The Plant's motor states of the rotors coupling (each rotor's lagged thrust before its faults): ``motor_rotor1`` ...
+MOTOR_NAMES = tuple(f"motor_{name}" for name in ROTOR_NAMES)
 
 _POSITION = {"X", "Y", "Z"}
 
@@ -115,6 +117,8 @@ def unit_of(name: str) -> str:
         return "1" if name.startswith("eta_") else "N"
     if name in MEASURED_NAMES:
         return state_unit(name[9:])
+    if name in MOTOR_NAMES:
+        return "N"
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
@@ -145,11 +149,15 @@ def description_of(name: str) -> str:
                 "float), < 0 free")
     if name in MEASURED_NAMES:
         return f"measured {state_description(name[9:])} (the true state after the sensor faults and noise)"
+    if name in MOTOR_NAMES:
+        return (f"motor state of rotor {name[-1]} (rotors coupling): its lagged thrust before the faults, "
+                "0 for the other couplings")
     raise KeyError(f"{name!r} is not an interface variable of the quadrotor FMUs")
 
 
 __all__ = [
     "CHANNELS", "CONTROL_NAMES", "STATE_NAMES", "REFERENCE_CHANNELS", "REFERENCE_NAMES", "EFFECTIVENESS_NAMES",
-    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "MEASURED_NAMES", "ROTOR_INPUT_NAMES",
+    "DISTURBANCE_NAMES", "ESO_NAMES", "ESO_INPUT_NAMES", "ATTITUDE_REFERENCE_NAMES", "MEASURED_NAMES", "MOTOR_NAMES",
+    "ROTOR_INPUT_NAMES",
     "unit_of", "description_of",
 ]

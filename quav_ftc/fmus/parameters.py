@@ -32,17 +32,18 @@ import math
 
 from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.presets import PRESET_NAMES, Preset, get_preset
+from quav_ftc.core.rotors import ROTOR_SATURATIONS, RotorParameters
 from quav_ftc.core.scenario import PROFILE_KEYS, FaultProfile, HelixReference
-from quav_ftc.core.scenario_file import paper_scenario
+from quav_ftc.core.scenario_file import SCENARIO_VERSION, paper_scenario, scenario_from_dict
 from quav_ftc.core.vocabulary import (
     ADRC_RATE_REFERENCES,
     ATTITUDE_REFERENCE_MODES,
     CHANNELS,
     CLOSURES,
     CONTROLLERS,
-    COUPLINGS,
     FAULT_CASES,
     FEEDBACK_DISCRETISATIONS,
+    PLANT_COUPLINGS,
     POSITION_ESO_INPUTS,
     SINE_TIME_ORIGINS,
     STATE_NAMES,
@@ -77,7 +78,8 @@ class Selector:
 SELECTORS = {
     "controller": Selector("Controller", CONTROLLERS),
     "preset": Selector("Preset", PRESET_NAMES),
-    "coupling": Selector("Coupling", COUPLINGS),
+    "coupling": Selector("Coupling", PLANT_COUPLINGS),
+    "rotor_saturation": Selector("RotorSaturation", ROTOR_SATURATIONS),
     "feedback_discretisation": Selector("FeedbackDiscretisation", FEEDBACK_DISCRETISATIONS),
     "closure": Selector("Closure", CLOSURES),
     "adrc_rate_reference": Selector("AdrcRateReference", ADRC_RATE_REFERENCES),
@@ -265,6 +267,17 @@ def resolve_preset(preset_name: str, set_parameters) -> Preset:
 #: The plant's Table 1 parameters (the fields of :class:`~quav_ftc.core.params.PlantParameters`), FMU parameters
 #: of the same names.
 PLANT_TABLE1 = tuple(field.name for field in dataclasses.fields(PlantParameters))
+#: The rotors coupling's airframe (the numeric fields of :class:`~quav_ftc.core.rotors.RotorParameters`), Plant FMU
+#: parameters of the same names; its ``saturation`` is the Enumeration parameter ``rotor_saturation``.
+PLANT_ROTOR_PARAMETERS = tuple(field.name for field in dataclasses.fields(RotorParameters)
+                               if field.name != "saturation")
+
+
+def rotor_parameters(value_of) -> RotorParameters:
+    """The core's :class:`~quav_ftc.core.rotors.RotorParameters` of Plant FMU parameter values (``value_of``:
+    ``name -> value``, ``rotor_saturation`` by item name or value); ValueError naming a bad one."""
+    return RotorParameters(**{name: float(value_of(name)) for name in PLANT_ROTOR_PARAMETERS},
+                           saturation=choice_name("rotor_saturation", value_of("rotor_saturation")))
 
 
 def plant_parameter_values(preset, initial_state) -> dict:
@@ -277,6 +290,8 @@ def plant_parameter_values(preset, initial_state) -> dict:
     values = {name: float(getattr(preset.plant, name)) for name in PLANT_TABLE1}
     values.update({"coupling": SELECTORS["coupling"].value(preset.coupling), "substeps": int(preset.plant_substeps),
                    "max_substep": 0.0})
+    values.update({name: float(getattr(preset.rotors, name)) for name in PLANT_ROTOR_PARAMETERS})
+    values["rotor_saturation"] = SELECTORS["rotor_saturation"].value(preset.rotors.saturation)
     values.update({f"initial_{name}": float(v) for name, v in zip(STATE_NAMES, initial_state)})
     return values
 
@@ -353,6 +368,30 @@ def scenario_parameter_values(scenario) -> dict:
     values.update({f"reference_{key}": float(getattr(reference, key))
                    for key in REFERENCE_KEYS})
     return values
+
+
+def sensor_parameter_values(scenario) -> dict:
+    """Plant FMU parameters of the measurement block for a core scenario: its ``sensors`` (the scenario file's
+    ``sensors`` object as JSON, ``""`` without sensor faults) on its sample grid."""
+    sensors = scenario.to_dict().get("sensors")
+    return {"sensors_json": json.dumps(sensors, separators=(",", ":")) if sensors else "",
+            "sensor_sample_time": float(scenario.sample_time), "sensor_duration": float(scenario.duration)}
+
+
+def sensor_scenario(sensors_json: str, sample_time: float, duration: float):
+    """The core scenario carrying the Plant FMU's sensor parameters (only its ``sensors`` and sample grid count),
+    read by the core's scenario reader; ValueError naming the bad parameter or element."""
+    try:
+        sensors = json.loads(sensors_json)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"parameter sensors_json is not valid JSON (line {exc.lineno}, column {exc.colno}: "
+                         f"{exc.msg})") from None
+    document = {"version": SCENARIO_VERSION, "name": "sensors", "duration": duration, "sample_time": sample_time,
+                "sensors": sensors}
+    try:
+        return scenario_from_dict(document, "parameter sensors_json")
+    except ValueError as exc:   # the reader's message, without its frames (an FMU logs the traceback)
+        raise ValueError(str(exc)) from None
 
 
 def scenario_json_parameters(scenario) -> dict:
@@ -438,5 +477,6 @@ SCENARIO_START = _scenario_start()
 
 __all__ = ["CONTROLLER_PARAMETERS", "REFERENCE_KEYS", "SINE_FAULT_KEYS", "SCENARIO_START", "SELECTORS", "Selector",
            "choice_name", "scenario_json_parameters", "DEFAULT_PRESET", "DISTURBANCE_SLOTS", "GAIN_PREFIX",
-           "NOT_CONTROLLER_FIELDS", "PresetParameter", "controller_parameter_values", "plant_parameter_values",
+           "NOT_CONTROLLER_FIELDS", "PLANT_ROTOR_PARAMETERS", "PresetParameter", "controller_parameter_values",
+           "plant_parameter_values", "rotor_parameters", "sensor_parameter_values", "sensor_scenario",
            "resolve_preset", "scenario_document", "scenario_parameter_values"]

@@ -23,7 +23,9 @@ slaves into the same system: the SSD, the parameter sets and the variants are th
 ``ssc:Real`` connectors are the FMUs' Float64 variables, the Enumerations are bound as ``ssv:Integer``),
 and the Controller carries its sampling as a periodic input clock, which our master ticks
 (:mod:`quav_ftc.cosim.clocks`); its SSD annotation as a sampled component stays for FMI 2.0 hosts
-reading the same SSD.
+reading the same SSD. ``clocks="step"`` (``quav-ftc build --fmi-version 3 --clocks step``) builds that
+Controller without the clock, every ``fmi3DoStep`` a sample as in FMI 2.0 (the annotation tells our master
+it is sampled): the all-FMI-3.0 archive that engines without event mode run (ecos, docs/cosim.md).
 
 ``--parameter-set FILE.ssv ...`` packs a user's own parameter sets too, each file named
 ``<set>.<Component>.ssv`` (Component: ``Scenario``, ``Controller`` or ``Plant``) and stored as
@@ -52,7 +54,7 @@ SSP_NAME = "quav_ftc.ssp"
 
 
 def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: bool = False,
-              fmi_version: int = 2) -> Path:
+              fmi_version: int = 2, clocks: str | None = None) -> Path:
     """Pack ``<out>/quav_ftc.ssp`` from the FMUs ``{FMU name: path}`` (built into ``<out>/fmus`` if None).
 
     Parameters
@@ -65,6 +67,8 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: 
         Build standalone FMUs (:mod:`quav_ftc.fmus.build`) when ``fmus`` is None.
     fmi_version : {2, 3}
         The FMI version of the FMUs built when ``fmus`` is None (module docstring).
+    clocks : {None, "clock", "step"}
+        How the Controller's clock is expressed when ``fmus`` is None (:func:`quav_ftc.fmus.build.build_fmus`).
 
     Returns
     -------
@@ -78,7 +82,7 @@ def build_ssp(out, fmus: dict | None = None, parameter_files=(), *, standalone: 
     """
     out = Path(out)
     if fmus is None:
-        fmus = build_fmus(out / "fmus", standalone=standalone, fmi_version=fmi_version)
+        fmus = build_fmus(out / "fmus", standalone=standalone, fmi_version=fmi_version, clocks=clocks)
     user_sets = check_parameter_files(parameter_files, fmus)
     described = system_files()
     resources = {f"resources/{name}.fmu": fmus[name] for name in COMPONENT_FMUS.values()}

@@ -740,6 +740,11 @@ def write_evidence(out_dir, fmus_dir=None, models=None) -> dict:
                 raise ValueError(f"{fmu}: its model identifier is {identifier!r}, not {model!r}")
             _check_default_parameters(spec, runner)
         inputs, reference = traces_of(spec)
+        # every input of the FMU in its order: one the trace does not drive (the Plant's rotor inputs on a paper
+        # or rigid_body trace) holds its start value
+        inputs = Trace(inputs.path, inputs.time, {
+            v.name: inputs.columns[v.name] if v.name in inputs.columns else np.full(inputs.time.size, float(v.start))
+            for v in runner.description.modelVariables if v.causality == "input"})
         sensitivity = measure(fmu, inputs, reference, {})
         t = reference.time
         step = float(t[1] - t[0])

@@ -154,7 +154,7 @@ def omsimulator_step_size(ssp) -> float:
 
 
 def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable="OMSimulator",
-                    timeout: float = 600, variant: str | None = None) -> EngineStates:
+                    timeout: float = 600, variant: str | None = None, options=()) -> EngineStates:
     """The ``OMSimulator`` program on the archive as it is, a host without Python (its environment is only
     ``PATH=/usr/bin:/bin``); its CSV result (12 significant digits) read back, its log in ``log``.
     ``executable`` is a path or a name on the caller's PATH; OMSimulator runs in ``workdir``.
@@ -173,7 +173,13 @@ def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable
     imports the archive, ``oms_activateVariant(model, variant)`` and simulates it, stopping with exit
     status 1 at the first call that does not return oms_status_ok. None: the archive's own
     SystemStructure.ssd (the ``default`` set), run as ``OMSimulator ARCHIVE --stopTime= --resultFile=``.
+
+    ``options``: more OMSimulator command-line flags (``"--directionalDerivatives=false"``, docs/cosim.md), with
+    ``variant=None`` only.
     """
+    options = tuple(options)
+    if options and variant is not None:
+        raise ValueError("run_omsimulator: options apply to the archive's own SystemStructure.ssd (variant=None)")
     expected = omsimulator_step_size(ssp)
     if abs(expected - step_size) > 1e-12 * step_size:
         raise ValueError(f"{ssp}: OMSimulator steps at the SSD's oms:FixedStepMaster stepSize {expected!r}, "
@@ -184,16 +190,19 @@ def run_omsimulator(ssp, stop_time: float, step_size: float, workdir, executable
     result = Path(workdir).resolve() / "omsimulator.csv"
     if variant is None:
         command = [str(Path(program).resolve()), str(Path(ssp).resolve()), f"--stopTime={stop_time!r}",
-                   f"--resultFile={result}"]
+                   f"--resultFile={result}", *map(str, options)]
     else:
         script = Path(workdir).resolve() / "omsimulator.lua"
         script.write_text(omsimulator_variant_script(ssp, variant, stop_time, result))
         command = [str(Path(program).resolve()), str(script)]
+    result.unlink(missing_ok=True)  # a result of an earlier run is not this run's
     done = subprocess.run(command, cwd=workdir, env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True,
                           timeout=timeout)
     log = done.stdout + done.stderr
-    if done.returncode != 0:
-        raise RuntimeError(f"{' '.join(command)} failed ({done.returncode}): {log[-3000:]}")
+    # OMSimulator exits with 0 when the model fails to initialise; it then writes no result
+    if done.returncode != 0 or not result.is_file():
+        raise RuntimeError(f"{' '.join(command)} failed ({done.returncode}, result file written: "
+                           f"{result.is_file()}): {log[-3000:]}")
     with open(result) as handle:
         rows = list(csv.reader(handle, skipinitialspace=True))
     header = rows[0]

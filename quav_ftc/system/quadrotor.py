@@ -3,7 +3,8 @@
 System (``ssp/SystemStructure.ssd``, generated from the core by ``tools/ssp_generate.py``, which
 documents the wiring and the parameter-set groups): components ``Scenario`` (Scenario.fmu),
 ``Controller`` (FaultTolerantController.fmu, annotated as sampled) and ``Plant``
-(QuadrotorPlant.fmu); every connection joins two variables of the same name (docs/fmus.md).
+(QuadrotorPlant.fmu); every connection joins two variables of the same name but the Plant's
+``measured_<state>`` -> the Controller's ``<state>`` (docs/fmus.md).
 The files are installed with the package as ``quav_ftc.ssp``; :func:`system_files` reads them.
 """
 
@@ -15,9 +16,10 @@ import numpy as np
 
 from quav_ftc.core.plant import total_disturbance
 from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.rotors import ROTOR_INPUT_NAMES, RotorPlant
 from quav_ftc.core.vocabulary import CONTROL_NAMES, STATE_NAMES
 from quav_ftc.fmus.build import CONTROLLER_FMU, PLANT_FMU, SCENARIO_FMU
-from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES
+from quav_ftc.fmus.interface import DISTURBANCE_NAMES, EFFECTIVENESS_NAMES, ESO_INPUT_NAMES, ESO_NAMES, MOTOR_NAMES
 
 #: Component name -> FMU name, in the SSD's order.
 COMPONENT_FMUS = {"Scenario": SCENARIO_FMU, "Controller": CONTROLLER_FMU, "Plant": PLANT_FMU}
@@ -56,8 +58,9 @@ def to_simulation_result(run, preset_name: str = "", controller: str = "", scena
     run : quav_ftc.cosim.master.CoSimulationRun
     preset_name, controller, scenario : str
         Labels for ``meta``.
-    plant : quav_ftc.core.plant.Plant, optional
-        The plant the Plant FMU ran (its Table 1 values and coupling), and
+    plant : quav_ftc.core.plant.Plant or quav_ftc.core.rotors.RotorPlant, optional
+        The plant the Plant FMU ran (its Table 1 values and coupling; for ``rotors`` its airframe too, and
+        the result then has ``rotor_thrust``, the core's applied thrusts of the recorded motor states), and
     eso_gains : array_like (6,), optional
         the Controller's ESO input gains (``Controller.eso_gains`` of its preset): with both,
         ``total_disturbance`` is the true total disturbance (:func:`true_total_disturbance`);
@@ -71,19 +74,47 @@ def to_simulation_result(run, preset_name: str = "", controller: str = "", scena
     control = np.column_stack([col(f"Controller.{c}") for c in CONTROL_NAMES]).reshape(n, 7)
     effectiveness = np.column_stack([col(f"Scenario.{c}") for c in EFFECTIVENESS_NAMES]).reshape(n, 6)
     disturbance = np.column_stack([col(f"Scenario.{c}") for c in DISTURBANCE_NAMES]).reshape(n, 6)
+    extra = {}
+    if isinstance(plant, RotorPlant):
+        rotor_inputs = np.column_stack([col(f"Scenario.{c}") for c in ROTOR_INPUT_NAMES]).reshape(n, 8)
+        motors = np.column_stack([col(f"Plant.{c}") for c in MOTOR_NAMES]).reshape(n, 4)
+        extra["rotor_thrust"], accelerations = rotor_thrust_and_accelerations(plant, state, control, rotor_inputs,
+                                                                              disturbance, motors)
     if plant is not None and eso_gains is not None:
         eso_input = np.column_stack([col(f"Controller.{c}") for c in ESO_INPUT_NAMES]).reshape(n, 6)
-        truth = true_total_disturbance(plant, eso_gains, state, control, effectiveness, disturbance, eso_input)
+        if isinstance(plant, RotorPlant):
+            truth = accelerations - np.asarray(eso_gains, dtype=float) * eso_input
+        else:
+            truth = true_total_disturbance(plant, eso_gains, state, control, effectiveness, disturbance, eso_input)
     else:
         truth = np.full((n, 6), np.nan)
     return SimulationResult(
         t=run.t.copy(), state=state, reference=reference, control=control, effectiveness=effectiveness,
         disturbance=disturbance, eso=np.column_stack([col(f"Controller.{c}") for c in ESO_NAMES]).reshape(n, 6, 3),
         total_disturbance=truth,
-        status="ok" if run.status == "ok" else "diverged", message=run.message,
+        status="ok" if run.status == "ok" else "diverged", message=run.message, **extra,
         meta={"preset": preset_name, "controller": controller, "scenario": scenario, "sample_time": run.meta["step_size"],
               "samples": n, **{f"cosim_{k}": v for k, v in run.meta.items()}},
     )
+
+
+def rotor_thrust_and_accelerations(plant: RotorPlant, state, control, rotor_inputs, disturbance, motors) -> tuple:
+    """Row by row, the applied rotor thrusts (N, 4) and the true accelerations (N, 6) of the rotors coupling.
+
+    The core's :meth:`RotorPlant.held_thrust` and :meth:`RotorPlant.accelerations_now` with the plant's motors
+    set to the recorded motor states (the Plant FMU's ``motor_rotor*`` outputs), as the reference simulator
+    records them at the start of each sample; a row with a non-finite value gets NaN. ``plant``'s motor
+    states are left at the last row's.
+    """
+    n = state.shape[0]
+    thrust, accelerations = np.full((n, 4), np.nan), np.full((n, 6), np.nan)
+    finite = np.isfinite(np.hstack([state, control, rotor_inputs, disturbance, motors])).all(axis=1)
+    for k in np.flatnonzero(finite):
+        plant.set_state(motors[k])
+        u, inputs = control[k].tolist(), rotor_inputs[k].tolist()
+        thrust[k] = plant.held_thrust(u, inputs)
+        accelerations[k] = plant.accelerations_now(state[k].tolist(), u, inputs, disturbance[k].tolist())
+    return thrust, accelerations
 
 
 def true_total_disturbance(plant, eso_gains, state, control, effectiveness, disturbance, eso_input) -> np.ndarray:

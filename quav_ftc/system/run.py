@@ -30,6 +30,7 @@ from quav_ftc.core.params import PlantParameters
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.presets import Preset
 from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.rotors import RotorPlant
 from quav_ftc.core.scenario import InitialState, Scenario
 from quav_ftc.core.scenario_file import scenario_from_dict
 from quav_ftc.core.vocabulary import STATE_NAMES
@@ -40,8 +41,11 @@ from quav_ftc.fmus.parameters import (
     controller_parameter_values,
     plant_parameter_values,
     resolve_preset,
+    rotor_parameters,
     scenario_document,
     scenario_json_parameters,
+    sensor_parameter_values,
+    sensor_scenario,
 )
 from quav_ftc.system.quadrotor import COMPONENT_FMUS, to_simulation_result
 
@@ -103,10 +107,15 @@ def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size
         scenario = _scenario_with_initial_state(
             scenario_from_dict(scenario_document(scenario_of), "the Scenario component's parameters"),
             [plant_of(f"initial_{name}") for name in STATE_NAMES])
+        if plant_of("sensors_json"):   # the sensor faults the Plant's measurement block ran
+            scenario = dataclasses.replace(scenario, sensors=sensor_scenario(
+                plant_of("sensors_json"), plant_of("sensor_sample_time"), plant_of("sensor_duration")).sensors)
         # the parameters the master set, as the Controller FMU records them (set_by_host): each counts
         preset = resolve_preset(controller_of("preset"),
                                 {name: controller_of(name) for name in cosim.components["Controller"].applied})
-        plant = Plant(PlantParameters(**{name: plant_of(name) for name in PLANT_TABLE1}), plant_of("coupling"))
+        table1 = PlantParameters(**{name: plant_of(name) for name in PLANT_TABLE1})
+        plant = (RotorPlant(table1, rotor_parameters(plant_of)) if plant_of("coupling") == "rotors" else
+                 Plant(table1, plant_of("coupling")))
         controller = controller_of("controller")
     result = to_simulation_result(run, preset.name, controller, scenario.name, plant=plant,
                                   eso_gains=make_controller(controller, preset).eso_gains)
@@ -131,6 +140,7 @@ def scenario_overrides(scenario: Scenario) -> dict:
     """``{"Component.variable": value}`` that run ``scenario`` (whole, and its initial state) on the FMUs."""
     values = {f"Scenario.{name}": value for name, value in scenario_json_parameters(scenario).items()}
     values.update({f"Plant.initial_{name}": float(v) for name, v in zip(STATE_NAMES, scenario.initial_state)})
+    values.update({f"Plant.{name}": value for name, value in sensor_parameter_values(scenario).items()})
     return values
 
 
@@ -138,7 +148,7 @@ def run_overrides(scenario: Scenario, preset: Preset, controller: str) -> dict:
     """``{"Component.variable": value}`` for every parameter of the three FMUs: the core run on the FMUs."""
     per_component = {
         "Scenario": scenario_json_parameters(scenario),
-        "Plant": plant_parameter_values(preset, scenario.initial_state),
+        "Plant": {**plant_parameter_values(preset, scenario.initial_state), **sensor_parameter_values(scenario)},
         "Controller": {**controller_parameter_values(preset), "controller": SELECTORS["controller"].value(controller)},
     }
     return {f"{component}.{name}": value for component, values in per_component.items()

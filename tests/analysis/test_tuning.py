@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
@@ -19,7 +18,6 @@ from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.simulator import simulate
 
 DATA = Path(__file__).parent / "data" / "tuning"
-TOOLS = Path(__file__).resolve().parents[2] / "tools"
 
 
 def _short(duration=7.0):
@@ -88,18 +86,13 @@ def test_search_is_bounded_and_never_worse_than_its_start():
 @pytest.mark.parametrize("controller", ["adrc", "cc1", "cc2"])
 def test_shipped_tuned_gains_reproduce_the_reported_rmse(controller):
     """The .ssv, applied as the Controller FMU applies it, gives the RMSE tools/tune_rigid_body.py reported."""
-    sys.path.insert(0, str(TOOLS))
-    try:
-        import tune_rigid_body  # lazy: a script, not a module of the package
-    finally:
-        sys.path.remove(str(TOOLS))
     pinned = json.loads((DATA / "pinned.json").read_text())[controller]
     scenario = dataclasses.replace(paper_scenario(pinned["case"]), duration=pinned["duration_s"])
-    preset = tune_rigid_body.preset_from_ssv(DATA / pinned["ssv"])
-    row = tune_rigid_body.rmse_row(scenario, preset, controller)
+    preset = tuning.preset_from_ssv(tuning.TUNED_PARAMETER_SETS / pinned["ssv"])
+    row = tuning.rmse_row(scenario, preset, controller)
     assert row["status"] == "ok"
     for channel, value in pinned["rmse"].items():
         if channel != "status":
             assert row[channel] == pytest.approx(value, rel=1e-9), channel
-    shipped = tune_rigid_body.rmse_row(scenario, get_preset("rigid_body"), controller)
+    shipped = tuning.rmse_row(scenario, get_preset("rigid_body"), controller)
     assert row["X"] + row["Y"] < shipped["X"] + shipped["Y"]

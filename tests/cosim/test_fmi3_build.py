@@ -1,5 +1,5 @@
-"""``quav-ftc build --fmi-version 3``: FMI 3.0 FMUs and the .ssp with them, simulated by ``quav-ftc simulate`` with
-the FMI 2.0 archive's results."""
+"""``quav-ftc build --fmi-version 3 [--clocks step]``: FMI 3.0 FMUs and the .ssp with them, simulated by ``quav-ftc
+simulate`` with the FMI 2.0 archive's results."""
 
 from __future__ import annotations
 
@@ -52,6 +52,29 @@ def test_build_refuses_another_fmi_version(tmp_path, capsys):
     assert "--fmi-version: invalid choice: 4" in capsys.readouterr().err
     with pytest.raises(ValueError, match=r"fmi_version must be one of \(2, 3\), got 1"):
         build_fmus(tmp_path, fmi_version=1)
+
+
+def test_build_fmi_version_3_clocks_step_writes_the_controller_without_its_clock(tmp_path, capsys):
+    out = tmp_path / "build3step"
+    assert main(["build", "--linked", "--fmi-version", "3", "--clocks", "step", "--out", str(out)]) == 0
+    assert "(linked, FMI 3.0, the controller's clock as steps)" in capsys.readouterr().out
+    with zipfile.ZipFile(out / "quav_ftc.ssp") as archive:
+        for name in FMU_SLAVES:
+            with archive.open(f"resources/{name}.fmu") as fmu:
+                model = read_model_description(fmu, validate=False)
+            assert model.fmiVersion == "3.0" and not [v for v in model.modelVariables if v.type == "Clock"], name
+
+
+def test_build_refuses_a_bad_clocks_choice(tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
+        main(["build", "--fmi-version", "3", "--clocks", "tick", "--out", str(tmp_path)])
+    assert refused.value.code == 2
+    assert "--clocks: invalid choice: 'tick'" in capsys.readouterr().err
+    # FMI 2.0 has no clocks: refused before any FMU is built, in one line
+    assert main(["build", "--linked", "--clocks", "clock", "--out", str(tmp_path / "b2")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and "needs fmi_version=3 (--fmi-version 3): FMI 2.0 has no clocks" in error
+    assert not list((tmp_path / "b2").rglob("*.fmu"))
 
 
 def test_build_fmi3_checks_a_users_parameter_set_in_the_fmi3_fmus(tmp_path, capsys):

@@ -128,15 +128,15 @@ def _variant_stop(name) -> float:
 def test_archive_has_one_variant_per_shipped_set(quadrotor_ssp):
     from quav_ftc.system.quadrotor import variant_names
 
-    assert sorted(variant_names()) == sorted(["table1", "rigid_body", "adrc", "cc1", "cc2", "none", "constant",
-                                              "time_varying"])
+    assert sorted(variant_names()) == sorted(["table1", "rigid_body", "rotors", "adrc", "cc1", "cc2", "none",
+                                              "constant", "time_varying"])
     with zipfile.ZipFile(quadrotor_ssp) as zf:
         roots = sorted(n for n in zf.namelist() if "/" not in n)
     assert roots == sorted([SSD_NAME] + [f"{name}.ssd" for name in variant_names()])
 
 
-@pytest.mark.parametrize("parameter_set", ["table1", "rigid_body", "adrc", "cc1", "cc2", "none", "constant",
-                                           "time_varying"])
+@pytest.mark.parametrize("parameter_set", ["table1", "rigid_body", "rotors", "adrc", "cc1", "cc2", "none",
+                                           "constant", "time_varying"])
 def test_omsimulator_runs_each_set_through_its_variant(quadrotor_ssp, parameter_set, tmp_path):
     stop = _variant_stop(parameter_set)
     oms = engines.run_omsimulator(quadrotor_ssp, stop, STEP, tmp_path, executable=tool("OMSimulator"),

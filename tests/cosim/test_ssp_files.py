@@ -12,7 +12,7 @@ import ssp_generate
 from lxml import etree
 from toy_system import CONNECTIONS, components, make_toy_ssp
 
-from quav_ftc.core.vocabulary import CONTROLLERS, COUPLINGS, FAULT_CASES
+from quav_ftc.core.vocabulary import CONTROLLERS, FAULT_CASES, PLANT_COUPLINGS
 from quav_ftc.cosim.ssp_files import ssd_text, ssv_text, typed_text
 from quav_ftc.cosim.system import (
     LEGACY_SAMPLED_ANNOTATION,
@@ -46,7 +46,8 @@ def test_sets_of_a_group_replace_each_other():
     default = sets[ssp_generate.DEFAULT_SET]
     assert _choice(default["Controller"]["controller"], CONTROLLERS) == "cc2"
     assert _choice(default["Scenario"]["fault_case"], FAULT_CASES) == "constant"
-    assert _choice(sets["rigid_body"]["Plant"]["coupling"], COUPLINGS) == "rigid_body"
+    assert _choice(sets["rigid_body"]["Plant"]["coupling"], PLANT_COUPLINGS) == "rigid_body"
+    assert _choice(sets["rotors"]["Plant"]["coupling"], PLANT_COUPLINGS) == "rotors"
 
 
 def _choice(value, items) -> str:
@@ -63,9 +64,9 @@ def test_built_archive_is_schema_valid_for_fmpy_and_complete(quadrotor_ssp):
     system = read_system(quadrotor_ssp)
     assert system.step_size == 1e-3 and system.stop_time == 50.0
     assert [c.name for c in system.components if c.sampled] == ["Controller"]
-    assert len(system.connections) == 12 + 12 + 7 + 12
-    assert set(system.parameter_sets) == {"default", "table1", "rigid_body", "adrc", "cc1", "cc2", "none", "constant",
-                                          "time_varying"}
+    assert len(system.connections) == 12 + 12 + 8 + 7 + 12
+    assert set(system.parameter_sets) == {"default", "table1", "rigid_body", "rotors", "adrc", "cc1", "cc2", "none",
+                                          "constant", "time_varying"}
     with zipfile.ZipFile(quadrotor_ssp) as zf:
         names = set(zf.namelist())
     assert {"resources/QuadrotorPlant.fmu", "resources/FaultTolerantController.fmu", "resources/Scenario.fmu"} <= names

@@ -96,8 +96,8 @@ def test_bad_parameter_fails_initialisation_with_the_reason_and_reset_recovers(u
 
 
 @pytest.mark.parametrize("fmu, name, value, message", [
-    ("QuadrotorPlant", "coupling", 3, "fmi2SetInteger: 3 is not a value of the Enumeration Coupling "
-                                      "(1 = paper, 2 = rigid_body), the type of 'coupling'"),
+    ("QuadrotorPlant", "coupling", 4, "fmi2SetInteger: 4 is not a value of the Enumeration Coupling "
+                                      "(1 = paper, 2 = rigid_body, 3 = rotors), the type of 'coupling'"),
     ("FaultTolerantController", "controller", 0, "0 is not a value of the Enumeration Controller "
                                                  "(1 = adrc, 2 = cc1, 3 = cc2)"),
     ("FaultTolerantController", "preset", 8, "8 is not a value of the Enumeration Preset (1 = paper, "),

@@ -45,7 +45,7 @@ def test_built_fmu_validates_and_documents_every_variable(quadrotor_fmus, name):
             assert variable.unit, variable.name
 
 
-def test_every_choice_is_an_enumeration_of_its_vocabulary_and_only_scenario_json_is_a_string(quadrotor_fmus):
+def test_every_choice_is_an_enumeration_of_its_vocabulary_and_only_the_json_documents_are_strings(quadrotor_fmus):
     seen = set()
     for name, fmu in quadrotor_fmus.items():
         for variable in read_model_description(str(fmu)).modelVariables:
@@ -57,7 +57,7 @@ def test_every_choice_is_an_enumeration_of_its_vocabulary_and_only_scenario_json
                 assert 1 <= int(variable.start) <= len(selector.items)
                 seen.add(variable.name)
             elif variable.type == "String":
-                assert (name, variable.name) == ("Scenario", "scenario_json")
+                assert (name, variable.name) in {("Scenario", "scenario_json"), ("QuadrotorPlant", "sensors_json")}
     assert seen == set(SELECTORS)
 
 

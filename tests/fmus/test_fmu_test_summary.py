@@ -42,8 +42,11 @@ def test_no_description_repeats_a_phrase(quadrotor_fmus):
 def test_every_output_declares_no_direct_feedthrough(quadrotor_fmus):
     # Plant states and scenario values at a communication point do not depend on inputs set there,
     # and the controller is sampled: a generic master may step them in any order without an
-    # algebraic loop.
+    # algebraic loop. (The Plant's measured_* and motor_* list the states, Model Exchange's Knowns: outputs, no
+    # input.)
     for name, fmu in quadrotor_fmus.items():
         model = read_model_description(str(fmu))
         outputs = model.outputs
-        assert outputs and all(unknown.dependencies == [] for unknown in outputs), name
+        states = {unknown.variable.name for unknown in outputs if unknown.dependencies == []}
+        assert outputs and all({v.name for v in unknown.dependencies} <= states and
+                               all(v.causality == "output" for v in unknown.dependencies) for unknown in outputs), name

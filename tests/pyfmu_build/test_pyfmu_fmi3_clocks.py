@@ -1,5 +1,6 @@
 """Clocks (pyfmu_build.clocks): a slave's periodic input clock in FMI 3.0 co-simulation with event mode, the
-controller FMU's sample clock against its FMI 2.0 build, and what the builder refuses."""
+controller FMU's sample clock against its FMI 2.0 build and its FMI 3.0 build with the clock as steps
+(``clocks="step"``), and what the builder refuses."""
 
 from __future__ import annotations
 
@@ -48,6 +49,18 @@ def write_slave(directory: Path, body: str, name: str = "clocked") -> Path:
     path = directory / f"{name}.py"
     path.write_text("from pyfmu_build import Clock, Integer, Real, Slave, String\n\n\n" + textwrap.dedent(body))
     return path
+
+
+def write_ticker(directory: Path) -> Path:
+    """A slave whose clock has no FMI 2.0 choice (fmi2=None): it must be built with the clock."""
+    return write_slave(directory, '''
+        class Ticker(Slave):
+            y = Real(causality="output")
+            beat = Clock(0.5, clocks=("y",))
+
+            def step(self, time, step_size):
+                self.y = time
+        ''')
 
 
 # ---------------------------------------------------------------------------- the modelDescription
@@ -225,10 +238,11 @@ def test_c_host_ticks_the_clock_like_fmpy(unzipped3, tmp_path):
 # ---------------------------------------------------------------------------- the controller FMU
 @pytest.fixture(scope="module")
 def controllers(tmp_path_factory):
-    """The controller FMU built for FMI 2.0 and FMI 3.0, extracted."""
+    """The controller FMU built for FMI 2.0, FMI 3.0 and FMI 3.0 with the clock as steps ("3 step"), extracted."""
     out = tmp_path_factory.mktemp("controller")
     built = {version: build_fmu(CONTROLLER, out / f"v{version}", fmi_version=version) for version in (2, 3)}
-    return {version: (fmu, unzip(fmu, out / f"u{version}")) for version, fmu in built.items()}
+    built["3 step"] = build_fmu(CONTROLLER, out / "v3step", fmi_version=3, clocks="step")
+    return {version: (fmu, unzip(fmu, out / f"u{version}".replace(" ", ""))) for version, fmu in built.items()}
 
 
 def test_controller_fmi3_has_a_fixed_sample_clock(controllers):
@@ -243,11 +257,31 @@ def test_controller_fmi3_has_a_fixed_sample_clock(controllers):
     assert "sample_clock" not in {v.name for v in read_model_description(str(controllers[2][0])).modelVariables}
 
 
-def test_controller_ticks_equal_its_fmi2_steps_bit_for_bit(controllers):
+def test_controller_fmi3_step_build_has_no_clock_and_validates(controllers):
+    fmu, _ = controllers["3 step"]
+    assert validate_fmu(str(fmu)) == []
+    done = subprocess.run(["fmpy", "validate", str(fmu)], capture_output=True, text=True, timeout=120)
+    assert "No problems found" in done.stdout, done.stdout + done.stderr
+    description = read_model_description(str(fmu))
+    assert description.fmiVersion == "3.0"
+    assert [v.name for v in description.modelVariables if v.type == "Clock"] == []
+    clocked = read_model_description(str(controllers[3][0]))
+    # the same variables and value references, the outputs not clocked (nor discrete), the time where it was
+    assert ([(v.name, v.valueReference) for v in description.modelVariables]
+            == [(v.name, v.valueReference) for v in clocked.modelVariables if v.type != "Clock"])
+    outputs = [u.variable for u in description.outputs]
+    assert len(outputs) == 33 and all(not v.clocks and v.variability == "continuous" for v in outputs)
+    with zipfile.ZipFile(fmu) as archive:
+        assert "clocks=step" in archive.read("resources/pyfmu_record.txt").decode().splitlines()
+
+
+def test_controller_ticks_equal_its_fmi2_and_fmi3_step_builds_bit_for_bit(controllers):
     description = read_model_description(str(controllers[2][0]))
     inputs = [v.name for v in description.modelVariables if v.causality == "input"]
     outputs = [v.name for v in description.modelVariables if v.causality == "output"]
     fmi3 = open_slave3(controllers[3][1], "c3", event_mode=True)
+    # the step build runs in a host without event mode (as ecos instantiates), each doStep one sample
+    stepped = open_slave3(controllers["3 step"][1], "c3step", event_mode=False)
     fmi2 = FMU2Slave(guid=description.guid, unzipDirectory=str(controllers[2][1]),
                      modelIdentifier="FaultTolerantController", instanceName="c2")
     fmi2.instantiate()
@@ -257,15 +291,19 @@ def test_controller_ticks_equal_its_fmi2_steps_bit_for_bit(controllers):
         return [0.2 * math.sin(3 * t + k) for k in range(len(inputs))]
 
     fmi3.enterInitializationMode(startTime=0.0)
+    stepped.enterInitializationMode(startTime=0.0)
     fmi2.setupExperiment(startTime=0.0)
     fmi2.enterInitializationMode()
     fmi3.setFloat64([vr3[n] for n in inputs], measured(0.0))
+    stepped.setFloat64([stepped.vr[n] for n in inputs], measured(0.0))
     fmi2.setReal([vr2[n] for n in inputs], measured(0.0))
     fmi3.exitInitializationMode()
+    stepped.exitInitializationMode()
     fmi2.exitInitializationMode()
     sample, qualifier = interval(fmi3, vr3["sample_clock"])
     assert (sample, qualifier) == (1e-3, CHANGED)  # the default preset's sample time
     assert fmi3.getFloat64([vr3[n] for n in outputs]) == fmi2.getReal([vr2[n] for n in outputs])
+    assert stepped.getFloat64([stepped.vr[n] for n in outputs]) == fmi2.getReal([vr2[n] for n in outputs])
     for k in range(300):
         t = k * sample
         if k:
@@ -280,21 +318,18 @@ def test_controller_ticks_equal_its_fmi2_steps_bit_for_bit(controllers):
         fmi2.setReal([vr2[n] for n in inputs], measured(t))
         fmi2.doStep(t, sample)
         assert np.array(held).tobytes() == np.array(fmi2.getReal([vr2[n] for n in outputs])).tobytes(), k
-    for slave in (fmi3, fmi2):
+        stepped.setFloat64([stepped.vr[n] for n in inputs], measured(t))
+        stepped.doStep(t, sample)
+        assert np.array(held).tobytes() == np.array(stepped.getFloat64([stepped.vr[n] for n in outputs])).tobytes(), k
+    assert stepped.recorder.messages == []
+    for slave in (fmi3, stepped, fmi2):
         slave.terminate()
         slave.freeInstance()
 
 
 # ---------------------------------------------------------------------------- what the builder refuses
 def test_a_clock_without_an_fmi2_choice_is_refused_for_fmi2(tmp_path, capsys):
-    path = write_slave(tmp_path, '''
-        class Ticker(Slave):
-            y = Real(causality="output")
-            beat = Clock(0.5, clocks=("y",))
-
-            def step(self, time, step_size):
-                self.y = time
-        ''')
+    path = write_ticker(tmp_path)
     message = (f"{path}: Ticker.beat (Clock 'beat') cannot be expressed in FMI 2.0, which has no clocks; build with "
                "fmi_version=3 (--fmi-version 3), or declare the clock with fmi2='step' to let every fmi2DoStep be a "
                "sample")
@@ -324,6 +359,79 @@ def test_fmi2_step_leaves_the_clock_out_and_samples_every_step(tmp_path):
     assert slave.getReal([vr["y"]]) == [2.25] and slave.getInteger([vr["ticks"]]) == [1]
     slave.terminate()
     slave.freeInstance()
+
+
+def test_fmi3_step_leaves_the_clock_out_for_a_host_without_event_mode(tmp_path, capsys):
+    assert pyfmu_build_main([str(SLAVES / "sampler.py"), "--out", str(tmp_path), "--fmi-version", "3",
+                             "--clocks", "step"]) == 0
+    fmu = Path(capsys.readouterr().out.strip())
+    assert validate_fmu(str(fmu)) == []
+    by_name = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    assert "tick" not in by_name and by_name["time"].valueReference == 4  # where the clocked build has it
+    assert not by_name["y"].clocks and by_name["y"].variability == "continuous"
+    slave = open_slave3(unzip(fmu, tmp_path / "u"), "s3", event_mode=False)
+    slave.enterInitializationMode(startTime=0.0)
+    slave.exitInitializationMode()
+    slave.setFloat64([slave.vr["u"]], [1.0])
+    slave.doStep(0.0, 0.25)  # one sample of the host's step, as in FMI 2.0 (y = 2 u + the step size)
+    assert slave.getFloat64([slave.vr["y"]]) == [2.25] and slave.getInt32([slave.vr["ticks"]]) == [1]
+    slave.doStep(0.25, 0.5)
+    assert slave.getFloat64([slave.vr["y"]]) == [2.5] and slave.getInt32([slave.vr["ticks"]]) == [2]
+    assert slave.recorder.messages == []  # no missed tick: the runtime reports no clock to the wrapper
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_the_clocks_option_is_checked(tmp_path, capsys):
+    path = write_ticker(tmp_path)
+    with pytest.raises(BuildError, match=r"clocks must be one of \('clock', 'step'\) \(or None: the FMI version's "
+                                         r"default\), not 'ticks'$"):
+        build_fmu(path, tmp_path, fmi_version=3, clocks="ticks")
+    with pytest.raises(BuildError, match=r"clocks='clock' \(--clocks clock\) needs fmi_version=3 "
+                                         r"\(--fmi-version 3\): FMI 2.0 has no clocks"):
+        build_fmu(path, tmp_path, clocks="clock")
+    message = (f"{path}: Ticker.beat (Clock 'beat') cannot be left out (clocks='step'): it is not declared with "
+               "fmi2='step', the slave's statement that every doStep may be a sample; build with the clock "
+               "(clocks='clock', the default), or declare it with fmi2='step'")
+    with pytest.raises(BuildError) as caught:
+        build_fmu(path, tmp_path, fmi_version=3, clocks="step")
+    assert str(caught.value) == message
+    assert pyfmu_build_main([str(path), "--out", str(tmp_path), "--fmi-version", "3", "--clocks", "step"]) == 2
+    assert capsys.readouterr().err.strip() == f"pyfmu-build: error: {message}"
+    with pytest.raises(SystemExit) as refused_option:
+        pyfmu_build_main([str(path), "--out", str(tmp_path), "--clocks", "ticks"])
+    assert refused_option.value.code == 2
+    assert "--clocks: invalid choice: 'ticks'" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.fmu"))
+
+
+def test_states_and_a_clock_are_refused_for_fmi3_unless_the_clock_is_steps(tmp_path):
+    path = write_slave(tmp_path, '''
+        class Decay(Slave):
+            x = Real(1.0, causality="output", initial="exact")
+            der_x = Real(causality="local", name="der(x)")
+            tick = Clock(0.1, clocks=(), fmi2="step")
+            state_derivatives = {"x": "der_x"}
+            output_dependencies = {"x": ()}
+
+            def setup(self, start_time):
+                self.derivatives(start_time)
+
+            def derivatives(self, time):
+                self.der_x = -self.x
+
+            def step(self, time, step_size):
+                self.x *= math.exp(-step_size)
+                self.derivatives(time + step_size)
+        ''', name="decay")
+    path.write_text("import math\n" + path.read_text())  # for step
+    with pytest.raises(BuildError, match=r"Decay declares continuous states \(state_derivatives\) and the clock "
+                                         r"'tick'.*or build with clocks='step' or fmi_version=2$"):
+        build_fmu(path, tmp_path, fmi_version=3)
+    fmu = build_fmu(path, tmp_path, fmi_version=3, clocks="step")
+    assert validate_fmu(str(fmu)) == []
+    description = read_model_description(str(fmu))
+    assert description.modelExchange is not None and "tick" not in {v.name for v in description.modelVariables}
 
 
 @pytest.mark.parametrize("declaration, message", [
