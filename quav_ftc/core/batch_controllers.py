@@ -1,28 +1,37 @@
-"""The cascade controllers of :mod:`quav_ftc.core.controllers` over a run axis: one sample of
-``adrc``, ``cc1`` or ``cc2`` for many runs at once (:meth:`BatchController.step`).
+"""The cascade controllers of :mod:`quav_ftc.core.controllers` over a run axis: one sample of ``adrc``,
+``cc1`` or ``cc2`` for many runs at once, as one compiled kernel (:func:`controller_sample`).
 
-Built from the scalar controllers of the runs (:meth:`BatchController.from_controllers`), whose
-gains, bounds and closure it reads, so that a preset is turned into a controller in one place. All
-runs of a batch share the controller kind and the preset's structural choices (closure,
-discretisation, attitude reference, ESO input, rate reference, sub-steps: :func:`structure`); the
-numbers (gains, B0, bounds, mass) may differ per run. Arrays are channel-major, ``(channels, runs)``.
+Built from the scalar controllers of the runs (:class:`BatchController`), whose gains, bounds and closure
+it reads, so that a preset is turned into a controller in one place. All runs of a batch share the
+controller kind and the preset's structural choices (closure, discretisation, attitude reference, ESO
+input, rate reference, sub-steps: :func:`structure`); the numbers (gains, B0, bounds, mass) may differ per
+run. Arrays are channel-major, ``(channels, runs)``.
 
-The discrete state is held as arrays and maps one to one onto the scalar layout
-(:meth:`get_state` / :meth:`set_state`, ``Controller.STATE_SIZE`` rows), so a run can be handed to
-the scalar controller for one sample (how the batched simulator reproduces the scalar one's failure
-reports) and a batch can fork (:meth:`take`).
+The discrete state is one ``(Controller.STATE_SIZE, runs)`` array whose columns are the scalar
+:meth:`Controller.get_state` layout, so a run can be handed to the scalar controller for one sample (how
+the batched simulator reproduces the scalar one's failure reports) and a batch can fork (:meth:`take`).
+The kernel is :meth:`Controller.step` per run statement by statement (laws :mod:`.batch_laws`, observers
+:mod:`.batch_observers`), bit for bit (:mod:`quav_ftc.core.jit`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from quav_ftc.core.batch_laws import BatchFixedTimeFeedback, tracking_differentiator_update
-from quav_ftc.core.batch_observers import BatchESO
+from quav_ftc.core.batch_laws import explicit_feedback, implicit_feedback, tracking_differentiator_update
+from quav_ftc.core.batch_observers import fixed_time_update, linear_update, observer_gains
 from quav_ftc.core.controllers import Controller
-from quav_ftc.core.laws import adrc_law
+from quav_ftc.core.jit import kernel
 
-_POSITION, _ATTITUDE = slice(0, 3), slice(3, 6)
+#: Flag of a run whose state left the divergence limits before the controller ran (:func:`controller_sample`).
+DIVERGED = 1
+#: Flag of a run whose controller sample is not finite (or whose floored U_Z is not positive).
+SUSPECT = 2
+
+# Indices of the structural switches in BatchController.switches.
+_FIXED_TIME_LAW, _LAW_GAIN, _REALISED, _ATTITUDE_TD, _IMPLICIT, _FIXED_TIME_ESO, _ESO_SUBSTEPS, _RATE_REF = range(8)
 
 
 def structure(controller: Controller) -> tuple:
@@ -42,13 +51,12 @@ def _per_channel(controllers, value, channels=range(6)) -> np.ndarray:
     return np.array([[value(c.channels[i]) for c in controllers] for i in channels], dtype=float)
 
 
-def _clip(u, limit):
-    # The scalar bound: -lim if u < -lim else (lim if u > lim else u); a NaN passes through.
-    return np.where(u < -limit, -limit, np.where(u > limit, limit, u))
-
-
 class BatchController:
-    """Many controllers of one kind and structure, advanced one sample at a time on arrays."""
+    """Many controllers of one kind and structure: their gains and their state ``(STATE_SIZE, runs)``."""
+
+    #: Per-run arrays (last axis: runs) that :meth:`take` gathers.
+    _PER_RUN = ("eso_gains", "b", "limit", "mass", "min_uz", "tan_max_tilt", "terms", "K1", "K2", "divisor",
+                "td_R", "td_h0", "att_R", "att_h0")
 
     def __init__(self, controllers: list[Controller]):
         kinds = {structure(c) for c in controllers}
@@ -57,197 +65,207 @@ class BatchController:
         first = controllers[0]
         self.kind = first.kind
         self.dt = first.dt
-        self.runs = len(controllers)
-        self.fixed_time_law = self.kind == "cc2"
-        self.law_gain_closure = first.channels[0].law_gain_closure
-        self.realised = first._realised
-        self.attitude_td = first.attitude_td is not None
-        self.eso = BatchESO.from_observers([[c.channels[i].observer for c in controllers] for i in range(6)])
+        fixed_time_law = self.kind == "cc2"
+        fixed_time_eso, substeps, gains = observer_gains([[c.channels[i].observer for c in controllers]
+                                                          for i in range(6)])
+        channel = first.channels[0]
+        self.switches = np.array([fixed_time_law, channel.law_gain_closure, first._realised,
+                                  first.attitude_td is not None,
+                                  fixed_time_law and channel.feedback._implicit, fixed_time_eso, substeps,
+                                  not fixed_time_law and channel.use_rate_reference], dtype=np.int64)
+        self.eso_gains = np.ascontiguousarray(gains)
         self.b = _per_channel(controllers, lambda ch: ch.b)
         self.limit = _per_channel(controllers, lambda ch: ch.limit)
         self.mass = _column(controllers, lambda c: c.mass)
         self.min_uz = _column(controllers, lambda c: c._min_uz)
         self.tan_max_tilt = _column(controllers, lambda c: c._tan_max_tilt)
-        if self.fixed_time_law:
-            implicit = first.channels[0].feedback._implicit
-            self.feedback = [BatchFixedTimeFeedback([[c.channels[i].feedback._terms for c in controllers]
-                                                     for i in group], implicit)
-                             for group in (range(3), range(3, 6))]
+        runs = len(controllers)
+        # The arrays a kind does not use stay zero-sized in their channel axis: the kernel takes one signature.
+        if fixed_time_law:
+            self.terms = np.array([[c.channels[i].feedback._terms for c in controllers] for i in range(6)])
+            self.K1 = self.K2 = self.divisor = self.td_R = self.td_h0 = np.zeros((6, runs))
         else:
+            self.terms = np.zeros((6, runs, 13))
             self.K1 = _per_channel(controllers, lambda ch: ch.K1)
             self.K2 = _per_channel(controllers, lambda ch: ch.K2)
             self.divisor = _per_channel(controllers, lambda ch: ch.adrc_divisor)
             self.td_R = _per_channel(controllers, lambda ch: ch.td.R)
             self.td_h0 = _per_channel(controllers, lambda ch: ch.td.h0)
-            self.use_rate_reference = first.channels[0].use_rate_reference
-        if self.attitude_td:
+        if first.attitude_td is not None:
             self.att_R = np.array([[c.attitude_td[k].R for c in controllers] for k in range(2)])
             self.att_h0 = np.array([[c.attitude_td[k].h0 for c in controllers] for k in range(2)])
-        self.set_state(np.array([c.get_state() for c in controllers]).T)
-        #: (runs,) bool: the runs still simulated (the implicit law's scalar fallback skips the others).
-        self.active = np.ones(self.runs, dtype=bool)
+        else:
+            self.att_R = self.att_h0 = np.zeros((2, runs))
+        self.state = np.ascontiguousarray(np.array([c.get_state() for c in controllers]).T)
+        #: The state before the last :meth:`sample` (what a run's scalar replay starts from).
+        self.previous = self.state.copy()
 
-    # -- state ------------------------------------------------------------------------------------
-    def get_state(self) -> np.ndarray:
-        """(``Controller.STATE_SIZE``, runs): each column is the scalar :meth:`Controller.get_state`."""
-        out = np.zeros((Controller.STATE_SIZE, self.runs))
-        out[0:18:3], out[1:18:3], out[2:18:3] = self.z1, self.z2, self.z3
-        if not self.fixed_time_law:
-            out[18:36:3], out[19:36:3], out[20:36:3] = self.td_v1, self.td_v2, self.td_a
-        if self.attitude_td:
-            out[36:42:3], out[37:42:3], out[38:42:3] = self.att_v1, self.att_v2, self.att_a
-        if self.fixed_time_law:
-            out[42:48] = self.last_u
-        return out
-
-    def set_state(self, state) -> None:
-        """Restore from (``Controller.STATE_SIZE``, runs) columns of the scalar layout."""
-        s = np.asarray(state, dtype=float)
-        self.z1, self.z2, self.z3 = s[0:18:3].copy(), s[1:18:3].copy(), s[2:18:3].copy()
-        if not self.fixed_time_law:
-            self.td_v1, self.td_v2, self.td_a = s[18:36:3].copy(), s[19:36:3].copy(), s[20:36:3].copy()
-        if self.attitude_td:
-            self.att_v1, self.att_v2, self.att_a = s[36:42:3].copy(), s[37:42:3].copy(), s[38:42:3].copy()
-        if self.fixed_time_law:
-            self.last_u = s[42:48].copy()
+    @property
+    def runs(self) -> int:
+        return self.state.shape[1]
 
     def set_run_state(self, j: int, state) -> None:
         """Overwrite run ``j``'s state with one scalar state vector."""
-        full = self.get_state()
-        full[:, j] = state
-        self.set_state(full)
+        self.state[:, j] = state
 
     def take(self, index) -> None:
         """Keep the runs ``index``, in that order (repeats allowed: a fork copies a run's state)."""
         index = np.asarray(index, dtype=int)
-        state = self.get_state()[:, index]
-        self.runs = index.size
-        self.eso.take(index)
-        for name in ("b", "limit", "K1", "K2", "divisor", "td_R", "td_h0", "att_R", "att_h0"):
-            if hasattr(self, name):
-                setattr(self, name, getattr(self, name)[:, index].copy())
-        for name in ("mass", "min_uz", "tan_max_tilt"):
-            setattr(self, name, getattr(self, name)[index])
-        if self.fixed_time_law:
-            for law in self.feedback:
-                law.take(index)
-        self.active = self.active[index]
-        self.set_state(state)
+        for name in self._PER_RUN:
+            array = getattr(self, name)
+            setattr(self, name, np.ascontiguousarray(array[:, index] if array.ndim > 1 else array[index]))
+        self.state = np.ascontiguousarray(self.state[:, index])
+        self.previous = self.state.copy()
 
-    # -- one sample -------------------------------------------------------------------------------
-    def _laws(self, group, r, r1, r2):
-        """``(u, fed)`` of the channels ``group`` (0: X, Y, Z; 1: theta, phi, psi) for references (3, runs)."""
-        rows = _POSITION if group == 0 else _ATTITUDE
-        z1, z2, z3 = self.z1[rows], self.z2[rows], self.z3[rows]
-        b, lim = self.b[rows], self.limit[rows]
-        if self.fixed_time_law:
-            u0 = self.feedback[group].control(z1 - r, z2 - r1, self.dt, self.last_u[rows], self.active)
-            self._new_last_u[rows] = u0
-            if self.law_gain_closure:
-                u = _clip(u0 + r2 - z3, lim)
-                return u, u / b
-            u = _clip((u0 + r2 - z3) / b, lim)
-            return u, u
-        v1, v2, a = tracking_differentiator_update(self.td_v1[rows], self.td_v2[rows], r, self.td_R[rows],
-                                                   self.td_h0[rows], self.dt)
-        self._new_td[0][rows], self._new_td[1][rows], self._new_td[2][rows] = v1, v2, a
-        if not self.use_rate_reference:
-            v2 = np.zeros_like(v2)
-        u = _clip(adrc_law(v1, v2, z1, z2, z3, self.K1[rows], self.K2[rows], self.divisor[rows]), lim)
-        return u, (u / b if self.law_gain_closure else u)
+    def sample(self, x, measured, ref, alive, limits, record, fed, flag) -> int:
+        """One sample of every live run (:func:`controller_sample`); returns the number of runs flagged."""
+        return controller_sample(x, measured, ref, alive, limits, self.switches, self.dt, self.state, self.previous,
+                                 self.eso_gains, self.b, self.limit, self.mass, self.min_uz, self.tan_max_tilt,
+                                 self.terms, self.K1, self.K2, self.divisor, self.td_R, self.td_h0, self.att_R,
+                                 self.att_h0, record, fed, flag)
 
-    def _attitude_inverse(self, ux, uy, uz, psi):
-        """:func:`quav_ftc.core.aisc.attitude_inverse` elementwise (the controllers' call: theta_d in eq. 4)."""
-        uz = np.where(uz > self.min_uz, uz, self.min_uz)
-        lim = self.tan_max_tilt
-        cs, ss = np.cos(psi), np.sin(psi)
-        theta_d = np.arctan(_clip((ux * cs + uy * ss) / uz, lim))
-        phi_d = np.arctan(_clip(np.cos(theta_d) * (ux * ss - uy * cs) / uz, lim))
-        u1 = self.mass * uz / (np.cos(phi_d) * np.cos(theta_d))
-        return theta_d, phi_d, u1, uz
 
-    def step(self, x, ref):
-        """One sample for every run: :meth:`Controller.step` on arrays.
+@kernel(inline=True)
+def _clip(u, lim):
+    return -lim if u < -lim else (lim if u > lim else u)
 
-        Parameters
-        ----------
-        x : numpy.ndarray (12, runs)
-            Measured states.
-        ref : numpy.ndarray (4, 3, runs)
-            Rows X, Y, Z, psi; columns value, rate, acceleration.
 
-        Returns
-        -------
-        u (7, runs), theta_d (runs,), phi_d (runs,), eso (6, 3, runs), fed (6, runs), vertical (runs,)
-            As the scalar step; ``eso`` holds the estimates the laws used; ``vertical`` is the
-            floored U_Z of the AISC (not > 0 where the scalar AISC raises). The state advances;
-            the previous state stays readable through :attr:`previous_state` until the next step.
-        """
-        with np.errstate(all="ignore"):  # the masks discard the branches not taken (batch_laws)
-            return self._step(x, ref)
-
-    def _step(self, x, ref):
-        dt = self.dt
-        self.previous_state = (self.z1, self.z2, self.z3, getattr(self, "td_v1", None), getattr(self, "td_v2", None),
-                               getattr(self, "td_a", None), getattr(self, "att_v1", None),
-                               getattr(self, "att_v2", None), getattr(self, "att_a", None),
-                               getattr(self, "last_u", None))
-        eso = np.stack((self.z1, self.z2, self.z3), axis=1)
-        if self.fixed_time_law:
-            self._new_last_u = np.empty_like(self.last_u)
+@kernel(inline=True)
+def _law(c, r, r1, r2, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0):
+    """``(u, fed)`` of channel ``c`` of run ``j`` (:meth:`quav_ftc.core.controllers._Channel.law`), from the state
+    before the sample ``P`` into the new state ``S``."""
+    z1, z2, z3 = P[3 * c, j], P[3 * c + 1, j], P[3 * c + 2, j]
+    lim, bc = limit[c, j], b[c, j]
+    if sw[_FIXED_TIME_LAW]:
+        if sw[_IMPLICIT]:
+            u0 = implicit_feedback(z1 - r, z2 - r1, dt, terms[c, j], P[42 + c, j])
         else:
-            self._new_td = (np.empty_like(self.td_v1), np.empty_like(self.td_v2), np.empty_like(self.td_a))
-        u_pos, fed_pos = self._laws(0, ref[:3, 0], ref[:3, 1], ref[:3, 2])
-        psi = x[5]
-        theta_d, phi_d, u1, vertical = self._attitude_inverse(u_pos[0], u_pos[1], u_pos[2], psi)
+            u0 = explicit_feedback(z1 - r, z2 - r1, terms[c, j])
+        S[42 + c, j] = u0
+        if sw[_LAW_GAIN]:
+            u = _clip(u0 + r2 - z3, lim)
+            return u, u / bc
+        u = _clip((u0 + r2 - z3) / bc, lim)
+        return u, u
+    v1, v2, a = tracking_differentiator_update(P[18 + 3 * c, j], P[19 + 3 * c, j], r, td_R[c, j], td_h0[c, j], dt)
+    S[18 + 3 * c, j], S[19 + 3 * c, j], S[20 + 3 * c, j] = v1, v2, a
+    if not sw[_RATE_REF]:
+        v2 = 0.0
+    # quav_ftc.core.laws.adrc_law with feedforward 0.0 (its "+ feedforward" fixes the sign of a zero)
+    u = _clip((K1[c, j] * (v1 - z1) + K2[c, j] * (v2 - z2) + 0.0 - z3) / divisor[c, j], lim)
+    return u, (u / bc if sw[_LAW_GAIN] else u)
 
-        r, r1, r2 = np.empty((3, 3, self.runs))
-        r[2], r1[2], r2[2] = ref[3, 0], ref[3, 1], ref[3, 2]
-        if self.attitude_td:
-            att = np.stack((theta_d, phi_d))
-            v1, v2, a = tracking_differentiator_update(self.att_v1, self.att_v2, att, self.att_R, self.att_h0, dt)
-            self.att_v1, self.att_v2, self.att_a = v1, v2, a
-            r[:2], r1[:2], r2[:2] = v1, v2, a
-        else:
-            r[0], r[1] = theta_d, phi_d
-            r1[:2] = r2[:2] = 0.0
-        u_att, fed_att = self._laws(1, r, r1, r2)
-        fed = np.concatenate((fed_pos, fed_att))
-        if self.realised:
-            a = u1 / self.mass
-            cp, sp = np.cos(x[4]), np.sin(x[4])
-            ct, st = np.cos(x[3]), np.sin(x[3])
-            cs, ss = np.cos(psi), np.sin(psi)
-            realised = np.stack(((cp * st * cs + sp * ss) * a, (cp * st * ss - sp * cs) * a, cp * ct * a))
-            fed[:3] = realised / self.b[:3] if self.law_gain_closure else realised
-        if self.fixed_time_law:
-            self.last_u = self._new_last_u
-        else:
-            self.td_v1, self.td_v2, self.td_a = self._new_td
-        self.z1, self.z2, self.z3 = self.eso.update(self.z1, self.z2, self.z3, x[:6], fed, dt)
-        u = np.concatenate((u1[None], u_pos, u_att))
-        return u, theta_d, phi_d, eso, fed, vertical
 
-    def previous_run_state(self, j: int) -> np.ndarray:
-        """Run ``j``'s state before the last :meth:`step`, in the scalar layout."""
-        z1, z2, z3, v1, v2, a, av1, av2, aa, last_u = self.previous_state
-        out = np.zeros(Controller.STATE_SIZE)
-        out[0:18:3], out[1:18:3], out[2:18:3] = z1[:, j], z2[:, j], z3[:, j]
-        if v1 is not None:
-            out[18:36:3], out[19:36:3], out[20:36:3] = v1[:, j], v2[:, j], a[:, j]
-        if av1 is not None:
-            out[36:42:3], out[37:42:3], out[38:42:3] = av1[:, j], av2[:, j], aa[:, j]
-        if last_u is not None:
-            out[42:48] = last_u[:, j]
-        return out
+@kernel(inline=True)
+def _outside(x, j, limits) -> bool:
+    """Run ``j``'s state ``x`` is not finite or beyond :data:`~quav_ftc.core.simulator.DIVERGENCE_LIMITS`
+    (what :func:`~quav_ftc.core.simulator._divergence_reason` gives a reason for)."""
+    for i in range(12):
+        if not math.isfinite(x[i, j]) or abs(x[i, j]) > limits[(i % 6) // 3 + 2 * (i // 6)]:
+            return True
+    return False
 
-    def finite(self) -> np.ndarray:
-        """(runs,) bool: every state of the run is finite (a cheap sum: inf - inf and NaN both show)."""
-        total = self.z1.sum(0) + self.z2.sum(0) + self.z3.sum(0)
-        if self.fixed_time_law:
-            total += self.last_u.sum(0)
+
+@kernel
+def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, b, limit, mass, min_uz,
+                      tan_max_tilt, terms, K1, K2, divisor, td_R, td_h0, att_R, att_h0, record, fed, flag):
+    """One controller sample (:meth:`Controller.step`) for every live run, recorded.
+
+    Parameters
+    ----------
+    x, measured : (12, runs)
+        The true states (checked against ``limits``, recorded) and what the controllers measure.
+    ref : (12, runs) or (12, 1)
+        References: X, Y, Z, psi, each value, rate, acceleration (one column: shared by every run).
+    alive : (runs,) bool
+        The runs still simulated; the others are skipped.
+    limits : (4,)
+        ``DIVERGENCE_LIMITS``: a run beyond them gets ``flag = DIVERGED`` and no controller sample.
+    S, P : (STATE_SIZE, runs)
+        The state, advanced in place; ``P`` receives the state before the sample.
+    record : (runs, 45)
+        Written per run: state 0:12, u 12:19, theta_d, phi_d 19:21, the estimates the laws used 21:39.
+    fed : (6, runs)
+        Written: what each ESO was fed.
+    flag : (runs,) int
+        ``SUSPECT`` where the sample is not finite or the AISC's floored U_Z is not > 0 (the scalar
+        controller raises or returns a non-finite output there, or decides otherwise).
+
+    Returns the number of runs flagged.
+    """
+    flagged = 0
+    shared = ref.shape[1] == 1
+    u = np.empty(7)
+    for j in range(x.shape[1]):
+        if not alive[j]:
+            continue
+        if _outside(x, j, limits):
+            flag[j] = DIVERGED
+            flagged += 1
+            continue
+        for i in range(S.shape[0]):
+            P[i, j] = S[i, j]
+        rj = 0 if shared else j
+        for i in range(12):
+            record[j, i] = x[i, j]
+        for i in range(18):
+            record[j, 21 + i] = P[i, j]
+        ux, fx = _law(0, ref[0, rj], ref[1, rj], ref[2, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+                      td_R, td_h0)
+        uy, fy = _law(1, ref[3, rj], ref[4, rj], ref[5, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+                      td_R, td_h0)
+        uz, fz = _law(2, ref[6, rj], ref[7, rj], ref[8, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+                      td_R, td_h0)
+        psi = measured[5, j]
+        # quav_ftc.core.aisc.attitude_inverse (theta_for_roll=None)
+        vertical = uz if uz > min_uz[j] else min_uz[j]
+        lim = tan_max_tilt[j]
+        cs, ss = math.cos(psi), math.sin(psi)
+        theta_d = math.atan(_clip((ux * cs + uy * ss) / vertical, lim))
+        phi_d = math.atan(_clip(math.cos(theta_d) * (ux * ss - uy * cs) / vertical, lim))
+        u1 = mass[j] * vertical / (math.cos(phi_d) * math.cos(theta_d))
+        if sw[_ATTITUDE_TD]:
+            tv1, tv2, ta = tracking_differentiator_update(P[36, j], P[37, j], theta_d, att_R[0, j], att_h0[0, j], dt)
+            pv1, pv2, pa = tracking_differentiator_update(P[39, j], P[40, j], phi_d, att_R[1, j], att_h0[1, j], dt)
+            S[36, j], S[37, j], S[38, j], S[39, j], S[40, j], S[41, j] = tv1, tv2, ta, pv1, pv2, pa
+            ut, ft = _law(3, tv1, tv2, ta, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0)
+            up, fp = _law(4, pv1, pv2, pa, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0)
         else:
-            total += self.td_v1.sum(0) + self.td_v2.sum(0) + self.td_a.sum(0)
-        if self.attitude_td:
-            total += self.att_v1.sum(0) + self.att_v2.sum(0) + self.att_a.sum(0)
-        return np.isfinite(total)
+            ut, ft = _law(3, theta_d, 0.0, 0.0, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0)
+            up, fp = _law(4, phi_d, 0.0, 0.0, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0)
+        us, fs = _law(5, ref[9, rj], ref[10, rj], ref[11, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+                      td_R, td_h0)
+        if sw[_REALISED]:
+            # quav_ftc.core.aisc.thrust_vector at the measured attitude
+            a = u1 / mass[j]
+            cp, sp = math.cos(measured[4, j]), math.sin(measured[4, j])
+            ct, st = math.cos(measured[3, j]), math.sin(measured[3, j])
+            ax, ay, az = (cp * st * cs + sp * ss) * a, (cp * st * ss - sp * cs) * a, cp * ct * a
+            if sw[_LAW_GAIN]:
+                fx, fy, fz = ax / b[0, j], ay / b[1, j], az / b[2, j]
+            else:
+                fx, fy, fz = ax, ay, az
+        fed[0, j], fed[1, j], fed[2, j], fed[3, j], fed[4, j], fed[5, j] = fx, fy, fz, ft, fp, fs
+        for c in range(6):
+            z1, z2, z3, y, g = P[3 * c, j], P[3 * c + 1, j], P[3 * c + 2, j], measured[c, j], eso_gains[c, j]
+            if sw[_FIXED_TIME_ESO]:
+                z1, z2, z3 = fixed_time_update(z1, z2, z3, y, fed[c, j], dt, sw[_ESO_SUBSTEPS], g)
+            else:
+                z1, z2, z3 = linear_update(z1, z2, z3, y, fed[c, j], dt, sw[_ESO_SUBSTEPS], g)
+            S[3 * c, j], S[3 * c + 1, j], S[3 * c + 2, j] = z1, z2, z3
+        u[0], u[1], u[2], u[3], u[4], u[5], u[6] = u1, ux, uy, uz, ut, up, us
+        # the scalar simulator's test: math.isfinite(sum(u) + sum(eso))
+        total_u, total_eso = 0.0, 0.0
+        for i in range(7):
+            record[j, 12 + i] = u[i]
+            total_u += u[i]
+        record[j, 19], record[j, 20] = theta_d, phi_d
+        for i in range(18):
+            total_eso += record[j, 21 + i]
+        finite = math.isfinite(total_u + total_eso)
+        for i in range(S.shape[0]):
+            finite = finite and math.isfinite(S[i, j])
+        if not (finite and vertical > 0.0):
+            flag[j] = SUSPECT
+            flagged += 1
+    return flagged

@@ -1,21 +1,23 @@
 """The plant of :mod:`quav_ftc.core.plant` over a run axis: eq. (1), (5), (7) and the RK4 step with
-zero-order-held inputs for many runs at once, states as (12, runs) arrays.
+zero-order-held inputs for many runs at once, as one compiled kernel per sample (:func:`plant_sample`).
 
-A separate implementation by necessity: the scalar per-step path works on tuples of floats
-(``math.cos``, one term per state). Here the RK4 stages are whole (12, runs) arrays; per element
-the arithmetic is the scalar one in the same order (``p + h/2 v``, then ``x + h/6 (k1 + 2 (k2 + k3) + k4)``
-written as the scalar's ``v0 + 2 (xa + xb) + xc``), so with the ``paper`` coupling an element is the
-scalar value bit for bit, and with ``rigid_body`` equal to the rounding of numpy's sin/cos. The
-coefficients are read from the scalar plants (:meth:`BatchPlant.from_plants`).
+A separate implementation by necessity: the scalar per-step path works on tuples of floats (``math.cos``,
+one term per state) through a Python object. The kernel is that path per run, statement by statement in
+its order (``p + h/2 v``, then ``p + h/6 (v + 2 (xa + xb) + xc)``), so an element is the scalar value bit
+for bit (:mod:`quav_ftc.core.jit`). The coefficients are read from the scalar plants
+(:meth:`BatchPlant.from_plants`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from quav_ftc.core.jit import kernel
 from quav_ftc.core.plant import Plant
 
-#: The couplings this module implements (a plant of another coupling is refused).
+#: The couplings this module implements (``rotors``: :mod:`quav_ftc.core.batch_rotors`).
 BATCH_COUPLINGS = ("paper", "rigid_body")
 
 
@@ -42,57 +44,112 @@ class BatchPlant:
         self.kv, self.gyro = self.kv[:, index].copy(), self.gyro[:, index].copy()
         self.inv_m, self.g = self.inv_m[index], self.g[index]
 
-    def held_drive(self, u, rho, F):
-        """:meth:`Plant.held_drive` for (7, runs) inputs and (6, runs) rho, F (or (6, 1), shared by every run):
-        ``(drive (6, runs), thrust or None)``."""
-        if self.coupling == "paper":
-            drive = rho * u[1:] + F
-            drive[2] -= self.g
-            return drive, None
-        drive = np.empty(u[1:].shape)
-        drive[0:2] = F[0:2]
-        drive[2] = F[2] - self.g
-        drive[3:] = rho[3:] * u[4:] + F[3:]
-        return drive, rho[:3] * (u[0] * self.inv_m)
+    def sample(self, x, record, rho, F, b, fed, dt: float, substeps: int, advance: bool, alive, x_next, flag) -> int:
+        """One sample of every live run (:func:`plant_sample`); returns the number of runs flagged."""
+        return plant_sample(x, record, rho, F, b, fed, self.kv, self.gyro, self.inv_m, self.g,
+                            self.coupling != "paper", dt, substeps, advance, alive, x_next, flag)
 
-    def accelerations(self, x, drive, thrust):
-        """The six accelerations (6, runs) at states ``x`` (12, runs) under the held inputs."""
-        kx, ky, kz, kt, kp, ks = self.kv
-        gt, gp, gs = self.gyro
-        theta, phi, psi = x[3], x[4], x[5]
-        wt, wp, ws = x[9], x[10], x[11]
-        out = np.empty((6,) + x.shape[1:])
-        if thrust is None:
-            out[:3] = drive[:3] - self.kv[:3] * x[6:9]
+
+@kernel(inline=True)
+def _accelerations(s, drive, thrust, rigid, kv, gyro, j, out):
+    """:meth:`Plant.accelerations_fast` at stage state ``s`` (12,) of run ``j`` into ``out`` (6,)."""
+    if rigid:
+        ct, st = math.cos(s[3]), math.sin(s[3])
+        cp, sp = math.cos(s[4]), math.sin(s[4])
+        cs, ss = math.cos(s[5]), math.sin(s[5])
+        out[0] = thrust[0] * (cp * st * cs + sp * ss) + drive[0] - kv[0, j] * s[6]
+        out[1] = thrust[1] * (cp * st * ss - sp * cs) + drive[1] - kv[1, j] * s[7]
+        out[2] = thrust[2] * cp * ct + drive[2] - kv[2, j] * s[8]
+    else:
+        out[0] = drive[0] - kv[0, j] * s[6]
+        out[1] = drive[1] - kv[1, j] * s[7]
+        out[2] = drive[2] - kv[2, j] * s[8]
+    out[3] = drive[3] - kv[3, j] * s[9] + gyro[0, j] * s[10] * s[11]
+    out[4] = drive[4] - kv[4, j] * s[10] + gyro[1, j] * s[9] * s[11]
+    out[5] = drive[5] - kv[5, j] * s[11] + gyro[2, j] * s[9] * s[10]
+
+
+@kernel
+def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, substeps, advance, alive, x_next, flag):
+    """One zero-order-held sample of the plant for every live run (``alive``).
+
+    Parameters
+    ----------
+    x : (12, runs)
+        States at the sample.
+    record : (runs, 45)
+        The sample's record (:func:`~quav_ftc.core.batch_controllers.controller_sample`): the controllers'
+        outputs ``record[j, 12:19]``, held, are read; the true total disturbance is written to ``record[j, 39:45]``.
+    rho, F : (6, runs) or (6, 1)
+        Effectiveness and disturbance, held (one column: shared by every run).
+    b, fed : (6, runs)
+        The ESOs' input gains and what they were fed: the true total disturbance is ``acc - b fed``.
+    dt, substeps, advance
+        RK4 over ``dt`` in ``substeps`` steps into ``x_next`` when ``advance`` (not at a run's last sample).
+
+    Writes ``x_next`` and the true total disturbance (the accelerations at ``x`` minus ``b fed``); ``flag[j] = 3``
+    where the rigid-body step left run j non-finite (the scalar plant may raise there: math.cos(inf)).
+    Returns the number of runs flagged.
+    """
+    h = dt / substeps
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    drive, thrust = np.empty(6), np.empty(3)
+    s, p = np.empty(12), np.empty(12)
+    a1, a2, a3, a4 = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    acc0, va, vb = np.empty(6), np.empty(6), np.empty(6)
+    rho_shared, F_shared = rho.shape[1] == 1, F.shape[1] == 1
+    flagged = 0
+    for j in range(x.shape[1]):
+        if not alive[j]:
+            continue
+        c, f = (0 if rho_shared else j), (0 if F_shared else j)
+        # held_drive
+        if rigid:
+            drive[0], drive[1], drive[2] = F[0, f], F[1, f], F[2, f] - g[j]
+            a = record[j, 12] * inv_m[j]
+            thrust[0], thrust[1], thrust[2] = rho[0, c] * a, rho[1, c] * a, rho[2, c] * a
         else:
-            ct, st = np.cos(theta), np.sin(theta)
-            cp, sp = np.cos(phi), np.sin(phi)
-            cs, ss = np.cos(psi), np.sin(psi)
-            out[0] = thrust[0] * (cp * st * cs + sp * ss) + drive[0] - kx * x[6]
-            out[1] = thrust[1] * (cp * st * ss - sp * cs) + drive[1] - ky * x[7]
-            out[2] = thrust[2] * cp * ct + drive[2] - kz * x[8]
-        out[3] = drive[3] - kt * wt + gt * wp * ws
-        out[4] = drive[4] - kp * wp + gp * wt * ws
-        out[5] = drive[5] - ks * ws + gs * wt * wp
-        return out
-
-    def _slope(self, x, drive, thrust):
-        """``dx/dt`` (12, runs): the rates, then the accelerations; returns it and the accelerations."""
-        acc = self.accelerations(x, drive, thrust)
-        return np.concatenate((x[6:], acc)), acc
-
-    def advance(self, x, drive, thrust, dt: float, substeps: int = 1):
-        """``(x_next, accelerations at x)``: RK4 over ``dt`` in ``substeps`` steps (:meth:`Plant._rk4`)."""
-        h = dt / substeps
-        h2 = 0.5 * h
-        h6 = h / 6.0
-        start = None
-        for _ in range(substeps):
-            k1, a1 = self._slope(x, drive, thrust)
-            if start is None:
-                start = a1
-            k2, _ = self._slope(x + h2 * k1, drive, thrust)
-            k3, _ = self._slope(x + h2 * k2, drive, thrust)
-            k4, _ = self._slope(x + h * k3, drive, thrust)
-            x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-        return x, start
+            drive[0] = rho[0, c] * record[j, 13] + F[0, f]
+            drive[1] = rho[1, c] * record[j, 14] + F[1, f]
+            drive[2] = rho[2, c] * record[j, 15] + F[2, f] - g[j]
+        drive[3] = rho[3, c] * record[j, 16] + F[3, f]
+        drive[4] = rho[4, c] * record[j, 17] + F[4, f]
+        drive[5] = rho[5, c] * record[j, 18] + F[5, f]
+        for i in range(12):
+            p[i] = x[i, j]
+        if advance:
+            for step in range(substeps):
+                _accelerations(p, drive, thrust, rigid, kv, gyro, j, a1)
+                if step == 0:
+                    acc0[:] = a1
+                for i in range(6):
+                    s[i] = p[i] + h2 * p[6 + i]
+                    s[6 + i] = p[6 + i] + h2 * a1[i]
+                _accelerations(s, drive, thrust, rigid, kv, gyro, j, a2)
+                for i in range(6):
+                    va[i] = s[6 + i]
+                    s[i] = p[i] + h2 * va[i]
+                    s[6 + i] = p[6 + i] + h2 * a2[i]
+                _accelerations(s, drive, thrust, rigid, kv, gyro, j, a3)
+                for i in range(6):
+                    vb[i] = s[6 + i]
+                    s[i] = p[i] + h * vb[i]
+                    s[6 + i] = p[6 + i] + h * a3[i]
+                _accelerations(s, drive, thrust, rigid, kv, gyro, j, a4)
+                for i in range(6):
+                    vc = s[6 + i]
+                    p[6 + i], p[i] = (p[6 + i] + h6 * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i]),
+                                      p[i] + h6 * (p[6 + i] + 2.0 * (va[i] + vb[i]) + vc))
+            finite = True
+            for i in range(12):
+                x_next[i, j] = p[i]
+                finite = finite and math.isfinite(p[i])
+            if rigid and not finite:
+                flag[j] = 3
+                flagged += 1
+        else:
+            _accelerations(p, drive, thrust, rigid, kv, gyro, j, acc0)
+        for i in range(6):
+            record[j, 39 + i] = acc0[i] - b[i, j] * fed[i, j]
+    return flagged

@@ -33,13 +33,14 @@ import time
 
 import numpy as np
 
-from quav_ftc.core.batch_controllers import BatchController, structure
+from quav_ftc.core.batch_controllers import DIVERGED, SUSPECT, BatchController, structure
 from quav_ftc.core.batch_plant import BATCH_COUPLINGS, BatchPlant
+from quav_ftc.core.batch_sensors import TABLE_BYTES_PER_SAMPLE, BatchMeasurement
 from quav_ftc.core.controllers import make_controller
-from quav_ftc.core.exact_math import libm_exact
 from quav_ftc.core.forks import fork_groups
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.sensors import Measurement
 from quav_ftc.core.simulator import (
     DIVERGENCE_LIMITS,
     _divergence_reason,
@@ -83,9 +84,6 @@ def batch_refusal(scenario, preset) -> str:
     preset = _resolve_preset(preset)
     if preset.coupling not in BATCH_COUPLINGS:
         return f"the batched plant implements the couplings {', '.join(BATCH_COUPLINGS)}, not {preset.coupling!r}"
-    sensors = getattr(scenario, "sensors", None)
-    if sensors is not None and getattr(sensors, "faults", ()):
-        return "sensor faults and noise are simulated by the scalar simulator only"
     if dataclasses.is_dataclass(scenario):
         for f in dataclasses.fields(scenario):
             if f.name in _KNOWN_FIELDS:
@@ -113,8 +111,9 @@ def _key(controller, preset, samples: int) -> tuple:
 def batch_memory(samples: int, runs: int) -> float:
     """Bytes a batch of ``runs`` runs of ``samples`` samples holds: the records and the scenario series of every
     run, and one result being assembled (the scalar simulator's per-sample figure)."""
-    # per run: the records, its signals and at most as much again in the lanes' time-major signal tables
-    from_batch = samples * runs * (_RECORD_WIDTH + 48) * 8.0
+    # per run: the records, its signals and at most as much again in the lanes' time-major signal tables, and
+    # a sensor model's tables (batch_sensors)
+    from_batch = samples * runs * ((_RECORD_WIDTH + 48) * 8.0 + TABLE_BYTES_PER_SAMPLE)
     return from_batch + samples * 2048.0
 
 
@@ -247,59 +246,9 @@ class _Lockstep:
         """Advance every run to its end (or its stop); the records stay for :meth:`outcome`."""
         started = time.perf_counter()
         with np.errstate(all="ignore"):
-            self.prefix = None
-            if self.fork_at:
-                self.prefix = self._scalar_prefix() if libm_exact() else None
-                if self.prefix is None:
-                    self.prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs])
+            self.prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs]) if self.fork_at else None
             self.post = self._phase(self.fork_at, self.n, list(range(len(self.runs))), self.prefix)
         self.wall_share = (time.perf_counter() - started) / len(self.runs)
-
-    def _scalar_prefix(self) -> dict | None:
-        """The prefix of every lane on the scalar simulator: what :meth:`_phase` would record and end in, bit for
-        bit where numpy is libm-exact (quav_ftc.core.exact_math), at a fraction of its per-sample cost for a few
-        lanes. None where it does not apply: a scenario that is not a dataclass, or whose signals a shorter
-        run would change."""
-        k = self.fork_at
-        reps = [self.runs[g[0]] for g in self.lane_runs]
-        if k < 2 or not all(dataclasses.is_dataclass(r.run.scenario) for r in reps):
-            return None
-        record = np.empty((k, _RECORD_WIDTH, len(reps)))
-        x = np.array([r.x0 for r in reps]).T.copy()
-        alive = np.ones(len(reps), dtype=bool)
-        stop = _Stopper(self.runs, self.lane_runs, alive, self.t)
-        controllers = []
-        for lane, rep in enumerate(reps):
-            short = dataclasses.replace(rep.run.scenario, duration=(k - 1) * self.dt)
-            ref, rho, dist = _scenario_series(short, self.t[:k])
-            if not (np.array_equal(ref.reshape(k, 12), rep.reference[:k]) and np.array_equal(rho, rep.effectiveness[:k])
-                    and np.array_equal(dist, rep.disturbance[:k])):
-                return None
-            controller = make_controller(rep.run.controller, rep.preset)
-            controllers.append(controller)
-            try:
-                result = simulate(short, rep.preset, rep.run.controller, controller=controller)
-            except (ValueError, ArithmeticError) as exc:  # what the whole scalar run would raise in its prefix
-                stop(lane, 0, "", error=exc)
-                continue
-            m = result.t.size
-            record[:m, _STATE, lane], record[:m, _CONTROL, lane] = result.state, result.control
-            record[:m, _ATTITUDE, lane], record[:m, _TRUTH, lane] = result.reference[:, 3:5], result.total_disturbance
-            record[:m, _ESO, lane] = result.eso.reshape(m, 18)
-            if result.status != "ok":
-                stop(lane, m, result.message)
-                continue
-            # The scalar loop's plant step from the prefix's last sample, as simulate takes it.
-            try:
-                x[:, lane] = rep.plant.advance_fast_with_accelerations(
-                    tuple(result.state[-1].tolist()), result.control[-1].tolist(), rho[-1].tolist(),
-                    dist[-1].tolist(), self.dt, self.substeps)[0]
-            except ArithmeticError as exc:
-                stop(lane, k - 1, f"plant integration failed after t={self.t[k - 1]:.6g} s: {exc}")
-            except ValueError as exc:
-                stop(lane, k - 1, "", error=exc)
-        return {"record": record, "x": x, "controller": BatchController(controllers),
-                "plant": BatchPlant.from_plants([r.plant for r in reps]), "alive": alive}
 
     # -- one phase: samples [k0, k1) for the lanes' runs ----------------------------------------------
     def _phase(self, k0: int, k1: int, lane_of: list[int], previous=None) -> dict:
@@ -314,77 +263,84 @@ class _Lockstep:
         members = self.lane_runs if previous is None and self.fork_at else [[i] for i in lane_of]
         if previous is None:
             x = np.array([r.x0 for r in runs]).T.copy()
-            controller = BatchController([r.controller for r in runs])
             plant = BatchPlant.from_plants([r.plant for r in runs])
             alive = np.ones(lanes, dtype=bool)
+            measurement = self._measurement(runs, x)
+            controller = BatchController([r.controller for r in runs])
         else:
             index = self.run_lane[lane_of]
             x = previous["x"][:, index].copy()
-            controller, plant = previous["controller"], previous["plant"]
+            controller, plant, measurement = previous["controller"], previous["plant"], previous["measurement"]
             controller.take(index)
             plant.take(index)
+            if measurement is not None:
+                measurement.take(index)
             alive = previous["alive"][index].copy()
-        # A stopped lane keeps being computed (garbage, ignored): the scalar fallback skips it.
-        controller.active = alive
         stop = _Stopper(self.runs, members, alive, self.t)
-        record = np.empty((k1 - k0, _RECORD_WIDTH, lanes))
+        record = np.empty((lanes, k1 - k0, _RECORD_WIDTH))
         references, effectiveness, disturbance = _signal_sources(runs, k0, k1)
-        rigid = plant.coupling != "paper"
+        fed, x_next = np.empty((6, lanes)), np.empty((12, lanes))
+        flag = np.zeros(lanes, dtype=np.int64)
+        limits = np.array(DIVERGENCE_LIMITS, dtype=float)
         for k in range(k0, k1):
+            rows = record[:, k - k0]
+            ref = references[k - k0]
+            measured = x if measurement is None else measurement.sample(k, x)
+            if controller.sample(x, measured, ref, alive, limits, rows, fed, flag):
+                for lane in np.flatnonzero(flag):
+                    if flag[lane] == DIVERGED:
+                        stop(lane, k, f"{_divergence_reason(x[:, lane].tolist())} at t={self.t[k]:.6g} s")
+                    else:
+                        self._replay(runs[lane].controller, stop, lane, k, measured, _lane(ref, lane), controller, rows,
+                                     fed)
+                    flag[lane] = 0
             rho, dist = effectiveness[k - k0], disturbance[k - k0]
-            limit_ok = np.abs(x).max(axis=0) < _SMALLEST_LIMIT
-            if not limit_ok.all():
-                for lane in np.flatnonzero(~limit_ok & alive):
-                    reason = _divergence_reason(x[:, lane].tolist())
-                    if reason:
-                        stop(lane, k, f"{reason} at t={self.t[k]:.6g} s")
-            ref = references[k - k0].reshape(4, 3, -1)
-            u, theta_d, phi_d, eso, fed, vertical = controller.step(x, ref)
-            suspect = ~(np.isfinite(u.sum(axis=0) + eso.sum(axis=(0, 1))) & controller.finite() & (vertical > 0.0))
-            if suspect.any():
-                for lane in np.flatnonzero(suspect & alive):
-                    self._replay(runs[lane].controller, stop, lane, k, x, _lane(ref, lane), controller,
-                                 (u, theta_d, phi_d, eso, fed))
-            rows = record[k - k0]
-            rows[_STATE] = x
-            rows[_CONTROL] = u
-            rows[19], rows[20] = theta_d, phi_d
-            rows[_ESO] = eso.reshape(18, lanes)
-            drive, thrust = plant.held_drive(u, rho, dist)
-            x_now = x
-            if k + 1 < self.n:
-                x, acc = plant.advance(x, drive, thrust, self.dt, self.substeps)
-                if rigid:
-                    bad = ~np.isfinite(x.sum(axis=0)) & alive
-                    for lane in np.flatnonzero(bad):
-                        self._replay_plant(runs[lane].plant, stop, lane, k, x_now, u, _lane(rho, lane),
-                                           _lane(dist, lane))
-            else:
-                acc = plant.accelerations(x, drive, thrust)
-            # The true total disturbance (simulator.simulate): acceleration minus B0 * what the ESO was fed.
-            rows[_TRUTH] = acc - controller.b * fed
-        return {"record": record, "k0": k0, "x": x, "controller": controller, "plant": plant, "alive": alive}
+            advance = k + 1 < self.n
+            if plant.sample(x, rows, rho, dist, controller.b, fed, self.dt, self.substeps, advance, alive, x_next,
+                            flag):
+                for lane in np.flatnonzero(flag):
+                    self._replay_plant(runs[lane].plant, stop, lane, k, x, rows[lane, _CONTROL], _lane(rho, lane),
+                                       _lane(dist, lane))
+                    flag[lane] = 0
+            if advance:
+                x, x_next = x_next, x
+        return {"record": record, "k0": k0, "x": x, "controller": controller, "plant": plant, "alive": alive,
+                "measurement": measurement}
 
-    def _replay(self, scalar, stop, lane, k, x, ref, controller, outputs) -> None:
+    def _measurement(self, runs: list[_Run], x0) -> BatchMeasurement | None:
+        """The lanes' sensor models (None: no lane has one); a lane with one gets its controller reset at its first
+        measurement, as the scalar simulator does."""
+        sensors = [getattr(r.run.scenario, "sensors", None) for r in runs]
+        if not any(s is not None and s.faults for s in sensors):
+            return None
+        # a generator: each scalar Measurement is read and dropped (its lists hold 642 bytes per sample)
+        measurement = BatchMeasurement.from_measurements(
+            (Measurement(s, self.t, self.dt) if s is not None and s.faults else None for s in sensors), self.n)
+        measured0 = measurement.measure_initial(x0)
+        for lane, (run, s) in enumerate(zip(runs, sensors)):
+            if s is not None and s.faults:
+                run.controller.reset(measured0[:, lane])
+        return measurement
+
+    def _replay(self, scalar, stop, lane, k, x, ref, controller, rows, fed) -> None:
         """Redo sample k of ``lane`` with its scalar controller (module docstring) and take its verdict."""
-        u, theta_d, phi_d, eso, fed = outputs
-        scalar.set_state(controller.previous_run_state(lane))
+        scalar.set_state(controller.previous[:, lane])
         try:
-            us, ts, ps, es, fs = scalar.step(x[:, lane].tolist(), ref.tolist())
+            us, ts, ps, es, fs = scalar.step(x[:, lane].tolist(), ref.reshape(4, 3).tolist())
         except (ArithmeticError, ValueError) as exc:
             stop(lane, k, f"controller failed at t={self.t[k]:.6g} s: {exc}")
             return
         if not math.isfinite(sum(us) + sum(es)):
             stop(lane, k, f"non-finite controller output at t={self.t[k]:.6g} s")
             return
-        u[:, lane], theta_d[lane], phi_d[lane] = us, ts, ps
-        eso[:, :, lane], fed[:, lane] = np.array(es).reshape(6, 3), fs
+        rows[lane, _CONTROL], rows[lane, 19], rows[lane, 20] = us, ts, ps
+        rows[lane, _ESO], fed[:, lane] = es, fs
         controller.set_run_state(lane, scalar.get_state())
 
     def _replay_plant(self, scalar, stop, lane, k, x, u, rho, dist) -> None:
         """Redo the rigid-body plant step of ``lane`` that went non-finite: the scalar one may raise (math.cos(inf))."""
         try:
-            scalar.advance_fast_with_accelerations(x[:, lane].tolist(), u[:, lane].tolist(), rho.tolist(),
+            scalar.advance_fast_with_accelerations(x[:, lane].tolist(), u.tolist(), rho.tolist(),
                                                    dist.tolist(), self.dt, self.substeps)
         except ArithmeticError as exc:
             stop(lane, k, f"plant integration failed after t={self.t[k]:.6g} s: {exc}")
@@ -401,9 +357,9 @@ class _Lockstep:
         m = self.n if run.status == "ok" else run.samples
         parts = []
         if prefix is not None:
-            parts.append(prefix["record"][:min(m, self.fork_at), :, self.run_lane[j]])
+            parts.append(prefix["record"][self.run_lane[j], :min(m, self.fork_at)])
         if m > self.fork_at:
-            parts.append(post["record"][:m - self.fork_at, :, j])
+            parts.append(post["record"][j, :m - self.fork_at])
         rec = np.concatenate(parts) if len(parts) > 1 else (parts[0].copy() if parts else np.empty((0, _RECORD_WIDTH)))
         reference = np.empty((m, 6))
         reference[:, [0, 1, 2, 5]] = run.reference[:m, 0:12:3]

@@ -1,14 +1,10 @@
 """The batched core backend against the scalar reference simulator: a mixed batch (every controller,
-several presets and couplings, fault forms, B0 mismatch, initial errors) equals the scalar runs to 1e-9
-relative, diverging runs are reported exactly as the scalar simulator reports them and do not disturb the
-others, and the vectorised laws equal the scalar ones element by element."""
+several presets and couplings, fault forms, sensor faults and noise, B0 mismatch, initial errors) equals
+the scalar runs bit for bit, diverging runs are reported exactly as the scalar simulator reports them and
+do not disturb the others, and the compiled laws equal the scalar ones element by element."""
 
 import dataclasses
 import math
-import os
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -16,15 +12,16 @@ import pytest
 from quav_ftc.campaign.rows import scale_input_gains
 from quav_ftc.core import laws
 from quav_ftc.core.batch_controllers import BatchController
-from quav_ftc.core.batch_laws import BatchFixedTimeFeedback, fhan
+from quav_ftc.core.batch_laws import fhan, implicit_feedback
 from quav_ftc.core.batch_simulator import batch_refusal, simulate_batch
 from quav_ftc.core.controllers import make_controller
-from quav_ftc.core.exact_math import baseline_numpy_environment
+from quav_ftc.core.jit import kernel
 from quav_ftc.core.params import FixedTimeFeedbackGains
 from quav_ftc.core.presets import get_preset, with_gains
 from quav_ftc.core.scenario import FaultProfile, Faults, TotalLoss
 from quav_ftc.core.scenario_file import paper_scenario
-from quav_ftc.core.simulator import simulate
+from quav_ftc.core.sensors import SensorFault, Sensors
+from quav_ftc.core.simulator import DIVERGENCE_LIMITS, simulate
 
 RESULT_ARRAYS = ("t", "state", "reference", "control", "effectiveness", "disturbance", "eso", "total_disturbance")
 DURATION = 1.2
@@ -55,6 +52,13 @@ def _ozone_preset():
     return dataclasses.replace(p, input_limits=(math.inf,) * 5 + (0.5,))
 
 
+def _sensed(sc, seed=4):
+    """``sc`` measured with noise, a bias, a delay and a frozen sensor."""
+    return dataclasses.replace(sc, sensors=Sensors(seed=seed, faults=(
+        SensorFault("Z", "noise", 0.002), SensorFault("X", "bias", 0.05, start=0.2, end=0.7),
+        SensorFault("theta", "delay", 3, start=0.4), SensorFault("psi", "frozen", start=0.5, end=0.6))))
+
+
 def mixed_runs():
     paper, rigid = get_preset("paper"), get_preset("rigid_body")
     ramp = {"onset": 0.5, "profiles": {"Z": FaultProfile(type="ramp", value=0.4, duration=0.3)}}
@@ -72,7 +76,9 @@ def mixed_runs():
                  (_scenario(**intermittent), get_preset("paper_unit_b0"), controller),
                  (_scenario("constant"), rigid, controller),
                  (_initial_error(_scenario("time_varying")), scale_input_gains(rigid, 0.7), controller),
-                 (_scenario("constant"), get_preset("paper_input_gain_explicit"), controller)]
+                 (_scenario("constant"), get_preset("paper_input_gain_explicit"), controller),
+                 (_sensed(_scenario("time_varying")), paper, controller),
+                 (_sensed(_scenario("constant"), seed=9), rigid, controller)]
     # Diverging runs: adrc with B0 assumed 20 times too small (|angular rate| > 1e5 rad/s), and an observer
     # whose estimate overflows inside the scalar controller (reported as its OverflowError).
     runs += [(_scenario("constant"), scale_input_gains(paper, 0.05), "adrc"),
@@ -82,14 +88,13 @@ def mixed_runs():
     return runs
 
 
-def assert_close(reference, batched, rtol=1e-9):
+def assert_same(reference, batched):
+    """Bit for bit (the issue asks 1e-9 relative; the compiled kernels give the scalar arithmetic itself)."""
     assert batched.status == reference.status and batched.message == reference.message
     for name in RESULT_ARRAYS:
         a, b = getattr(reference, name), getattr(batched, name)
         assert a.shape == b.shape, name
-        # relative to each column's largest value over the run (a column through 0 has no per-sample scale)
-        scale = np.abs(a).max(axis=0, keepdims=True) if a.size else 1.0
-        assert np.all(np.abs(a - b) <= rtol * np.maximum(scale, 1e-300)), name
+        assert np.array_equal(a, b), (reference.meta["preset"], reference.meta["controller"], name)
 
 
 @pytest.fixture(scope="module")
@@ -98,12 +103,12 @@ def mixed():
     return runs, simulate_batch(runs, fork=False)
 
 
-def test_a_mixed_batch_equals_the_scalar_simulator(mixed):
+def test_a_mixed_batch_equals_the_scalar_simulator_bit_for_bit(mixed):
     runs, batched = mixed
     statuses = []
     for (scenario, preset, controller), result in zip(runs, batched):
         reference = simulate(scenario, preset, controller)
-        assert_close(reference, result)
+        assert_same(reference, result)
         statuses.append(result.status)
     assert statuses.count("diverged") == 4 and statuses.count("ok") == len(runs) - 4
 
@@ -145,84 +150,75 @@ def test_runs_the_batch_cannot_simulate_are_refused_with_the_reason():
         simulate_batch([(_scenario(), "rotors", "cc2")])
 
 
+@kernel
+def _implicit_elementwise(xi1, xi2, dt, terms, guess, out):
+    for i in range(xi1.size):
+        out[i] = implicit_feedback(xi1[i], xi2[i], dt, terms, guess[i])
+
+
 def test_the_implicit_law_equals_the_scalar_solver_element_by_element():
     rng = np.random.default_rng(5)
-    shape = (3, 400)
+    n = 1200
     gains = FixedTimeFeedbackGains().time_scaled(1.0, input_gain=0.09)
     terms = laws._feedback_terms(gains)
-    xi1 = rng.normal(0.0, 1.0, shape) * 10.0 ** rng.uniform(-8, 1, shape)
-    xi2 = rng.normal(0.0, 1.0, shape) * 10.0 ** rng.uniform(-8, 2, shape)
-    guess = rng.normal(0.0, 50.0, shape)
-    xi1[0, :5], xi2[1, :5], guess[2, :5] = 0.0, 0.0, 0.0  # zero arguments: the bracketed path
-    xi1[0, 5:8], xi2[0, 5:8] = 0.0, 0.0
-    law = BatchFixedTimeFeedback([[terms] * shape[1]] * shape[0], implicit=True)
-    with np.errstate(all="ignore"):
-        batched = law.control(xi1, xi2, 1e-3, guess)
-    scalar = np.array([[laws.implicit_fixed_time_feedback(xi1[c, j], xi2[c, j], 1e-3, terms=terms,
-                                                          guess=guess[c, j])[0] for j in range(shape[1])]
-                       for c in range(shape[0])])
-    assert law.fallbacks > 8
-    np.testing.assert_allclose(batched, scalar, rtol=1e-12, atol=1e-12)
+    xi1 = rng.normal(0.0, 1.0, n) * 10.0 ** rng.uniform(-8, 1, n)
+    xi2 = rng.normal(0.0, 1.0, n) * 10.0 ** rng.uniform(-8, 2, n)
+    guess = rng.normal(0.0, 50.0, n)
+    xi1[:5], xi2[5:10], guess[10:15] = 0.0, 0.0, 0.0  # zero arguments: the bracketed path
+    xi1[15:18], xi2[15:18] = 0.0, 0.0
+    batched = np.empty(n)
+    _implicit_elementwise(xi1, xi2, 1e-3, np.array(terms), guess, batched)
+    scalar = [laws.implicit_fixed_time_feedback(a, b, 1e-3, terms=terms, guess=g)
+              for a, b, g in zip(xi1.tolist(), xi2.tolist(), guess.tolist())]
+    # the warm start alone converges in at most 3 iterations: the others went through the bracketed solve
+    assert sum(iterations > 3 for _, iterations in scalar) > 20
+    np.testing.assert_array_equal(batched, [u for u, _ in scalar])
 
 
 def test_fhan_equals_the_scalar_fhan_in_every_branch():
     rng = np.random.default_rng(3)
     r, h = 100.0, 0.01
     d = r * h * h
-    x1 = np.concatenate([rng.normal(0, 0.05, 500), [d, -d, 0.0, 0.0, -h * 0.5]])
-    x2 = np.concatenate([rng.normal(0, 2.0, 500), [0.0, 0.0, d / h, 0.0, 50.0]])
-    batched = fhan(x1, x2, np.full(x1.size, r), np.full(x1.size, h))
-    scalar = np.array([laws.fhan(a, b, r, h) for a, b in zip(x1.tolist(), x2.tolist())])
+    x1 = np.concatenate([rng.normal(0, 0.05, 500), [d, -d, 0.0, 0.0, -h * 0.5, math.nan]])
+    x2 = np.concatenate([rng.normal(0, 2.0, 500), [0.0, 0.0, d / h, 0.0, 50.0, 0.0]])
+    batched = [fhan(a, b, r, h) for a, b in zip(x1.tolist(), x2.tolist())]
+    scalar = [laws.fhan(a, b, r, h) for a, b in zip(x1.tolist(), x2.tolist())]
     np.testing.assert_array_equal(batched, scalar)
 
 
-def test_the_batched_controller_state_round_trips_through_the_scalar_layout():
+def test_the_batched_controller_is_the_scalar_controller_sample_by_sample():
+    """Five samples of every kind against the scalar controllers, state in the scalar layout, and a taken run
+    (a fork's copy) continuing as its source."""
     preset = get_preset("paper")
-    x0 = _scenario().initial_state
+    sc = _scenario()
+    x0 = sc.initial_state
     for kind in ("adrc", "cc1", "cc2"):
         controllers = [make_controller(kind, preset) for _ in range(3)]
-        for c in controllers:
-            c.reset(x0)
+        for i, c in enumerate(controllers):
+            c.reset(x0 + 0.01 * i)
         batch = BatchController(controllers)
-        ref = np.repeat(_scenario().reference(0.0)[:, :, None], 3, axis=2)
-        x = np.repeat(x0[:, None], 3, axis=1)
-        for _ in range(5):
-            batch.step(x, ref)
-        state = batch.get_state()
-        assert state.shape == (48, 3)
-        twin = BatchController(controllers)
-        twin.set_state(state)
-        np.testing.assert_array_equal(twin.get_state(), state)
-        np.testing.assert_array_equal(batch.step(x, ref)[0], twin.step(x, ref)[0])
+        assert batch.state.shape == (48, 3)
+        record, fed, flag = np.empty((3, 45)), np.empty((6, 3)), np.zeros(3, dtype=np.int64)
+        alive, limits = np.ones(3, dtype=bool), np.array(DIVERGENCE_LIMITS)
+        for k in range(5):
+            x = np.array([x0 + 0.01 * i + 0.003 * k for i in range(3)]).T.copy()
+            ref = sc.reference(k * preset.sample_time).reshape(12, 1)
+            assert batch.sample(x, x, ref, alive, limits, record, fed, flag) == 0
+            for i, c in enumerate(controllers):
+                u, theta_d, phi_d, eso, fed_i = c.step(x[:, i].tolist(), ref.reshape(4, 3).tolist())
+                assert record[i, 12:19].tolist() == u and record[i, 19:21].tolist() == [theta_d, phi_d]
+                assert record[i, 21:39].tolist() == eso and fed[:, i].tolist() == fed_i
+                np.testing.assert_array_equal(batch.state[:, i], c.get_state())
+        batch.take([2, 0, 2])
+        np.testing.assert_array_equal(batch.state, np.array([c.get_state() for c in controllers])[[2, 0, 2]].T)
 
 
-BITWISE = textwrap.dedent("""
-    import dataclasses, numpy as np
-    from quav_ftc.campaign.rows import scale_input_gains
-    from quav_ftc.core.batch_simulator import simulate_batch
-    from quav_ftc.core.exact_math import libm_exact
-    from quav_ftc.core.presets import get_preset
-    from quav_ftc.core.scenario_file import paper_scenario
-    from quav_ftc.core.simulator import simulate
-    assert libm_exact()
+def test_the_batch_equals_the_scalar_simulator_bit_for_bit_on_longer_runs():
+    """4 s of both fault cases on both couplings, every controller, forked (whatever numpy's CPU dispatch: the
+    kernels call the C library as the scalar core does)."""
     runs = [(dataclasses.replace(paper_scenario(case), duration=4.0), get_preset(preset), controller)
             for case in ("constant", "time_varying") for preset in ("paper", "rigid_body")
             for controller in ("adrc", "cc1", "cc2")]
     runs.append((runs[0][0], scale_input_gains(get_preset("paper"), 0.05), "adrc"))
     for (scenario, preset, controller), batched in zip(runs, simulate_batch(runs)):
-        scalar = simulate(scenario, preset, controller)
-        assert batched.message == scalar.message, (batched.message, scalar.message)
-        for name in %r:
-            assert np.array_equal(getattr(batched, name), getattr(scalar, name)), (preset.name, controller, name)
-    print("bitwise", len(runs))
-""" % (RESULT_ARRAYS,))
-
-
-def test_with_numpy_on_its_baseline_cpu_features_the_batch_is_the_scalar_simulator_bit_for_bit():
-    environment = baseline_numpy_environment()
-    if not environment:
-        pytest.skip("this numpy does not name its baseline CPU features")
-    done = subprocess.run([sys.executable, "-c", BITWISE], env={**os.environ, **environment},
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert done.stdout.split() == ["bitwise", "13"]
+        assert_same(simulate(scenario, preset, controller), batched)
