@@ -1,19 +1,22 @@
 """The reference simulator's loop for many runs in lockstep: :func:`simulate_batch`.
 
 Each run is what :func:`quav_ftc.core.simulator.simulate` would do with it (the same sampled-data
-loop, the same checks and the same :class:`~quav_ftc.core.result.SimulationResult`); the runs
-advance together as numpy arrays over a run axis (plant :mod:`.batch_plant`, observers
-:mod:`.batch_observers`, laws :mod:`.batch_laws`, controllers :mod:`.batch_controllers`). Runs are
-grouped by what a lockstep batch must share (controller kind, the preset's structural choices and
-coupling, sample time and number of samples; :func:`batch_key`) and each group is one batch; gains,
-B0, bounds, faults, disturbances and initial states may differ from run to run.
+loop, the same checks and the same :class:`~quav_ftc.core.result.SimulationResult`, bit for bit); the
+runs advance together sample by sample, each sample one compiled kernel call for the controllers
+(:mod:`.batch_controllers`, with the laws :mod:`.batch_laws` and observers :mod:`.batch_observers`) and
+one for the plants (:mod:`.batch_plant`), which loop over the runs (:mod:`quav_ftc.core.jit`: why
+compiled, and why that makes the batch equal the scalar core on any CPU); sensor faults and noise are
+measured by :mod:`.batch_sensors`. Runs are grouped by what a lockstep batch must share (controller
+kind, the preset's structural choices and coupling, sample time and number of samples;
+:func:`batch_key`) and each group is one batch; gains, B0, bounds, faults, disturbances, sensors and
+initial states may differ from run to run.
 
 Failures are reported as the scalar simulator reports them. A run whose state leaves the limits is
 stopped with the scalar's reason; a run in which anything of the controller's sample is not finite
 (or the AISC's floored U_Z is not positive) has that one sample redone by the scalar controller from
 the run's saved state, which then decides: its exception ("controller failed at t=...: ..."), its
 non-finite output, or, if it returns normally, its values replace the batch's for that run. A
-stopped run does not disturb the others (its lane is reset to its initial state and ignored). A run
+stopped run does not disturb the others (its lane is skipped from then on). A run
 the scalar simulator would refuse (a bad scenario, not enough memory) gets that exception as its
 outcome instead of a result.
 
@@ -33,7 +36,7 @@ import time
 
 import numpy as np
 
-from quav_ftc.core.batch_controllers import DIVERGED, SUSPECT, BatchController, structure
+from quav_ftc.core.batch_controllers import DIVERGED, BatchController, structure
 from quav_ftc.core.batch_plant import BATCH_COUPLINGS, BatchPlant
 from quav_ftc.core.batch_sensors import TABLE_BYTES_PER_SAMPLE, BatchMeasurement
 from quav_ftc.core.controllers import make_controller
@@ -49,7 +52,6 @@ from quav_ftc.core.simulator import (
     check_memory,
     resolve_timing,
     run_memory,
-    simulate,
 )
 
 #: Below the smallest of the divergence limits a state needs no closer look.
