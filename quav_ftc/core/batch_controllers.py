@@ -175,8 +175,8 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
     ----------
     x, measured : (12, runs)
         The true states (checked against ``limits``, recorded) and what the controllers measure.
-    ref : (12, runs) or (12, 1)
-        References: X, Y, Z, psi, each value, rate, acceleration (one column: shared by every run).
+    ref : (runs, 12) or (1, 12)
+        References: X, Y, Z, psi, each value, rate, acceleration (one row: shared by every run).
     alive : (runs,) bool
         The runs still simulated; the others are skipped.
     limits : (4,)
@@ -194,7 +194,7 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
     Returns the number of runs flagged.
     """
     flagged = 0
-    shared = ref.shape[1] == 1
+    shared = ref.shape[0] == 1
     u = np.empty(7)
     for j in range(x.shape[1]):
         if not alive[j]:
@@ -210,11 +210,11 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
             record[j, i] = x[i, j]
         for i in range(18):
             record[j, 21 + i] = P[i, j]
-        ux, fx = _law(0, ref[0, rj], ref[1, rj], ref[2, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+        ux, fx = _law(0, ref[rj, 0], ref[rj, 1], ref[rj, 2], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
                       td_R, td_h0)
-        uy, fy = _law(1, ref[3, rj], ref[4, rj], ref[5, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+        uy, fy = _law(1, ref[rj, 3], ref[rj, 4], ref[rj, 5], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
                       td_R, td_h0)
-        uz, fz = _law(2, ref[6, rj], ref[7, rj], ref[8, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+        uz, fz = _law(2, ref[rj, 6], ref[rj, 7], ref[rj, 8], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
                       td_R, td_h0)
         psi = measured[5, j]
         # quav_ftc.core.aisc.attitude_inverse (theta_for_roll=None)
@@ -233,7 +233,7 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
         else:
             ut, ft = _law(3, theta_d, 0.0, 0.0, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0)
             up, fp = _law(4, phi_d, 0.0, 0.0, j, sw, dt, S, P, b, limit, terms, K1, K2, divisor, td_R, td_h0)
-        us, fs = _law(5, ref[9, rj], ref[10, rj], ref[11, rj], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
+        us, fs = _law(5, ref[rj, 9], ref[rj, 10], ref[rj, 11], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
                       td_R, td_h0)
         if sw[_REALISED]:
             # quav_ftc.core.aisc.thrust_vector at the measured attitude

@@ -80,8 +80,8 @@ def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, subst
     record : (runs, 45)
         The sample's record (:func:`~quav_ftc.core.batch_controllers.controller_sample`): the controllers'
         outputs ``record[j, 12:19]``, held, are read; the true total disturbance is written to ``record[j, 39:45]``.
-    rho, F : (6, runs) or (6, 1)
-        Effectiveness and disturbance, held (one column: shared by every run).
+    rho, F : (runs, 6) or (1, 6)
+        Effectiveness and disturbance, held (one row: shared by every run).
     b, fed : (6, runs)
         The ESOs' input gains and what they were fed: the true total disturbance is ``acc - b fed``.
     dt, substeps, advance
@@ -98,7 +98,7 @@ def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, subst
     s, p = np.empty(12), np.empty(12)
     a1, a2, a3, a4 = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     acc0, va, vb = np.empty(6), np.empty(6), np.empty(6)
-    rho_shared, F_shared = rho.shape[1] == 1, F.shape[1] == 1
+    rho_shared, F_shared = rho.shape[0] == 1, F.shape[0] == 1
     flagged = 0
     for j in range(x.shape[1]):
         if not alive[j]:
@@ -106,16 +106,16 @@ def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, subst
         c, f = (0 if rho_shared else j), (0 if F_shared else j)
         # held_drive
         if rigid:
-            drive[0], drive[1], drive[2] = F[0, f], F[1, f], F[2, f] - g[j]
+            drive[0], drive[1], drive[2] = F[f, 0], F[f, 1], F[f, 2] - g[j]
             a = record[j, 12] * inv_m[j]
-            thrust[0], thrust[1], thrust[2] = rho[0, c] * a, rho[1, c] * a, rho[2, c] * a
+            thrust[0], thrust[1], thrust[2] = rho[c, 0] * a, rho[c, 1] * a, rho[c, 2] * a
         else:
-            drive[0] = rho[0, c] * record[j, 13] + F[0, f]
-            drive[1] = rho[1, c] * record[j, 14] + F[1, f]
-            drive[2] = rho[2, c] * record[j, 15] + F[2, f] - g[j]
-        drive[3] = rho[3, c] * record[j, 16] + F[3, f]
-        drive[4] = rho[4, c] * record[j, 17] + F[4, f]
-        drive[5] = rho[5, c] * record[j, 18] + F[5, f]
+            drive[0] = rho[c, 0] * record[j, 13] + F[f, 0]
+            drive[1] = rho[c, 1] * record[j, 14] + F[f, 1]
+            drive[2] = rho[c, 2] * record[j, 15] + F[f, 2] - g[j]
+        drive[3] = rho[c, 3] * record[j, 16] + F[f, 3]
+        drive[4] = rho[c, 4] * record[j, 17] + F[f, 4]
+        drive[5] = rho[c, 5] * record[j, 18] + F[f, 5]
         for i in range(12):
             p[i] = x[i, j]
         if advance:

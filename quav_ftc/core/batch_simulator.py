@@ -37,17 +37,20 @@ import time
 import numpy as np
 
 from quav_ftc.core.batch_controllers import DIVERGED, BatchController, structure
-from quav_ftc.core.batch_plant import BATCH_COUPLINGS, BatchPlant
+from quav_ftc.core.batch_plant import BatchPlant
+from quav_ftc.core.batch_rotors import BatchRotorPlant
 from quav_ftc.core.batch_sensors import TABLE_BYTES_PER_SAMPLE, BatchMeasurement
 from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.forks import fork_groups
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.result import SimulationResult
+from quav_ftc.core.rotors import RotorPlant
 from quav_ftc.core.sensors import Measurement
 from quav_ftc.core.simulator import (
     DIVERGENCE_LIMITS,
     _divergence_reason,
     _resolve_preset,
+    _rotor_series,
     _scenario_series,
     check_memory,
     resolve_timing,
@@ -59,9 +62,12 @@ _SMALLEST_LIMIT = min(DIVERGENCE_LIMITS)
 #: Recorded doubles per run and sample: state 12, control 7, attitude references 2, ESO 18, true total
 #: disturbance 6.
 _RECORD_WIDTH = 45
+#: With the ``rotors`` coupling four more: the applied rotor thrusts.
+_THRUST = slice(45, 49)
 _STATE, _CONTROL, _ATTITUDE, _ESO, _TRUTH = slice(0, 12), slice(12, 19), slice(19, 21), slice(21, 39), slice(39, 45)
-#: A run's signals on the grid (:class:`_Run`): reference (samples, 12), effectiveness and disturbance (samples, 6).
-_SIGNALS = ("reference", "effectiveness", "disturbance")
+#: A run's signals on the grid (:class:`_Run`): reference (samples, 12), what the plant takes besides u and F
+#: (samples, 6: the effectiveness; 8 with the ``rotors`` coupling: the rotor inputs) and disturbance (samples, 6).
+_SIGNALS = ("reference", "plant_input", "disturbance")
 #: Scenario fields the batched simulator knows how to run; any other field must keep its default.
 _KNOWN_FIELDS = {"name", "description", "duration", "sample_time", "initial", "reference_spec", "disturbances",
                  "faults", "wind", "rotor_faults", "sensors"}
@@ -79,13 +85,9 @@ class BatchRun:
 def batch_refusal(scenario, preset) -> str:
     """Why the batched simulator cannot run ``scenario`` on ``preset`` exactly as the scalar one ('' if it can).
 
-    Refused: a plant coupling other than :data:`~quav_ftc.core.batch_plant.BATCH_COUPLINGS` (``rotors``),
-    sensor faults or noise (the scalar simulator's measurement model), and any scenario field this module
-    does not know with a value other than its default. A refused run goes to the scalar simulator.
+    Refused: any scenario field this module does not know with a value other than its default, and a
+    scenario without the vectorised signal methods. A refused run goes to the scalar simulator.
     """
-    preset = _resolve_preset(preset)
-    if preset.coupling not in BATCH_COUPLINGS:
-        return f"the batched plant implements the couplings {', '.join(BATCH_COUPLINGS)}, not {preset.coupling!r}"
     if dataclasses.is_dataclass(scenario):
         for f in dataclasses.fields(scenario):
             if f.name in _KNOWN_FIELDS:
@@ -115,7 +117,7 @@ def batch_memory(samples: int, runs: int) -> float:
     run, and one result being assembled (the scalar simulator's per-sample figure)."""
     # per run: the records, its signals and at most as much again in the lanes' time-major signal tables, and
     # a sensor model's tables (batch_sensors)
-    from_batch = samples * runs * ((_RECORD_WIDTH + 48) * 8.0 + TABLE_BYTES_PER_SAMPLE)
+    from_batch = samples * runs * ((_THRUST.stop + 52) * 8.0 + TABLE_BYTES_PER_SAMPLE)
     return from_batch + samples * 2048.0
 
 
@@ -138,7 +140,8 @@ class _Run:
     disturbance: np.ndarray  # (n, 6)
     x0: np.ndarray
     controller: object
-    plant: Plant
+    plant: Plant | RotorPlant
+    plant_input: np.ndarray  # (n, 6) the effectiveness, or (n, 8) the rotor inputs
     samples: int = 0
     status: str = "ok"
     message: str = ""
@@ -154,10 +157,12 @@ def _prepare(index: int, run: BatchRun) -> _Run:
     x0 = np.asarray(run.scenario.initial_state, dtype=float).reshape(-1)
     if x0.size != 12 or not np.all(np.isfinite(x0)):
         raise ValueError(f"scenario initial_state must be 12 finite numbers, got {run.scenario.initial_state!r}")
-    plant = Plant(preset.plant, preset.coupling)
+    rotors = preset.coupling == "rotors"
+    plant = RotorPlant(preset.plant, preset.rotors) if rotors else Plant(preset.plant, preset.coupling)
     controller = make_controller(run.controller, preset)
     controller.reset(x0)
-    return _Run(index, run, preset, t, ref.reshape(n, 12), rho, dist, x0, controller, plant)
+    plant_input = _rotor_series(run.scenario, t, preset.rotors.max_thrust) if rotors else rho
+    return _Run(index, run, preset, t, ref.reshape(n, 12), rho, dist, x0, controller, plant, plant_input)
 
 
 def _share_signals(runs: list[_Run]) -> None:
@@ -233,6 +238,7 @@ class _Lockstep:
         self.t = runs[0].t
         self.dt = float(runs[0].preset.sample_time)
         self.substeps = runs[0].preset.plant_substeps
+        self.rotors = runs[0].preset.coupling == "rotors"
         # Lanes before the fork: one per group of runs that share their prefix (each run alone when not forking).
         groups, fork_at = fork_groups([(r.run.scenario, r.preset, r.run.controller, r.x0) for r in runs], self.t) \
             if fork else ([[i] for i in range(len(runs))], 0)
@@ -265,7 +271,7 @@ class _Lockstep:
         members = self.lane_runs if previous is None and self.fork_at else [[i] for i in lane_of]
         if previous is None:
             x = np.array([r.x0 for r in runs]).T.copy()
-            plant = BatchPlant.from_plants([r.plant for r in runs])
+            plant = (BatchRotorPlant if self.rotors else BatchPlant).from_plants([r.plant for r in runs])
             alive = np.ones(lanes, dtype=bool)
             measurement = self._measurement(runs, x)
             controller = BatchController([r.controller for r in runs])
@@ -279,14 +285,14 @@ class _Lockstep:
                 measurement.take(index)
             alive = previous["alive"][index].copy()
         stop = _Stopper(self.runs, members, alive, self.t)
-        record = np.empty((lanes, k1 - k0, _RECORD_WIDTH))
-        references, effectiveness, disturbance = _signal_sources(runs, k0, k1)
+        record = np.empty((lanes, k1 - k0, _THRUST.stop if self.rotors else _RECORD_WIDTH))
+        references, plant_inputs, disturbance = _signal_sources(runs, k0, k1)
         fed, x_next = np.empty((6, lanes)), np.empty((12, lanes))
         flag = np.zeros(lanes, dtype=np.int64)
         limits = np.array(DIVERGENCE_LIMITS, dtype=float)
         for k in range(k0, k1):
             rows = record[:, k - k0]
-            ref = references[k - k0]
+            ref = references[:, k - k0]
             measured = x if measurement is None else measurement.sample(k, x)
             if controller.sample(x, measured, ref, alive, limits, rows, fed, flag):
                 for lane in np.flatnonzero(flag):
@@ -296,9 +302,11 @@ class _Lockstep:
                         self._replay(runs[lane].controller, stop, lane, k, measured, _lane(ref, lane), controller, rows,
                                      fed)
                     flag[lane] = 0
-            rho, dist = effectiveness[k - k0], disturbance[k - k0]
+            rho, dist = plant_inputs[:, k - k0], disturbance[:, k - k0]
             advance = k + 1 < self.n
-            if plant.sample(x, rows, rho, dist, controller.b, fed, self.dt, self.substeps, advance, alive, x_next,
+            if self.rotors:
+                self._rotor_sample(plant, runs, stop, k, x, rows, rho, dist, controller.b, fed, advance, x_next)
+            elif plant.sample(x, rows, rho, dist, controller.b, fed, self.dt, self.substeps, advance, alive, x_next,
                             flag):
                 for lane in np.flatnonzero(flag):
                     self._replay_plant(runs[lane].plant, stop, lane, k, x, rows[lane, _CONTROL], _lane(rho, lane),
@@ -339,8 +347,27 @@ class _Lockstep:
         rows[lane, _ESO], fed[:, lane] = es, fs
         controller.set_run_state(lane, scalar.get_state())
 
-    def _replay_plant(self, scalar, stop, lane, k, x, u, rho, dist) -> None:
-        """Redo the rigid-body plant step of ``lane`` that went non-finite: the scalar one may raise (math.cos(inf))."""
+    def _rotor_sample(self, plant, runs, stop, k, x, rows, inputs, F, b, fed, advance, x_next) -> None:
+        """One sample of the rotors plant (:class:`~quav_ftc.core.batch_rotors.BatchRotorPlant`, channel-major):
+        the applied thrusts, the step into ``x_next`` and the true total disturbance into ``rows``; a run the step
+        left non-finite is replayed on its scalar plant (:meth:`_replay_plant`)."""
+        u, inputs, F = rows[:, _CONTROL].T, inputs.T, F.T
+        rows[:, _THRUST] = plant.held_thrust(u, inputs).T
+        if advance:
+            motor = plant.motor.copy()
+            x_next[:], acc = plant.advance(x, u, inputs, F, self.dt, self.substeps)
+            for lane in np.flatnonzero(~np.isfinite(x_next.sum(axis=0)) & stop.alive):
+                self._replay_plant(runs[lane].plant, stop, lane, k, x, u[:, lane], _lane(inputs.T, lane),
+                                   _lane(F.T, lane), motor=motor[:, lane])
+        else:
+            acc = plant.accelerations_now(x, u, inputs, F)
+        rows[:, _TRUTH] = (acc - b * fed).T
+
+    def _replay_plant(self, scalar, stop, lane, k, x, u, rho, dist, motor=None) -> None:
+        """Redo the plant step of ``lane`` that went non-finite (from the rotors' ``motor`` state before the step):
+        the scalar plant may raise there (math.cos(inf)), and its exception decides."""
+        if motor is not None:
+            scalar.set_state(motor.tolist())
         try:
             scalar.advance_fast_with_accelerations(x[:, lane].tolist(), u.tolist(), rho.tolist(),
                                                    dist.tolist(), self.dt, self.substeps)
@@ -362,22 +389,25 @@ class _Lockstep:
             parts.append(prefix["record"][self.run_lane[j], :min(m, self.fork_at)])
         if m > self.fork_at:
             parts.append(post["record"][j, :m - self.fork_at])
-        rec = np.concatenate(parts) if len(parts) > 1 else (parts[0].copy() if parts else np.empty((0, _RECORD_WIDTH)))
+        # the run's own copy of its records; the result's arrays are views of it (one copy, not two)
+        width = _THRUST.stop if self.rotors else _RECORD_WIDTH
+        rec = np.concatenate(parts) if len(parts) > 1 else (parts[0].copy() if parts else np.empty((0, width)))
         reference = np.empty((m, 6))
         reference[:, [0, 1, 2, 5]] = run.reference[:m, 0:12:3]
         reference[:, 3:5] = rec[:, _ATTITUDE]
         preset = run.preset
         return SimulationResult(
             t=run.t[:m].copy(),
-            state=np.ascontiguousarray(rec[:, _STATE]),
+            state=rec[:, _STATE],
             reference=reference,
-            control=np.ascontiguousarray(rec[:, _CONTROL]),
+            control=rec[:, _CONTROL],
             effectiveness=run.effectiveness[:m].copy(),
             disturbance=run.disturbance[:m].copy(),
-            eso=np.ascontiguousarray(rec[:, _ESO]).reshape(m, 6, 3),
-            total_disturbance=np.ascontiguousarray(rec[:, _TRUTH]),
+            eso=rec[:, _ESO].reshape(m, 6, 3),
+            total_disturbance=rec[:, _TRUTH],
             status=run.status,
             message=run.message,
+            **({"rotor_thrust": rec[:, _THRUST]} if self.rotors else {}),
             meta={
                 "preset": preset.name,
                 "controller": run.run.controller,
@@ -396,26 +426,23 @@ class _Lockstep:
 
 
 def _lane(values, lane: int):
-    """Lane ``lane`` of per-lane signals (last axis), or the one column of signals all lanes share."""
-    return values[..., lane if values.shape[-1] > 1 else 0]
+    """Lane ``lane`` of per-lane signals (first axis), or the one row of signals all lanes share."""
+    return values[lane if values.shape[0] > 1 else 0]
 
 
 def _signal_sources(runs: list[_Run], k0: int, k1: int) -> list[np.ndarray]:
-    """The lanes' reference, effectiveness and disturbance over samples [k0, k1), time-major: (samples, width, lanes).
+    """The lanes' reference, effectiveness and disturbance over samples [k0, k1): (lanes, samples, width).
 
-    A signal every lane has alike (one array, :func:`_share_signals`) is one shared column (width, 1), broadcast
-    over the lanes: the reference usually is, and each per-lane table costs a transposition of the runs' arrays.
+    A signal every lane has alike (one array, :func:`_share_signals`) is one shared row (1, samples, width), a
+    view: the reference usually is.
     """
     out = []
     for name in _SIGNALS:
         first = getattr(runs[0], name)
         if all(getattr(r, name) is first for r in runs[1:]):
-            out.append(first[k0:k1, :, None])
-            continue
-        table = np.empty((k1 - k0, first.shape[1], len(runs)))
-        for lane, r in enumerate(runs):
-            table[:, :, lane] = getattr(r, name)[k0:k1]
-        out.append(table)
+            out.append(first[None, k0:k1])
+        else:
+            out.append(np.stack([getattr(r, name)[k0:k1] for r in runs]))
     return out
 
 

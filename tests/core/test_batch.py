@@ -18,6 +18,7 @@ from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.jit import kernel
 from quav_ftc.core.params import FixedTimeFeedbackGains
 from quav_ftc.core.presets import get_preset, with_gains
+from quav_ftc.core.rotor_faults import RotorFault, RotorFaults
 from quav_ftc.core.scenario import FaultProfile, Faults, TotalLoss
 from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.sensors import SensorFault, Sensors
@@ -45,10 +46,10 @@ def _initial_error(sc, dz=0.3, dpsi=5.0):
     return dataclasses.replace(sc, initial=initial)
 
 
-def _ozone_preset():
+def _ozone_preset(base="paper"):
     """A psi ESO so fast that its estimate overflows while the bounded psi input keeps the plant sane:
     the scalar controller raises OverflowError at t = 0.026 s."""
-    p = with_gains(get_preset("paper"), "eso", ("psi",), M1=1e4, N1=1e4)
+    p = with_gains(get_preset(base), "eso", ("psi",), M1=1e4, N1=1e4)
     return dataclasses.replace(p, input_limits=(math.inf,) * 5 + (0.5,))
 
 
@@ -144,10 +145,37 @@ def test_bad_runs_get_the_exception_simulate_raises_and_the_rest_still_runs():
 
 
 def test_runs_the_batch_cannot_simulate_are_refused_with_the_reason():
-    assert "rotors" in batch_refusal(_scenario(), "rotors")
-    assert batch_refusal(_scenario(), "paper") == ""
-    with pytest.raises(ValueError, match="run 0: the batched plant implements the couplings paper, rigid_body"):
-        simulate_batch([(_scenario(), "rotors", "cc2")])
+    class Opaque:  # a scenario without the vectorised signal methods
+        duration, sample_time, initial_state = 1.0, None, np.zeros(12)
+    assert "no vectorised reference_trace" in batch_refusal(Opaque(), "paper")
+    assert batch_refusal(_scenario(), "paper") == batch_refusal(_scenario(), "rotors") == ""
+    with pytest.raises(ValueError, match="run 0: the scenario has no vectorised reference_trace"):
+        simulate_batch([(Opaque(), "paper", "cc2")])
+
+
+def _rotor_faulted(*faults, sensed=False):
+    sc = dataclasses.replace(paper_scenario("none"), duration=DURATION, rotor_faults=RotorFaults(faults))
+    return _sensed(sc) if sensed else sc
+
+
+def test_the_rotors_coupling_equals_the_scalar_simulator_bit_for_bit():
+    """Every rotor fault form, both saturation policies (presets rotors, rotors_paper), sensor faults on top, every
+    controller, and a run whose controller fails (an overflowing ESO)."""
+    step = FaultProfile(type="step", value=0.5)
+    cases = [_rotor_faulted(),
+             _rotor_faulted(RotorFault(1, "effectiveness", onset=0.4, profile=step)),
+             _rotor_faulted(RotorFault(2, "stuck", onset=0.3, thrust=2.0), sensed=True),
+             _rotor_faulted(RotorFault(3, "float", onset=0.5, end=0.9)),
+             _rotor_faulted(RotorFault(4, "loss", onset=0.2))]
+    runs = [(sc, preset, controller) for controller in ("adrc", "cc1", "cc2") for preset in ("rotors", "rotors_paper")
+            for sc in cases]
+    runs.append((cases[1], _ozone_preset("rotors"), "cc2"))
+    outcomes = simulate_batch(runs)
+    for (scenario, preset, controller), batched in zip(runs, outcomes):
+        reference = simulate(scenario, preset, controller)
+        assert_same(reference, batched)
+        np.testing.assert_array_equal(reference.rotor_thrust, batched.rotor_thrust)
+    assert {o.status for o in outcomes} == {"ok", "diverged"}
 
 
 @kernel
@@ -202,7 +230,7 @@ def test_the_batched_controller_is_the_scalar_controller_sample_by_sample():
         alive, limits = np.ones(3, dtype=bool), np.array(DIVERGENCE_LIMITS)
         for k in range(5):
             x = np.array([x0 + 0.01 * i + 0.003 * k for i in range(3)]).T.copy()
-            ref = sc.reference(k * preset.sample_time).reshape(12, 1)
+            ref = sc.reference(k * preset.sample_time).reshape(1, 12)
             assert batch.sample(x, x, ref, alive, limits, record, fed, flag) == 0
             for i, c in enumerate(controllers):
                 u, theta_d, phi_d, eso, fed_i = c.step(x[:, i].tolist(), ref.reshape(4, 3).tolist())
