@@ -285,14 +285,16 @@ class _Lockstep:
                 measurement.take(index)
             alive = previous["alive"][index].copy()
         stop = _Stopper(self.runs, members, alive, self.t)
-        record = np.empty((lanes, k1 - k0, _THRUST.stop if self.rotors else _RECORD_WIDTH))
+        # time-major: a sample's rows are one C-contiguous (lanes, width) block, so every kernel call has one layout
+        # (numba compiles each kernel once) and writes one block
+        record = np.empty((k1 - k0, lanes, _THRUST.stop if self.rotors else _RECORD_WIDTH))
         references, plant_inputs, disturbance = _signal_sources(runs, k0, k1)
         fed, x_next = np.empty((6, lanes)), np.empty((12, lanes))
         flag = np.zeros(lanes, dtype=np.int64)
         limits = np.array(DIVERGENCE_LIMITS, dtype=float)
         for k in range(k0, k1):
-            rows = record[:, k - k0]
-            ref = references[:, k - k0]
+            rows = record[k - k0]
+            ref = references[k - k0]
             measured = x if measurement is None else measurement.sample(k, x)
             if controller.sample(x, measured, ref, alive, limits, rows, fed, flag):
                 for lane in np.flatnonzero(flag):
@@ -302,7 +304,7 @@ class _Lockstep:
                         self._replay(runs[lane].controller, stop, lane, k, measured, _lane(ref, lane), controller, rows,
                                      fed)
                     flag[lane] = 0
-            rho, dist = plant_inputs[:, k - k0], disturbance[:, k - k0]
+            rho, dist = plant_inputs[k - k0], disturbance[k - k0]
             advance = k + 1 < self.n
             if self.rotors:
                 self._rotor_sample(plant, runs, stop, k, x, rows, rho, dist, controller.b, fed, advance, x_next)
@@ -386,12 +388,12 @@ class _Lockstep:
         m = self.n if run.status == "ok" else run.samples
         parts = []
         if prefix is not None:
-            parts.append(prefix["record"][self.run_lane[j], :min(m, self.fork_at)])
+            parts.append(prefix["record"][:min(m, self.fork_at), self.run_lane[j]])
         if m > self.fork_at:
-            parts.append(post["record"][j, :m - self.fork_at])
+            parts.append(post["record"][:m - self.fork_at, j])
         # the run's own copy of its records; the result's arrays are views of it (one copy, not two)
         width = _THRUST.stop if self.rotors else _RECORD_WIDTH
-        rec = np.concatenate(parts) if len(parts) > 1 else (parts[0].copy() if parts else np.empty((0, width)))
+        rec = np.concatenate(parts) if parts else np.empty((0, width))
         reference = np.empty((m, 6))
         reference[:, [0, 1, 2, 5]] = run.reference[:m, 0:12:3]
         reference[:, 3:5] = rec[:, _ATTITUDE]
@@ -431,18 +433,18 @@ def _lane(values, lane: int):
 
 
 def _signal_sources(runs: list[_Run], k0: int, k1: int) -> list[np.ndarray]:
-    """The lanes' reference, effectiveness and disturbance over samples [k0, k1): (lanes, samples, width).
+    """The lanes' reference, plant input and disturbance over samples [k0, k1), time-major: (samples, lanes, width).
 
-    A signal every lane has alike (one array, :func:`_share_signals`) is one shared row (1, samples, width), a
+    A signal every lane has alike (one array, :func:`_share_signals`) is one shared row (samples, 1, width), a
     view: the reference usually is.
     """
     out = []
     for name in _SIGNALS:
         first = getattr(runs[0], name)
         if all(getattr(r, name) is first for r in runs[1:]):
-            out.append(first[None, k0:k1])
+            out.append(first[k0:k1, None])
         else:
-            out.append(np.stack([getattr(r, name)[k0:k1] for r in runs]))
+            out.append(np.stack([getattr(r, name)[k0:k1] for r in runs], axis=1))
     return out
 
 
