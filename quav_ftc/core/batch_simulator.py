@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 
 import numpy as np
@@ -175,6 +176,33 @@ def _share_signals(runs: list[_Run]) -> None:
                 setattr(run, name, getattr(first, name))
 
 
+class RecordPool:
+    """The memory of a batch's records, kept for the next batch once no result of the last one is alive.
+
+    A batch's records (every run's trajectory, 45 doubles per run and sample: about 18 MB per 50 s run) are
+    its one large allocation, and each run's result is a view of them. Freed and allocated again for every
+    batch, that memory has to be faulted in anew each time, which costs far more than writing it where the
+    host reclaims freed memory: on this project's CI machines (virtual machines whose balloon driver returns
+    freed pages to the host within seconds) first touching memory costs about 34 us per 4 KB page against
+    0.5 us for memory the process keeps (measured: a 2 GB array 16 s against 0.3 s), which for a batch of
+    50 s runs exceeded the simulation itself. A campaign worker therefore passes one pool to all its
+    batches (:func:`iter_batch`); the pool holds the largest buffer it handed out until it is dropped.
+    """
+
+    def __init__(self):
+        self._buffer = None
+
+    def array(self, shape) -> np.ndarray:
+        """An uninitialised float array of ``shape``: a view of the kept buffer when it is large enough and no
+        view of it is alive any more (numpy views hold a reference to the buffer), else a new buffer, kept."""
+        size = math.prod(shape)
+        buffer = self._buffer
+        # references: the attribute, the local name and getrefcount's argument
+        if buffer is None or buffer.size < size or sys.getrefcount(buffer) > 3:
+            buffer = self._buffer = np.empty(max(size, buffer.size if buffer is not None else 0))
+        return buffer[:size].reshape(shape)
+
+
 def simulate_batch(runs, *, fork: bool = True) -> list:
     """Simulate ``runs`` (:class:`BatchRun`, or ``(scenario, preset, controller)`` tuples) in lockstep batches.
 
@@ -189,7 +217,9 @@ def simulate_batch(runs, *, fork: bool = True) -> list:
     -------
     list
         Per run, in order: its :class:`SimulationResult` (``meta["wall_time_s"]`` is its share of the
-        batch's wall time), or the exception :func:`~quav_ftc.core.simulator.simulate` would raise for it.
+        batch's wall time; its arrays are views of the batch's records, which stay in memory while any
+        result of the batch does), or the exception :func:`~quav_ftc.core.simulator.simulate` would raise
+        for it.
 
     Raises
     ------
@@ -202,9 +232,10 @@ def simulate_batch(runs, *, fork: bool = True) -> list:
     return outcomes
 
 
-def iter_batch(runs, *, fork: bool = True):
+def iter_batch(runs, *, fork: bool = True, pool: RecordPool | None = None):
     """:func:`simulate_batch` as a generator of ``(run index, outcome)``: a result is assembled only when it is
-    yielded, so a caller that reduces each one (a campaign's table record) holds one at a time."""
+    yielded, so a caller that reduces each one (a campaign's table record) holds one at a time. ``pool``: where
+    the records' memory comes from (:class:`RecordPool`; default: allocated for each batch)."""
     runs = [r if isinstance(r, BatchRun) else BatchRun(*r) for r in runs]
     # A preset name resolved once per run (get_preset builds every preset).
     runs = [dataclasses.replace(r, preset=_resolve_preset(r.preset)) for r in runs]
@@ -224,7 +255,7 @@ def iter_batch(runs, *, fork: bool = True):
         _share_signals(prepared)
         check_memory(batch_memory(prepared[0].t.size, len(prepared)), "batch", runs=1)
         lockstep = _Lockstep(prepared, fork)
-        lockstep.simulate()
+        lockstep.simulate(pool)
         for j, run in enumerate(prepared):
             yield run.index, lockstep.outcome(j)
 
@@ -250,20 +281,28 @@ class _Lockstep:
         for lane, members in enumerate(groups):
             self.run_lane[members] = lane
 
-    def simulate(self) -> None:
-        """Advance every run to its end (or its stop); the records stay for :meth:`outcome`."""
+    def simulate(self, pool: RecordPool | None = None) -> None:
+        """Advance every run to its end (or its stop) into :attr:`record` (samples, runs, width), read by
+        :meth:`outcome`; a fork's prefix is recorded once per lane and copied into its runs' rows."""
         started = time.perf_counter()
+        shape = (self.n, len(self.runs), _THRUST.stop if self.rotors else _RECORD_WIDTH)
+        self.record = pool.array(shape) if pool is not None else np.empty(shape)
         with np.errstate(all="ignore"):
-            self.prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs]) if self.fork_at else None
-            self.post = self._phase(self.fork_at, self.n, list(range(len(self.runs))), self.prefix)
+            prefix = None
+            if self.fork_at:
+                prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs])
+                for lane, members in enumerate(self.lane_runs):
+                    self.record[:self.fork_at, members] = prefix["record"][:, lane, None]
+            self._phase(self.fork_at, self.n, list(range(len(self.runs))), prefix, self.record[self.fork_at:])
         self.wall_share = (time.perf_counter() - started) / len(self.runs)
 
     # -- one phase: samples [k0, k1) for the lanes' runs ----------------------------------------------
-    def _phase(self, k0: int, k1: int, lane_of: list[int], previous=None) -> dict:
+    def _phase(self, k0: int, k1: int, lane_of: list[int], previous=None, record=None) -> dict:
         """Advance lanes (``lane_of[l]`` = the run whose signals lane l follows) over samples [k0, k1).
 
         ``previous``: the phase before a fork, whose lanes are copied into these (by :attr:`run_lane`).
-        Returns the phase's records and its end state.
+        ``record``: where the rows go, (k1 - k0, lanes, width) (default: a new array). Returns the phase's
+        records and its end state.
         """
         runs = [self.runs[i] for i in lane_of]
         lanes = len(runs)
@@ -287,7 +326,8 @@ class _Lockstep:
         stop = _Stopper(self.runs, members, alive, self.t)
         # time-major: a sample's rows are one C-contiguous (lanes, width) block, so every kernel call has one layout
         # (numba compiles each kernel once) and writes one block
-        record = np.empty((k1 - k0, lanes, _THRUST.stop if self.rotors else _RECORD_WIDTH))
+        if record is None:
+            record = np.empty((k1 - k0, lanes, _THRUST.stop if self.rotors else _RECORD_WIDTH))
         references, plant_inputs, disturbance = _signal_sources(runs, k0, k1)
         fed, x_next = np.empty((6, lanes)), np.empty((12, lanes))
         flag = np.zeros(lanes, dtype=np.int64)
@@ -381,19 +421,11 @@ class _Lockstep:
     # -- results ------------------------------------------------------------------------------------
     def outcome(self, j: int):
         """Run ``j``'s :class:`SimulationResult` (or the exception it raised), assembled from the records."""
-        prefix, post, wall = self.prefix, self.post, self.wall_share
         run = self.runs[j]
         if run.error is not None:
             return run.error
         m = self.n if run.status == "ok" else run.samples
-        parts = []
-        if prefix is not None:
-            parts.append(prefix["record"][:min(m, self.fork_at), self.run_lane[j]])
-        if m > self.fork_at:
-            parts.append(post["record"][:m - self.fork_at, j])
-        # the run's own copy of its records; the result's arrays are views of it (one copy, not two)
-        width = _THRUST.stop if self.rotors else _RECORD_WIDTH
-        rec = np.concatenate(parts) if parts else np.empty((0, width))
+        rec = self.record[:m, j]  # a view: the result's arrays are views of the batch's records
         reference = np.empty((m, 6))
         reference[:, [0, 1, 2, 5]] = run.reference[:m, 0:12:3]
         reference[:, 3:5] = rec[:, _ATTITUDE]
@@ -420,7 +452,7 @@ class _Lockstep:
                 "feedback_discretisation": preset.feedback_discretisation,
                 "closure": preset.closure,
                 "samples": m,
-                "wall_time_s": wall,
+                "wall_time_s": self.wall_share,
                 "batch_runs": len(self.runs),
                 "forked_at_sample": self.fork_at,
             },

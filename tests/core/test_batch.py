@@ -13,7 +13,7 @@ from quav_ftc.campaign.rows import scale_input_gains
 from quav_ftc.core import laws
 from quav_ftc.core.batch_controllers import BatchController
 from quav_ftc.core.batch_laws import fhan, implicit_feedback
-from quav_ftc.core.batch_simulator import batch_refusal, simulate_batch
+from quav_ftc.core.batch_simulator import RecordPool, batch_refusal, iter_batch, simulate_batch
 from quav_ftc.core.controllers import make_controller
 from quav_ftc.core.jit import kernel
 from quav_ftc.core.params import FixedTimeFeedbackGains
@@ -250,3 +250,19 @@ def test_the_batch_equals_the_scalar_simulator_bit_for_bit_on_longer_runs():
     runs.append((runs[0][0], scale_input_gains(get_preset("paper"), 0.05), "adrc"))
     for (scenario, preset, controller), batched in zip(runs, simulate_batch(runs)):
         assert_same(simulate(scenario, preset, controller), batched)
+
+
+def test_a_record_pool_is_reused_only_when_no_result_of_its_last_batch_is_alive():
+    pool = RecordPool()
+    runs = [(_scenario("constant"), "paper", controller) for controller in ("adrc", "cc2")]
+    first = [outcome for _, outcome in iter_batch(runs, pool=pool)]
+    kept = first[0].state.copy()
+    second = [outcome for _, outcome in iter_batch(runs[::-1], pool=pool)]
+    assert not np.shares_memory(first[0].state, second[0].state)
+    np.testing.assert_array_equal(first[0].state, kept)  # the first batch's results are intact
+    np.testing.assert_array_equal(second[1].state, kept)
+    del first, second
+    buffer = pool._buffer
+    third = [outcome for _, outcome in iter_batch(runs, pool=pool)]
+    assert np.shares_memory(third[0].state, buffer)
+    np.testing.assert_array_equal(third[0].state, kept)
