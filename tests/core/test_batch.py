@@ -23,6 +23,7 @@ from quav_ftc.core.scenario import FaultProfile, Faults, TotalLoss
 from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.core.sensors import SensorFault, Sensors
 from quav_ftc.core.simulator import DIVERGENCE_LIMITS, simulate
+from quav_ftc.core.wind import DrydenWind
 
 RESULT_ARRAYS = ("t", "state", "reference", "control", "effectiveness", "disturbance", "eso", "total_disturbance")
 DURATION = 1.2
@@ -159,14 +160,15 @@ def _rotor_faulted(*faults, sensed=False):
 
 
 def test_the_rotors_coupling_equals_the_scalar_simulator_bit_for_bit():
-    """Every rotor fault form, both saturation policies (presets rotors, rotors_paper), sensor faults on top, every
-    controller, and a run whose controller fails (an overflowing ESO)."""
+    """Every rotor fault form, both saturation policies (presets rotors, rotors_paper), sensor faults on top, Dryden
+    wind, every controller, and a run whose controller fails (an overflowing ESO)."""
     step = FaultProfile(type="step", value=0.5)
     cases = [_rotor_faulted(),
              _rotor_faulted(RotorFault(1, "effectiveness", onset=0.4, profile=step)),
              _rotor_faulted(RotorFault(2, "stuck", onset=0.3, thrust=2.0), sensed=True),
              _rotor_faulted(RotorFault(3, "float", onset=0.5, end=0.9)),
-             _rotor_faulted(RotorFault(4, "loss", onset=0.2))]
+             _rotor_faulted(RotorFault(4, "loss", onset=0.2)),
+             dataclasses.replace(_rotor_faulted(), wind=DrydenWind(seed=3, w20=7.716, start=0.2))]
     runs = [(sc, preset, controller) for controller in ("adrc", "cc1", "cc2") for preset in ("rotors", "rotors_paper")
             for sc in cases]
     runs.append((cases[1], _ozone_preset("rotors"), "cc2"))
