@@ -166,14 +166,14 @@ def _prepare(index: int, run: BatchRun) -> _Run:
     return _Run(index, run, preset, t, ref.reshape(n, 12), rho, dist, x0, controller, plant, plant_input)
 
 
-def _share_signals(runs: list[_Run]) -> None:
-    """Let runs whose signal arrays are equal to the first run's hold that one array (memory; the lanes' signal
-    tables then need no transposition)."""
-    first = runs[0]
-    for run in runs[1:]:
-        for name in _SIGNALS:
-            if np.array_equal(getattr(run, name), getattr(first, name)):
-                setattr(run, name, getattr(first, name))
+def _share_signals(first: _Run, run: _Run) -> None:
+    """Let ``run`` hold the arrays of ``first`` (its batch's first run) that it has equal: the grid, the reference
+    usually, the disturbance often. Done as each run is prepared, so that the copies are freed at once and their
+    memory serves the next run (memory freed to the system is slow to get back: :class:`RecordPool`); shared
+    signals also need no lane table (:func:`_signal_sources`)."""
+    for name in ("t", "effectiveness", *_SIGNALS):
+        if np.array_equal(getattr(run, name), getattr(first, name)):
+            setattr(run, name, getattr(first, name))
 
 
 class RecordPool:
@@ -186,20 +186,21 @@ class RecordPool:
     freed pages to the host within seconds) first touching memory costs about 34 us per 4 KB page against
     0.5 us for memory the process keeps (measured: a 2 GB array 16 s against 0.3 s), which for a batch of
     50 s runs exceeded the simulation itself. A campaign worker therefore passes one pool to all its
-    batches (:func:`iter_batch`); the pool holds the largest buffer it handed out until it is dropped.
+    batches (:func:`iter_batch`); the pool holds, per use (``key``: the records, each signal table), the
+    largest buffer it handed out until it is dropped.
     """
 
     def __init__(self):
-        self._buffer = None
+        self._buffers: dict = {}
 
-    def array(self, shape) -> np.ndarray:
-        """An uninitialised float array of ``shape``: a view of the kept buffer when it is large enough and no
-        view of it is alive any more (numpy views hold a reference to the buffer), else a new buffer, kept."""
+    def array(self, shape, key: str = "record") -> np.ndarray:
+        """An uninitialised float array of ``shape``: a view of the buffer kept for ``key`` when it is large enough
+        and no view of it is alive any more (numpy views hold a reference to the buffer), else a new buffer, kept."""
         size = math.prod(shape)
-        buffer = self._buffer
-        # references: the attribute, the local name and getrefcount's argument
+        buffer = self._buffers.get(key)
+        # references: the dictionary, the local name and getrefcount's argument
         if buffer is None or buffer.size < size or sys.getrefcount(buffer) > 3:
-            buffer = self._buffer = np.empty(max(size, buffer.size if buffer is not None else 0))
+            buffer = self._buffers[key] = np.empty(max(size, buffer.size if buffer is not None else 0))
         return buffer[:size].reshape(shape)
 
 
@@ -250,9 +251,11 @@ def iter_batch(runs, *, fork: bool = True, pool: RecordPool | None = None):
         except (ValueError, TypeError) as exc:  # what simulate raises before its loop
             yield i, exc
             continue
-        groups.setdefault(_key(prepared.controller, prepared.preset, prepared.t.size), []).append(prepared)
+        group = groups.setdefault(_key(prepared.controller, prepared.preset, prepared.t.size), [])
+        if group:
+            _share_signals(group[0], prepared)
+        group.append(prepared)
     for prepared in groups.values():
-        _share_signals(prepared)
         check_memory(batch_memory(prepared[0].t.size, len(prepared)), "batch", runs=1)
         lockstep = _Lockstep(prepared, fork)
         lockstep.simulate(pool)
@@ -286,6 +289,7 @@ class _Lockstep:
         :meth:`outcome`; a fork's prefix is recorded once per lane and copied into its runs' rows."""
         started = time.perf_counter()
         shape = (self.n, len(self.runs), _THRUST.stop if self.rotors else _RECORD_WIDTH)
+        self.pool = pool
         self.record = pool.array(shape) if pool is not None else np.empty(shape)
         with np.errstate(all="ignore"):
             prefix = None
@@ -328,7 +332,7 @@ class _Lockstep:
         # (numba compiles each kernel once) and writes one block
         if record is None:
             record = np.empty((k1 - k0, lanes, _THRUST.stop if self.rotors else _RECORD_WIDTH))
-        references, plant_inputs, disturbance = _signal_sources(runs, k0, k1)
+        references, plant_inputs, disturbance = _signal_sources(runs, k0, k1, self.pool)
         fed, x_next = np.empty((6, lanes)), np.empty((12, lanes))
         flag = np.zeros(lanes, dtype=np.int64)
         limits = np.array(DIVERGENCE_LIMITS, dtype=float)
@@ -464,19 +468,23 @@ def _lane(values, lane: int):
     return values[lane if values.shape[0] > 1 else 0]
 
 
-def _signal_sources(runs: list[_Run], k0: int, k1: int) -> list[np.ndarray]:
+def _signal_sources(runs: list[_Run], k0: int, k1: int, pool: RecordPool | None) -> list[np.ndarray]:
     """The lanes' reference, plant input and disturbance over samples [k0, k1), time-major: (samples, lanes, width).
 
     A signal every lane has alike (one array, :func:`_share_signals`) is one shared row (samples, 1, width), a
-    view: the reference usually is.
+    view: the reference usually is. The others are tables from ``pool`` when given.
     """
     out = []
     for name in _SIGNALS:
         first = getattr(runs[0], name)
         if all(getattr(r, name) is first for r in runs[1:]):
             out.append(first[k0:k1, None])
-        else:
-            out.append(np.stack([getattr(r, name)[k0:k1] for r in runs], axis=1))
+            continue
+        shape = (k1 - k0, len(runs), first.shape[1])
+        table = pool.array(shape, key=name) if pool is not None else np.empty(shape)
+        for lane, r in enumerate(runs):
+            table[:, lane] = getattr(r, name)[k0:k1]
+        out.append(table)
     return out
 
 
