@@ -18,9 +18,9 @@ runs) or, without it, assumes 1.82 (docs/campaign.md, the scalar campaign's meas
     python3 benchmarks/campaign_batched.py --sizes 1 10 100 --repeats 5 --duration 4
     python3 benchmarks/campaign_batched.py --controller mixed --campaign-runs 120
 
-The process restarts itself with numpy on its baseline CPU features when needed (the batches then equal the
-scalar runs bit for bit, quav_ftc.core.exact_math); the memory a batch needs is checked before it starts
-and a size that does not fit is skipped with a note.
+The batches take their records' memory from the worker's pool (quav_ftc.campaign.batches.WORKER_POOL), as a
+campaign worker does; the memory a batch needs is checked before it starts and a size that does not fit is
+skipped with a note. The kernels are compiled (or loaded from numba's cache) before the timing.
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ import argparse
 import dataclasses
 import os
 import statistics
-import sys
 import time
 
 import numpy as np
@@ -39,7 +38,6 @@ from quav_ftc.campaign.execute import RunTask, execute_run
 from quav_ftc.campaign.runner import dask_client, execute_tasks
 from quav_ftc.campaign.spec import PARAMETERS, DivergenceBounds, RunRow, SuccessCriterion
 from quav_ftc.core.batch_simulator import batch_runs_fitting
-from quav_ftc.core.exact_math import baseline_numpy_environment, libm_exact
 from quav_ftc.core.metrics import MetricSettings
 from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import FaultProfile, Faults
@@ -130,10 +128,6 @@ def main(argv=None) -> int:
     parser.add_argument("--campaign-runs", type=int, default=0,
                         help="also run the scalar and the batched campaign of this many runs on 2 local workers")
     args = parser.parse_args(argv)
-    if not libm_exact() and baseline_numpy_environment() and "QUAV_BENCH_REEXEC" not in os.environ:
-        # numpy reads the feature list on import: restart with it (quav_ftc.core.exact_math)
-        env = {**os.environ, **baseline_numpy_environment(), "QUAV_BENCH_REEXEC": "1"}
-        os.execve(sys.executable, [sys.executable, *sys.argv], env)
     for bound in (1, args.repeats, args.scalar_runs, args.duration):
         if not bound > 0:
             raise SystemExit("every count and the duration must be positive")
@@ -146,8 +140,8 @@ def main(argv=None) -> int:
         print(f"note: N = {n} skipped: {n} runs of {args.duration:g} s need more than half the available memory "
               f"(at most {fit} fit)")
     tasks = variant_tasks(max(sizes + [args.scalar_runs, args.campaign_runs, 2]), args.duration, args.controller)
-    print(f"{args.controller}, {args.duration:g} s runs at 1 ms (faults after {args.duration / 2:g} s), numpy "
-          f"libm-exact: {libm_exact()}; {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}", flush=True)
+    print(f"{args.controller}, {args.duration:g} s runs at 1 ms (faults after {args.duration / 2:g} s); "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}", flush=True)
     rates = measure(tasks, sizes, args.scalar_runs, args.repeats)
     medians = {key: statistics.median(values) for key, values in rates.items()}
     scalar = medians["scalar"]

@@ -4,16 +4,21 @@
 what a lockstep batch needs (:func:`quav_ftc.core.batch_simulator.batch_key`: controller, the preset's
 structure, coupling, sample grid), runs that can share a prefix (:mod:`quav_ftc.core.forks`) sit next
 to each other, and a batch holds at most :attr:`Batching.size` runs, fewer when the machine's memory or
-an even spread over the workers asks for it, and at least :attr:`Batching.minimum` (smaller remainders
-run alone, where the scalar simulator is faster). Runs the batched simulator does not take
-(backend ``fmu``, a refused coupling or scenario: :func:`quav_ftc.core.batch_simulator.batch_refusal`)
-are units of one, simulated as before.
+an even spread over the workers asks for it, and at least :attr:`Batching.minimum` (default 1; smaller
+remainders run alone). Runs the batched simulator does not take (backend ``fmu``, a scenario it refuses:
+:func:`quav_ftc.core.batch_simulator.batch_refusal`)
+are units of one, simulated as before, except that ``fmu`` runs which share a prefix
+(:func:`quav_ftc.campaign.fmu_forks.fmu_fork_groups`) are, with :attr:`Batching.fork`, units of a fork
+group: the prefix co-simulated once, each run continued from its snapshot (:mod:`.fmu_forks`). A group
+is cut into units of at most an even share per worker (at least 2 runs) and :attr:`Batching.size`.
 
 :func:`execute_batch` (on a worker) simulates a batch and returns one table record per run, each
 made by :func:`quav_ftc.campaign.execute.run_task` from the run's result exactly as for a run
 simulated alone; a run's ``wall_time_s`` is its metrics' time plus its share of the batch's
-simulation time. In a process whose numpy is not :func:`~quav_ftc.core.exact_math.libm_exact` the
-batch is simulated run by run instead, so that the table never depends on where it was computed.
+simulation time. A worker's batches take their records' memory from one
+:class:`~quav_ftc.core.batch_simulator.RecordPool` (:data:`WORKER_POOL`).
+A unit of ``fmu`` runs is simulated by :func:`quav_ftc.campaign.fmu_forks.simulate_group` (the FMUs
+compute on Python floats, whatever numpy does); a run's ``wall_time_s`` holds its share of the prefix.
 """
 
 from __future__ import annotations
@@ -22,16 +27,25 @@ import math
 from dataclasses import dataclass
 
 from quav_ftc.campaign.execute import RunTask, execute_run, run_task
-from quav_ftc.core.batch_simulator import BatchRun, batch_key, batch_refusal, batch_runs_fitting, iter_batch
-from quav_ftc.core.exact_math import libm_exact
+from quav_ftc.campaign.fmu_forks import fmu_fork_groups, forkable, simulate_group
+from quav_ftc.core.batch_simulator import (
+    BatchRun,
+    RecordPool,
+    batch_key,
+    batch_refusal,
+    batch_runs_fitting,
+    iter_batch,
+)
 from quav_ftc.core.forks import prefix_signature
 from quav_ftc.limits import available_memory
 
 #: Runs per batch at most (docs/campaign.md: the throughput per run flattens out above a few hundred).
 DEFAULT_BATCH_SIZE = 256
-#: Fewer runs than this are simulated alone: a batch's per-sample numpy overhead makes a small one slower
-#: than the scalar simulator (benchmarks/campaign_batched.py: N = 10 runs at about 0.6x of it).
-DEFAULT_BATCH_MINIMUM = 24
+#: Fewer runs than this are simulated alone (the compiled batch is faster than the scalar simulator from one
+#: run on: benchmarks/campaign_batched.py, N = 1).
+DEFAULT_BATCH_MINIMUM = 1
+#: The records' memory of the batches this process simulates (RecordPool: why it is kept).
+WORKER_POOL = RecordPool()
 #: Share of this machine's available memory the batches of all workers may hold together.
 MEMORY_SHARE = 0.5
 
@@ -45,7 +59,8 @@ class Batching:
     size : int
         Runs per batch at most (1: every run alone, the scalar simulator).
     fork : bool
-        Simulate the prefix that runs of a batch share once (:mod:`quav_ftc.core.forks`).
+        Simulate the prefix that runs of a batch share once (:mod:`quav_ftc.core.forks`), and that ``fmu`` runs
+        share (:mod:`.fmu_forks`).
     minimum : int
         A batch of fewer runs is not made: its runs are simulated alone.
     """
@@ -68,8 +83,11 @@ def plan_batches(tasks: list[RunTask], batching: Batching, workers: int) -> list
     """The units of work of ``tasks`` (module docstring): lists of tasks, each simulated by :func:`execute_batch`."""
     if batching.size <= 1:
         return [[task] for task in tasks]
-    units, groups = [], {}
+    units, groups, fmu = [], {}, []
     for task in tasks:
+        if batching.fork and forkable(task):
+            fmu.append(task)
+            continue
         if not batchable(task):
             units.append([task])
             continue
@@ -91,19 +109,44 @@ def plan_batches(tasks: list[RunTask], batching: Batching, workers: int) -> list
         for i in range(0, len(members), size):
             batch = members[i:i + size]
             units += [batch] if len(batch) >= batching.minimum else [[task] for task in batch]
+    return units + _fork_units(fmu, batching.size, workers)
+
+
+def _fork_units(tasks: list[RunTask], size: int, workers: int) -> list[list[RunTask]]:
+    """The ``fmu`` tasks as units (module docstring): each fork group cut into even parts, the others alone."""
+    units = []
+    for members, shared in fmu_fork_groups(tasks):
+        if shared == 0:
+            units += [[tasks[i]] for i in members]
+            continue
+        # a part repeats the prefix: as few parts as keep every worker busy, each of at least 2 runs
+        part = max(2, min(size, math.ceil(len(members) / max(workers, 1))))
+        count = math.ceil(len(members) / part)
+        units += [[tasks[i] for i in members[j::count]] for j in range(count)]
     return units
 
 
 def execute_batch(tasks: list[RunTask], fork: bool = True) -> list[dict]:
     """Simulate a unit of :func:`plan_batches` and return its runs' table records (what a worker sends back)."""
-    if len(tasks) == 1 or not (libm_exact() and all(batchable(task) for task in tasks)):
-        # One run is faster alone; and with numpy's SIMD transcendental functions here a batch would differ from
-        # the scalar runs in the last bits, which the closed loop can amplify (quav_ftc.core.exact_math).
+    if fork and len(tasks) > 1 and all(forkable(task) for task in tasks):
+        return _execute_fork_groups(tasks)
+    if not all(batchable(task) for task in tasks):
         return [execute_run(task) for task in tasks]
     records = [None] * len(tasks)
-    for i, outcome in iter_batch([_batch_run(task) for task in tasks], fork=fork):
+    for i, outcome in iter_batch([_batch_run(task) for task in tasks], fork=fork, pool=WORKER_POOL):
         record, _ = run_task(tasks[i], outcome)
         if not isinstance(outcome, BaseException):
             record["wall_time_s"] += outcome.meta["wall_time_s"]
         records[i] = record
+    return records
+
+
+def _execute_fork_groups(tasks: list[RunTask]) -> list[dict]:
+    """The records of a unit of ``fmu`` runs, each fork group (:func:`fmu_fork_groups`) simulated once to its fork."""
+    records = [None] * len(tasks)
+    for members, shared in fmu_fork_groups(tasks):
+        for i, (outcome, wall) in zip(members, simulate_group([tasks[i] for i in members], shared)):
+            record, _ = run_task(tasks[i], outcome)
+            record["wall_time_s"] += wall
+            records[i] = record
     return records

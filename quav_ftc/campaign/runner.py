@@ -2,8 +2,9 @@
 existing cluster given by its scheduler address.
 
 Runs are submitted as independent tasks, by default in batches of core runs simulated in lockstep
-(:mod:`.batches`); each finished run (batch) is appended to the results table the moment its future
-completes (see :mod:`.table`), so an interrupted campaign keeps every finished run, and
+and in fork groups of fmu runs that share a prefix (:mod:`.batches`); each finished run (batch) is
+appended to the results table the moment its future completes (see :mod:`.table`), so an
+interrupted campaign keeps every finished run, and
 ``resume=True`` submits only the runs the table does not hold yet (a batch is planned from the
 missing runs alone).
 
@@ -17,15 +18,12 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import signal
-import sys
 from collections import Counter
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-import dask
 from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
@@ -35,7 +33,6 @@ from quav_ftc.campaign.lock import output_lock
 from quav_ftc.campaign.rows import base_scenario, row_scenario, scale_input_gains
 from quav_ftc.campaign.spec import CampaignSpec, parse_campaign
 from quav_ftc.campaign.table import ResultsTable, read_table, recorded_ids
-from quav_ftc.core.exact_math import ENABLE_FEATURES, baseline_numpy_environment, libm_exact
 from quav_ftc.core.presets import get_preset
 from quav_ftc.cosim.master import CoSimulation
 from quav_ftc.system.archive import SSP_NAME, build_ssp
@@ -199,8 +196,9 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: str | No
     progress : bool
         Show a progress bar on stderr.
     batching : Batching or None
-        Simulate the core runs in lockstep batches, with forks (the default; :mod:`.batches`), or, with
-        None, each run alone on the scalar simulator. The table is the same either way (to 1e-9).
+        Simulate the core runs in lockstep batches, with forks, and the fmu runs that share a prefix in fork
+        groups (the default; :mod:`.batches`), or, with None, each run alone. The table is the same either way
+        (the fmu runs' bit for bit).
 
     Raises
     ------
@@ -269,16 +267,10 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
         The scheduler cannot be reached.
     """
     cluster = None
-    # Workers with numpy on its baseline CPU features: its pow, tanh, atan are then the C library's, and a
-    # batched run is the scalar run bit for bit (quav_ftc.core.exact_math). The nanny sets the variables in
-    # this process before each worker process starts (numpy reads them on import); they are put back after.
-    numpy_environ = baseline_numpy_environment()
-    saved = {key: os.environ.get(key) for key in numpy_environ}
     if scheduler is None:
         # ":0": the scheduler's HTTP endpoint on a free port, so that clusters of other programs
         # on the default port 8787 neither clash nor warn.
-        environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **numpy_environ}
-        with _workers_ignore_interrupts(), dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        with _workers_ignore_interrupts():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.ERROR)
     try:
@@ -293,11 +285,6 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
         client.close()
         if cluster is not None:
             cluster.close()
-            for key, value in saved.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
 
 
 def execute_tasks(client, tasks: list[RunTask], record_sink, statuses: Counter | None = None, *,
@@ -315,11 +302,6 @@ def execute_tasks(client, tasks: list[RunTask], record_sink, statuses: Counter |
         futures = client.map(_execute_alone, units, pure=False)
     else:
         workers = max(1, sum(client.nthreads().values()))
-        if not all(client.run(libm_exact).values()):
-            tqdm.write("campaign: numpy on the Dask workers uses its SIMD pow/tanh/atan, so their batches run each "
-                       f"run alone (scalar); start the workers with {ENABLE_FEATURES}="
-                       f"'{baseline_numpy_environment().get(ENABLE_FEATURES, '<baseline>')}' (docs/campaign.md)",
-                       file=sys.stderr)
         units = plan_batches(tasks, batching, workers)
         futures = client.map(execute_batch, units, pure=False, fork=batching.fork)
     by_key = {future.key: unit for future, unit in zip(futures, units)}

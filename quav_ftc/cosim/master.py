@@ -16,6 +16,9 @@ Run
    :data:`MAX_INITIALISATION_SWEEPS` sweeps), then exit initialisation mode.
 4. Step ``k = 0 .. N-1`` at ``t_k = start + k h`` (integer step counting, never ``t += h``), with
    ``N = round((stop - start) / h)``; the stop time must be a multiple of ``h``.
+5. Optionally pause at a communication point ``t_K`` (``run(pause_at=K)``) and save the whole co-simulation
+   there; another co-simulation of the archive then resumes from that snapshot (``run(resume=snapshot)``,
+   :mod:`quav_ftc.cosim.snapshot`): the forks of a run.
 
 Evaluation order
 ----------------
@@ -69,6 +72,7 @@ import numpy as np
 
 from quav_ftc.cosim.clocks import clock_schedule
 from quav_ftc.cosim.components import FMI_VERSIONS, Component, value_references
+from quav_ftc.cosim.snapshot import restore_snapshot
 from quav_ftc.cosim.system import (
     Parameter,
     ParameterBinding,
@@ -178,6 +182,8 @@ class CoSimulation:
         self._tmp = Path(tempfile.mkdtemp(prefix="quav-cosim-"))
         self.components: dict = {}
         self._labels: dict = {}
+        #: The communication point K a run paused at (``run(pause_at=K)``), None otherwise.
+        self.paused_at = None
         try:
             self._extract(self.system.path, self._tmp / "ssp", str(self.system.path))
             for description in self.system.components:
@@ -310,7 +316,8 @@ class CoSimulation:
     # ----------------------------------------------------------------------------------------
     # Running
 
-    def run(self, stop_time: float | None = None, step_size: float | None = None, progress=None) -> CoSimulationRun:
+    def run(self, stop_time: float | None = None, step_size: float | None = None, progress=None, *,
+            pause_at: int | None = None, resume=None) -> CoSimulationRun:
         """Initialise and run to ``stop_time`` with communication step ``step_size``.
 
         Parameters
@@ -319,6 +326,14 @@ class CoSimulation:
             Default: the SSD's DefaultExperiment stop time and step-size annotation.
         progress : callable, optional
             ``progress(steps_done, steps_total)``, about :data:`PROGRESS_UPDATES` times.
+        pause_at : int, optional
+            Stop at the communication point ``t_K`` of ``K = pause_at`` (``0 < K < N``) before stepping from it:
+            the run holds rows ``0 .. K-1`` and the FMUs stay at ``t_K`` for
+            :func:`quav_ftc.cosim.snapshot.take_snapshot` (:attr:`paused_at` is then K).
+        resume : quav_ftc.cosim.snapshot.Snapshot, optional
+            Continue the snapshot's run from its communication point instead of stepping from the start time
+            (:func:`quav_ftc.cosim.snapshot.restore_snapshot`, after this co-simulation's own initialisation);
+            the run holds the snapshot's rows, then this one's.
 
         Returns
         -------
@@ -334,12 +349,23 @@ class CoSimulation:
         if not (h > 0 and steps >= 1 and abs(start + steps * h - stop) <= 1e-9 * max(1.0, abs(stop))):
             raise ValueError(f"{self.system.path}: stop time {stop!r} must be start time {start!r} plus a positive "
                              f"whole number of steps of {h!r} s")
+        last = steps if pause_at is None else int(pause_at)
+        if pause_at is not None and not 0 < last < steps:
+            raise ValueError(f"{self.system.path}: pause_at={pause_at!r} is not a communication point inside the run "
+                             f"(1 .. {steps - 1})")
         self._check_memory(steps, stop, h)
         sweeps = self.initialise()
-        record = np.empty((steps + 1, len(self.names)))
+        record = np.empty((last + 1, len(self.names)))
         gauss_seidel = self.algorithm == "gauss-seidel"
         t_c, h_c = ctypes.c_double(), ctypes.c_double(h)
         schedules = self._clock_schedules(h)
+        first = 0
+        if resume is not None:
+            first = restore_snapshot(self, resume, h, steps, schedules)
+            if first >= last:
+                raise ValueError(f"{self.system.path}: pause_at={last} is not after the snapshot's step {first}")
+            record[:first] = resume.rows
+        self.paused_at = None
         # One flat tuple per component, unpacked in the loop: no per-step object creation. The FMI calls
         # take prebuilt argument tuples (Component.value_arguments / step_arguments; None: no inputs or no
         # outputs); t and h go to the step call as the c_doubles t_c and h_c, read at each call
@@ -357,9 +383,9 @@ class CoSimulation:
         every = max(1, steps // PROGRESS_UPDATES)
         status, message, rows = "ok", "", steps + 1
         started = _time.perf_counter()
-        k = 0
+        k = first
         try:
-            for k in range(steps):
+            for k in range(first, last):
                 t = t_c.value = start + k * h
                 for (component, gather, in_np, set_real, set_args, do_step, step_args, get_real, get_args, now, fmi3,
                      clock) in stepping:
@@ -388,28 +414,31 @@ class CoSimulation:
                         raise _StepFailed(component, component.get_call, t)
                 if progress is not None and k % every == 0:
                     progress(k + 1, steps)
-            k = steps
-            t = t_c.value = start + steps * h
-            for (component, gather, in_np, set_real, set_args, do_step, step_args, get_real, get_args, now, fmi3,
-                 clock) in stepping:
-                if not now:
-                    continue
-                if clock is None:
-                    if set_args is not None:
-                        take(gather, out=in_np, mode="clip")
-                        if set_real(*set_args) > 1:
-                            raise _StepFailed(component, component.set_call, t)
-                    if do_step(*step_args) > 1 or get_real(*get_args) > 1:
-                        raise _StepFailed(component, component.step_call, t)
-                elif clock.ticks(steps):  # a clocked component's sample at t_N is its tick there, no step
-                    if set_args is not None:
-                        take(gather, out=in_np, mode="clip")
-                    failed = component.tick(set_args)
-                    if failed or get_real(*get_args) > 1:
-                        raise _StepFailed(component, failed or component.get_call, t)
-            record[steps] = buffer_np
-            if progress is not None:
-                progress(steps, steps)
+            k = last
+            if last < steps:  # paused at t_K: the FMUs wait there for a snapshot
+                rows, self.paused_at = last, last
+            else:
+                t = t_c.value = start + steps * h
+                for (component, gather, in_np, set_real, set_args, do_step, step_args, get_real, get_args, now,
+                     fmi3, clock) in stepping:
+                    if not now:
+                        continue
+                    if clock is None:
+                        if set_args is not None:
+                            take(gather, out=in_np, mode="clip")
+                            if set_real(*set_args) > 1:
+                                raise _StepFailed(component, component.set_call, t)
+                        if do_step(*step_args) > 1 or get_real(*get_args) > 1:
+                            raise _StepFailed(component, component.step_call, t)
+                    elif clock.ticks(steps):  # a clocked component's sample at t_N is its tick there, no step
+                        if set_args is not None:
+                            take(gather, out=in_np, mode="clip")
+                        failed = component.tick(set_args)
+                        if failed or get_real(*get_args) > 1:
+                            raise _StepFailed(component, failed or component.get_call, t)
+                record[steps] = buffer_np
+                if progress is not None:
+                    progress(steps, steps)
         except _StepFailed as failure:
             status, message, rows = "failed", str(failure), k
         wall = _time.perf_counter() - started
@@ -419,7 +448,9 @@ class CoSimulation:
                   "sampled": [n for n in self.order if self.sampled[n]], "step_size": h, "stop_time": stop,
                   "steps": steps, "parameter_sets": list(self.parameter_sets), "initialisation_sweeps": sweeps,
                   "clocks": {n: {"interval": c.interval, "shift": c.shift} for n, c in schedules.items()},
-                  "fmi_versions": {n: c.model.fmiVersion for n, c in self.components.items()}, "wall_time_s": wall},
+                  "fmi_versions": {n: c.model.fmiVersion for n, c in self.components.items()}, "wall_time_s": wall,
+                  **({"resumed_at": first} if resume is not None else {}),
+                  **({"paused_at": last} if last < steps else {})},
         )
 
     def _clock_schedules(self, h: float) -> dict:

@@ -76,7 +76,7 @@ class SystemRun:
 
 
 def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size=None, algorithm="gauss-seidel",
-            progress=None) -> SystemRun:
+            progress=None, resume=None) -> SystemRun:
     """Co-simulate the quadrotor archive ``ssp`` and read back what ran (module docstring).
 
     Parameters
@@ -91,6 +91,8 @@ def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size
     algorithm : {"gauss-seidel", "jacobi"}
     progress : callable, optional
         ``progress(steps_done, steps_total)`` (:meth:`CoSimulation.run`).
+    resume : quav_ftc.cosim.snapshot.Snapshot, optional
+        Continue this snapshot of a run of the same archive (a fork: :meth:`CoSimulation.run`'s ``resume``).
 
     Raises
     ------
@@ -98,7 +100,7 @@ def run_ssp(ssp, parameter_sets=(), *, overrides=None, stop_time=None, step_size
         A bad archive or set, parameters an FMU refuses, or an archive that is not the quadrotor system.
     """
     with CoSimulation(ssp, parameter_sets, overrides=dict(overrides or {}), algorithm=algorithm) as cosim:
-        run = cosim.run(stop_time=stop_time, step_size=step_size, progress=progress)
+        run = cosim.run(stop_time=stop_time, step_size=step_size, progress=progress, resume=resume)
         missing = sorted(set(COMPONENT_FMUS) - set(cosim.components))
         if missing:
             raise ValueError(f"{ssp}: not the quadrotor system (no component {missing[0]!r})")

@@ -1,23 +1,21 @@
 """Batched campaigns: the table of a campaign simulated in lockstep batches with forks equals the table of
-the same campaign simulated run by run, bit for bit (the local workers' numpy is on its baseline CPU
-features, quav_ftc.core.exact_math; forked and unforked batches alike), on a LocalCluster and on an existing
-Dask scheduler; --resume after a partly recorded batch runs only the missing runs; the batches are planned as
-documented."""
+the same campaign simulated run by run, bit for bit (forked and unforked batches alike, whatever numpy's CPU
+dispatch: quav_ftc.core.jit), on a LocalCluster and on an existing Dask scheduler; --resume after a partly
+recorded batch runs only the missing runs; the batches are planned as documented."""
 
 import dataclasses
 import json
 import math
 
-import dask
 import pytest
 from distributed import LocalCluster
 
 from quav_ftc.campaign.batches import Batching, plan_batches
+from quav_ftc.campaign.fmu_forks import fmu_fork_groups
 from quav_ftc.campaign.runner import build_tasks, run_campaign
 from quav_ftc.campaign.spec import load_campaign, parse_campaign
 from quav_ftc.campaign.table import COLUMNS, read_table
 from quav_ftc.cli import main
-from quav_ftc.core.exact_math import baseline_numpy_environment
 
 CAMPAIGN = {
     "version": 1, "name": "b", "base_scenario": "none", "preset": "paper",
@@ -72,7 +70,7 @@ def tables(tmp_path_factory):
     partial = run_campaign(spec, folder / "batched", workers=2, limit=7, progress=False, batching=SMALL)
     resumed = run_campaign(spec, folder / "batched", workers=2, resume=True, progress=False, batching=SMALL)
     run_campaign(spec, folder / "unforked", workers=2, progress=False, batching=dataclasses.replace(SMALL, fork=False))
-    # the command's options (its default batches are larger than this campaign's groups: every run alone)
+    # the command's options
     code = main(["campaign", str(path), "--out", str(folder / "cli"), "--no-fork", "--batch-size", "4", "--quiet",
                  "--no-plots"])
     return {"path": path, "folder": folder, "scalar": by_id(scalar), "partial": partial, "resumed": resumed,
@@ -82,7 +80,7 @@ def tables(tmp_path_factory):
 
 def test_the_batched_table_equals_the_scalar_table(tables):
     assert tables["resumed"].done == RUNS - 7
-    assert_tables_agree(tables["scalar"], tables["batched"], rtol=0.0)  # bit for bit (exact_math)
+    assert_tables_agree(tables["scalar"], tables["batched"], rtol=0.0)  # bit for bit
     statuses = {row["status"] for row in tables["batched"].values()}
     assert statuses == {"ok", "diverged"}
 
@@ -100,20 +98,11 @@ def test_resume_after_a_partly_recorded_batch_runs_only_the_missing_runs(tables)
     assert text.count("\n") == RUNS + 1  # every run exactly once
 
 
-@pytest.mark.parametrize("exact", [True, False])
-def test_on_an_existing_dask_scheduler(tables, tmp_path, capsys, monkeypatch, exact):
-    # Workers started as docs/campaign.md says (numpy on its baseline features) run the batches; others run
-    # each run alone, say so in one line, and give the same table.
-    environ = baseline_numpy_environment() if exact else {}
-    for key in baseline_numpy_environment():
-        monkeypatch.delenv(key, raising=False)
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
-            LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+def test_on_an_existing_dask_scheduler(tables, tmp_path):
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         run_campaign(load_campaign(tables["path"]), tmp_path / "remote", scheduler=cluster.scheduler_address,
                      progress=False, batching=SMALL)
     assert_tables_agree(tables["batched"], by_id(tmp_path / "remote" / "results.csv"), rtol=0.0)
-    warned = "batches run each run alone" in capsys.readouterr().err
-    assert warned is not exact
 
 
 def test_batches_are_planned_by_controller_within_size_and_spread_over_the_workers():
@@ -124,8 +113,10 @@ def test_batches_are_planned_by_controller_within_size_and_spread_over_the_worke
     assert sorted(t.row.run_id for unit in units for t in unit) == list(range(len(tasks)))
     for unit in units:
         assert len({(t.row["controller"], t.row["backend"]) for t in unit}) == 1 and len(unit) <= 4
-        if unit[0].row["backend"] == "fmu":
-            assert len(unit) == 1
+        if unit[0].row["backend"] == "fmu":  # a fork group (tests/campaign/test_fmu_forks.py); alone without forks
+            assert [members for members, _ in fmu_fork_groups(unit)] == [list(range(len(unit)))]
+    assert all(len(unit) == 1 for unit in plan_batches(tasks, Batching(size=4, minimum=1, fork=False), workers=2)
+               if unit[0].row["backend"] == "fmu")
     assert all(len(unit) == 1 for unit in plan_batches(tasks, Batching(size=1), workers=2))
     # 20 core runs of one controller on 2 workers and no size limit: two batches of 10
     core = [t for t in tasks if t.row["backend"] == "core"]
