@@ -117,12 +117,12 @@ class BatchController:
         self.state = np.ascontiguousarray(self.state[:, index])
         self.previous = self.state.copy()
 
-    def sample(self, x, measured, ref, alive, limits, record, fed, flag) -> int:
+    def sample(self, x, measured, ref, alive, limits, record, k, fed, flag) -> int:
         """One sample of every live run (:func:`controller_sample`); returns the number of runs flagged."""
         return controller_sample(x, measured, ref, alive, limits, self.switches, self.dt, self.state, self.previous,
                                  self.eso_gains, self.b, self.limit, self.mass, self.min_uz, self.tan_max_tilt,
                                  self.terms, self.K1, self.K2, self.divisor, self.td_R, self.td_h0, self.att_R,
-                                 self.att_h0, record, fed, flag)
+                                 self.att_h0, record, k, fed, flag)
 
 
 @kernel(inline=True)
@@ -168,7 +168,7 @@ def _outside(x, j, limits) -> bool:
 
 @kernel
 def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, b, limit, mass, min_uz,
-                      tan_max_tilt, terms, K1, K2, divisor, td_R, td_h0, att_R, att_h0, record, fed, flag):
+                      tan_max_tilt, terms, K1, K2, divisor, td_R, td_h0, att_R, att_h0, record, k, fed, flag):
     """One controller sample (:meth:`Controller.step`) for every live run, recorded.
 
     Parameters
@@ -183,8 +183,8 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
         ``DIVERGENCE_LIMITS``: a run beyond them gets ``flag = DIVERGED`` and no controller sample.
     S, P : (STATE_SIZE, runs)
         The state, advanced in place; ``P`` receives the state before the sample.
-    record : (runs, 45)
-        Written per run: state 0:12, u 12:19, theta_d, phi_d 19:21, the estimates the laws used 21:39.
+    record, k : (runs, samples, 45), int
+        Written per run, at sample ``k``: state 0:12, u 12:19, theta_d, phi_d 19:21, the estimates the laws used 21:39.
     fed : (6, runs)
         Written: what each ESO was fed.
     flag : (runs,) int
@@ -207,9 +207,9 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
             P[i, j] = S[i, j]
         rj = 0 if shared else j
         for i in range(12):
-            record[j, i] = x[i, j]
+            record[j, k, i] = x[i, j]
         for i in range(18):
-            record[j, 21 + i] = P[i, j]
+            record[j, k, 21 + i] = P[i, j]
         ux, fx = _law(0, ref[rj, 0], ref[rj, 1], ref[rj, 2], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
                       td_R, td_h0)
         uy, fy = _law(1, ref[rj, 3], ref[rj, 4], ref[rj, 5], j, sw, dt, S, P, b, limit, terms, K1, K2, divisor,
@@ -257,11 +257,11 @@ def controller_sample(x, measured, ref, alive, limits, sw, dt, S, P, eso_gains, 
         # the scalar simulator's test: math.isfinite(sum(u) + sum(eso))
         total_u, total_eso = 0.0, 0.0
         for i in range(7):
-            record[j, 12 + i] = u[i]
+            record[j, k, 12 + i] = u[i]
             total_u += u[i]
-        record[j, 19], record[j, 20] = theta_d, phi_d
+        record[j, k, 19], record[j, k, 20] = theta_d, phi_d
         for i in range(18):
-            total_eso += record[j, 21 + i]
+            total_eso += record[j, k, 21 + i]
         finite = math.isfinite(total_u + total_eso)
         for i in range(S.shape[0]):
             finite = finite and math.isfinite(S[i, j])

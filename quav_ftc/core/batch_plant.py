@@ -44,9 +44,10 @@ class BatchPlant:
         self.kv, self.gyro = self.kv[:, index].copy(), self.gyro[:, index].copy()
         self.inv_m, self.g = self.inv_m[index], self.g[index]
 
-    def sample(self, x, record, rho, F, b, fed, dt: float, substeps: int, advance: bool, alive, x_next, flag) -> int:
+    def sample(self, x, record, k: int, rho, F, b, fed, dt: float, substeps: int, advance: bool, alive, x_next,
+               flag) -> int:
         """One sample of every live run (:func:`plant_sample`); returns the number of runs flagged."""
-        return plant_sample(x, record, rho, F, b, fed, self.kv, self.gyro, self.inv_m, self.g,
+        return plant_sample(x, record, k, rho, F, b, fed, self.kv, self.gyro, self.inv_m, self.g,
                             self.coupling != "paper", dt, substeps, advance, alive, x_next, flag)
 
 
@@ -70,16 +71,18 @@ def _accelerations(s, drive, thrust, rigid, kv, gyro, j, out):
 
 
 @kernel
-def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, substeps, advance, alive, x_next, flag):
+def plant_sample(x, record, k, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, substeps, advance, alive, x_next,
+                 flag):
     """One zero-order-held sample of the plant for every live run (``alive``).
 
     Parameters
     ----------
     x : (12, runs)
         States at the sample.
-    record : (runs, 45)
-        The sample's record (:func:`~quav_ftc.core.batch_controllers.controller_sample`): the controllers'
-        outputs ``record[j, 12:19]``, held, are read; the true total disturbance is written to ``record[j, 39:45]``.
+    record, k : (runs, samples, 45), int
+        The record of sample ``k`` (:func:`~quav_ftc.core.batch_controllers.controller_sample`): the controllers'
+        outputs ``record[j, k, 12:19]``, held, are read; the true total disturbance is written to
+        ``record[j, k, 39:45]``.
     rho, F : (runs, 6) or (1, 6)
         Effectiveness and disturbance, held (one row: shared by every run).
     b, fed : (6, runs)
@@ -107,15 +110,15 @@ def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, subst
         # held_drive
         if rigid:
             drive[0], drive[1], drive[2] = F[f, 0], F[f, 1], F[f, 2] - g[j]
-            a = record[j, 12] * inv_m[j]
+            a = record[j, k, 12] * inv_m[j]
             thrust[0], thrust[1], thrust[2] = rho[c, 0] * a, rho[c, 1] * a, rho[c, 2] * a
         else:
-            drive[0] = rho[c, 0] * record[j, 13] + F[f, 0]
-            drive[1] = rho[c, 1] * record[j, 14] + F[f, 1]
-            drive[2] = rho[c, 2] * record[j, 15] + F[f, 2] - g[j]
-        drive[3] = rho[c, 3] * record[j, 16] + F[f, 3]
-        drive[4] = rho[c, 4] * record[j, 17] + F[f, 4]
-        drive[5] = rho[c, 5] * record[j, 18] + F[f, 5]
+            drive[0] = rho[c, 0] * record[j, k, 13] + F[f, 0]
+            drive[1] = rho[c, 1] * record[j, k, 14] + F[f, 1]
+            drive[2] = rho[c, 2] * record[j, k, 15] + F[f, 2] - g[j]
+        drive[3] = rho[c, 3] * record[j, k, 16] + F[f, 3]
+        drive[4] = rho[c, 4] * record[j, k, 17] + F[f, 4]
+        drive[5] = rho[c, 5] * record[j, k, 18] + F[f, 5]
         for i in range(12):
             p[i] = x[i, j]
         if advance:
@@ -151,5 +154,5 @@ def plant_sample(x, record, rho, F, b, fed, kv, gyro, inv_m, g, rigid, dt, subst
         else:
             _accelerations(p, drive, thrust, rigid, kv, gyro, j, acc0)
         for i in range(6):
-            record[j, 39 + i] = acc0[i] - b[i, j] * fed[i, j]
+            record[j, k, 39 + i] = acc0[i] - b[i, j] * fed[i, j]
     return flagged

@@ -285,10 +285,10 @@ class _Lockstep:
             self.run_lane[members] = lane
 
     def simulate(self, pool: RecordPool | None = None) -> None:
-        """Advance every run to its end (or its stop) into :attr:`record` (samples, runs, width), read by
+        """Advance every run to its end (or its stop) into :attr:`record` (runs, samples, width), read by
         :meth:`outcome`; a fork's prefix is recorded once per lane and copied into its runs' rows."""
         started = time.perf_counter()
-        shape = (self.n, len(self.runs), _THRUST.stop if self.rotors else _RECORD_WIDTH)
+        shape = (len(self.runs), self.n, _THRUST.stop if self.rotors else _RECORD_WIDTH)
         self.pool = pool
         self.record = pool.array(shape) if pool is not None else np.empty(shape)
         with np.errstate(all="ignore"):
@@ -296,8 +296,8 @@ class _Lockstep:
             if self.fork_at:
                 prefix = self._phase(0, self.fork_at, [g[0] for g in self.lane_runs])
                 for lane, members in enumerate(self.lane_runs):
-                    self.record[:self.fork_at, members] = prefix["record"][:, lane, None]
-            self._phase(self.fork_at, self.n, list(range(len(self.runs))), prefix, self.record[self.fork_at:])
+                    self.record[members, :self.fork_at] = prefix["record"][lane]
+            self._phase(self.fork_at, self.n, list(range(len(self.runs))), prefix, self.record)
         self.wall_share = (time.perf_counter() - started) / len(self.runs)
 
     # -- one phase: samples [k0, k1) for the lanes' runs ----------------------------------------------
@@ -305,8 +305,8 @@ class _Lockstep:
         """Advance lanes (``lane_of[l]`` = the run whose signals lane l follows) over samples [k0, k1).
 
         ``previous``: the phase before a fork, whose lanes are copied into these (by :attr:`run_lane`).
-        ``record``: where the rows go, (k1 - k0, lanes, width) (default: a new array). Returns the phase's
-        records and its end state.
+        ``record``: where the rows go, (lanes, samples, width) indexed by the sample (default: a new array of
+        ``k1`` samples). Returns the phase's records and its end state.
         """
         runs = [self.runs[i] for i in lane_of]
         lanes = len(runs)
@@ -328,19 +328,20 @@ class _Lockstep:
                 measurement.take(index)
             alive = previous["alive"][index].copy()
         stop = _Stopper(self.runs, members, alive, self.t)
-        # time-major: a sample's rows are one C-contiguous (lanes, width) block, so every kernel call has one layout
-        # (numba compiles each kernel once) and writes one block
+        # run-major: a run's rows are one contiguous (samples, width) block, whose columns its result's arrays are
+        # (views with a short row stride, as the scalar simulator's); the kernels take the whole record and the
+        # sample index, so each compiles once (one array layout)
         if record is None:
-            record = np.empty((k1 - k0, lanes, _THRUST.stop if self.rotors else _RECORD_WIDTH))
+            record = np.empty((lanes, k1, _THRUST.stop if self.rotors else _RECORD_WIDTH))
         references, plant_inputs, disturbance = _signal_sources(runs, k0, k1, self.pool)
         fed, x_next = np.empty((6, lanes)), np.empty((12, lanes))
         flag = np.zeros(lanes, dtype=np.int64)
         limits = np.array(DIVERGENCE_LIMITS, dtype=float)
         for k in range(k0, k1):
-            rows = record[k - k0]
+            rows = record[:, k]
             ref = references[k - k0]
             measured = x if measurement is None else measurement.sample(k, x)
-            if controller.sample(x, measured, ref, alive, limits, rows, fed, flag):
+            if controller.sample(x, measured, ref, alive, limits, record, k, fed, flag):
                 for lane in np.flatnonzero(flag):
                     if flag[lane] == DIVERGED:
                         stop(lane, k, f"{_divergence_reason(x[:, lane].tolist())} at t={self.t[k]:.6g} s")
@@ -352,8 +353,8 @@ class _Lockstep:
             advance = k + 1 < self.n
             if self.rotors:
                 self._rotor_sample(plant, runs, stop, k, x, rows, rho, dist, controller.b, fed, advance, x_next)
-            elif plant.sample(x, rows, rho, dist, controller.b, fed, self.dt, self.substeps, advance, alive, x_next,
-                            flag):
+            elif plant.sample(x, record, k, rho, dist, controller.b, fed, self.dt, self.substeps, advance, alive,
+                              x_next, flag):
                 for lane in np.flatnonzero(flag):
                     self._replay_plant(runs[lane].plant, stop, lane, k, x, rows[lane, _CONTROL], _lane(rho, lane),
                                        _lane(dist, lane))
@@ -429,7 +430,7 @@ class _Lockstep:
         if run.error is not None:
             return run.error
         m = self.n if run.status == "ok" else run.samples
-        rec = self.record[:m, j]  # a view: the result's arrays are views of the batch's records
+        rec = self.record[j, :m]  # a view: the result's arrays are views of the batch's records
         reference = np.empty((m, 6))
         reference[:, [0, 1, 2, 5]] = run.reference[:m, 0:12:3]
         reference[:, 3:5] = rec[:, _ATTITUDE]

@@ -228,16 +228,16 @@ def test_the_batched_controller_is_the_scalar_controller_sample_by_sample():
             c.reset(x0 + 0.01 * i)
         batch = BatchController(controllers)
         assert batch.state.shape == (48, 3)
-        record, fed, flag = np.empty((3, 45)), np.empty((6, 3)), np.zeros(3, dtype=np.int64)
+        record, fed, flag = np.empty((3, 5, 45)), np.empty((6, 3)), np.zeros(3, dtype=np.int64)
         alive, limits = np.ones(3, dtype=bool), np.array(DIVERGENCE_LIMITS)
         for k in range(5):
             x = np.array([x0 + 0.01 * i + 0.003 * k for i in range(3)]).T.copy()
             ref = sc.reference(k * preset.sample_time).reshape(1, 12)
-            assert batch.sample(x, x, ref, alive, limits, record, fed, flag) == 0
+            assert batch.sample(x, x, ref, alive, limits, record, k, fed, flag) == 0
             for i, c in enumerate(controllers):
                 u, theta_d, phi_d, eso, fed_i = c.step(x[:, i].tolist(), ref.reshape(4, 3).tolist())
-                assert record[i, 12:19].tolist() == u and record[i, 19:21].tolist() == [theta_d, phi_d]
-                assert record[i, 21:39].tolist() == eso and fed[:, i].tolist() == fed_i
+                assert record[i, k, 12:19].tolist() == u and record[i, k, 19:21].tolist() == [theta_d, phi_d]
+                assert record[i, k, 21:39].tolist() == eso and fed[:, i].tolist() == fed_i
                 np.testing.assert_array_equal(batch.state[:, i], c.get_state())
         batch.take([2, 0, 2])
         np.testing.assert_array_equal(batch.state, np.array([c.get_state() for c in controllers])[[2, 0, 2]].T)
