@@ -264,7 +264,7 @@ def test_a_record_pool_is_reused_only_when_no_result_of_its_last_batch_is_alive(
     np.testing.assert_array_equal(first[0].state, kept)  # the first batch's results are intact
     np.testing.assert_array_equal(second[1].state, kept)
     del first, second
-    address = pool._buffers["record"].ctypes.data  # not the array: a reference to it would keep the pool from reusing it
+    address = pool._buffers["record"].ctypes.data  # not the array: a reference to it would stop the reuse
     third = [outcome for _, outcome in iter_batch(runs, pool=pool)]
     assert third[0].state.base.ctypes.data == address
     np.testing.assert_array_equal(third[0].state, kept)
