@@ -49,7 +49,7 @@ def main(argv=None) -> int:
     spec = load_campaign(CAMPAIGN)
     total = spec.samples
     execute_batch(build_tasks(spec)[:2])  # compile (or load) the kernels in this process and its cache
-    print(f"{spec.name}: {total} runs of {spec.duration:g} s; {os.cpu_count()} CPUs, load average "
+    print(f"{spec.name}: {total} runs of {spec.duration_s:g} s; {os.cpu_count()} CPUs, load average "
           f"{os.getloadavg()[0]:.1f}", flush=True)
     with tempfile.TemporaryDirectory(prefix="quav-throughput-") as tmp:
         out = Path(args.out) if args.out else Path(tmp)
