@@ -57,8 +57,9 @@ def add_parser(subparsers, help_text: str) -> None:
                         help="simulate every run alone on the scalar simulator (default: core runs in lockstep "
                              "batches; the table is the same, bit for bit)")
     parser.add_argument("--no-fork", action="store_true",
-                        help="batches simulate every run from t = 0 (default: the prefix runs share, up to their "
-                             "first fault or disturbance difference, once)")
+                        help="simulate every run from t = 0 (default: the prefix runs share, up to their first "
+                             "fault or disturbance difference, is simulated once: core runs in their batch, fmu "
+                             "runs from the FMUs' saved states)")
     parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE, metavar="N",
                         help=f"runs per batch at most (default {DEFAULT_BATCH_SIZE}; fewer when memory or an even "
                              "spread over the workers asks for it)")
