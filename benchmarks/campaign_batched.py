@@ -1,7 +1,8 @@
 """Campaign throughput of the batched core backend: runs per second, side by side in one run, of the scalar
-campaign (each run alone) and of lockstep batches of N = 1, 10, 100, 1000 runs, forked and unforked, and a
-projection to the target: 10^4 variants of the paper's scenario (50 s at 1 ms, faults varied after 25 s) in
-under 10 minutes on this 2-core machine, at least 15x the scalar campaign.
+campaign (each run alone) and of lockstep batches of N = 1, 10, 100, 1000 runs, forked and unforked; with
+``--campaign-runs`` also a 2-worker LocalCluster campaign, scalar and batched, on the same runs. The target
+itself (10^4 variants of the paper's scenario, 50 s at 1 ms, faults varied after 25 s, in under 10 minutes on
+this 2-core machine, at least 15x the scalar campaign) is measured by running it: benchmarks/campaign_target.py.
 
 The runs: variants of the paper scenario (constant fault case) shortened to ``--duration`` seconds with the
 faults varied after its middle, as the target's after 25 of 50 s: a Z (and sometimes X) effectiveness level,
@@ -9,10 +10,7 @@ a profile (step, ramp, sine, intermittent) and an onset in the second half's fir
 (quav_ftc.campaign.rows does the same for a campaign file). Each measurement is the campaign's unit of
 work as a worker does it (quav_ftc.campaign.batches.execute_batch: simulation, envelope check, metrics,
 table record), in this process, one configuration after the other within each repeat; medians over
-``--repeats``. Runs per second of a D-second run scale to the 50 s target by D/50 (the work per run is per
-sample: stepping, metrics); the projection says so and uses the 2-worker campaign speed-up measured with
-``--campaign-runs`` (a real 2-worker LocalCluster run of the scalar and the batched campaign on the same
-runs) or, without it, assumes 1.82 (docs/campaign.md, the scalar campaign's measured 2-vs-1 worker ratio).
+``--repeats``. Batches of 50 s runs that do not fit in half the available memory are skipped with a note.
 
     python3 benchmarks/campaign_batched.py                       # about 6-8 minutes here
     python3 benchmarks/campaign_batched.py --sizes 1 10 100 --repeats 5 --duration 4
@@ -33,7 +31,7 @@ import time
 
 import numpy as np
 
-from quav_ftc.campaign.batches import MEMORY_SHARE, Batching, execute_batch
+from quav_ftc.campaign.batches import Batching, execute_batch
 from quav_ftc.campaign.execute import RunTask, execute_run
 from quav_ftc.campaign.runner import dask_client, execute_tasks
 from quav_ftc.campaign.spec import PARAMETERS, DivergenceBounds, RunRow, SuccessCriterion
@@ -43,10 +41,6 @@ from quav_ftc.core.presets import get_preset
 from quav_ftc.core.scenario import FaultProfile, Faults
 from quav_ftc.core.scenario_file import paper_scenario
 from quav_ftc.limits import available_memory
-
-TARGET_RUNS, TARGET_DURATION, TARGET_SECONDS, TARGET_SPEEDUP = 10_000, 50.0, 600.0, 15.0
-#: The scalar campaign's measured 2-worker speed-up (docs/campaign.md, quiet machine), used without --campaign-runs.
-ASSUMED_TWO_WORKER_SPEEDUP = 1.82
 
 
 def variant_tasks(count: int, duration: float, controller: str, seed: int = 16) -> list[RunTask]:
@@ -133,8 +127,6 @@ def main(argv=None) -> int:
             raise SystemExit("every count and the duration must be positive")
     samples = int(round(args.duration / 1e-3)) + 1
     fit = batch_runs_fitting(samples, 0.5 * available_memory())
-    # what a 2-worker campaign of 50 s runs may batch here (quav_ftc.campaign.batches: half the memory, shared)
-    fit_target = batch_runs_fitting(int(TARGET_DURATION / 1e-3) + 1, MEMORY_SHARE * available_memory() / 2)
     sizes = [n for n in args.sizes if 0 < n <= fit]
     for n in sorted(set(args.sizes) - set(sizes)):
         print(f"note: N = {n} skipped: {n} runs of {args.duration:g} s need more than half the available memory "
@@ -152,26 +144,11 @@ def main(argv=None) -> int:
         label = f"batch N={n} {'forked' if fork else 'unforked'}"
         print(f"{label:>24} | {medians[n, fork]:21.2f} | {medians[n, fork] / scalar:8.2f} | "
               + ", ".join(f"{r:.2f}" for r in values))
-    speedup = ASSUMED_TWO_WORKER_SPEEDUP
     if args.campaign_runs:
         scalar_campaign, batched_campaign = campaign_rates(tasks[:args.campaign_runs])
         print(f"\n2-worker LocalCluster, {args.campaign_runs} runs: scalar campaign {scalar_campaign:.2f} runs/s, "
               f"batched campaign {batched_campaign:.2f} runs/s ({batched_campaign / scalar_campaign:.2f}x); "
               f"scalar 2 workers / 1 process: {scalar_campaign / scalar:.2f}")
-        speedup = scalar_campaign / scalar
-    batched = [k for k in medians if k != "scalar"]
-    candidates = [k for k in batched if k[0] <= fit_target] or [min(batched)]
-    best = max(candidates, key=medians.get)
-    per_run_50 = args.duration / TARGET_DURATION  # runs/s of 50 s runs = runs/s of D s runs x D/50
-    projected = TARGET_RUNS / (medians[best] * per_run_50 * speedup)
-    scalar_projected = TARGET_RUNS / (scalar * per_run_50 * speedup)
-    print(f"\nprojection to {TARGET_RUNS} runs of {TARGET_DURATION:g} s on 2 workers (x{speedup:.2f} over one "
-          f"process, runs/s scaled by {args.duration:g}/{TARGET_DURATION:g}): best configuration N={best[0]} "
-          f"{'forked' if best[1] else 'unforked'}: {projected / 60:.1f} min; scalar campaign "
-          f"{scalar_projected / 60:.1f} min; ratio {scalar_projected / projected:.1f}x "
-          f"(target: < {TARGET_SECONDS / 60:g} min, >= {TARGET_SPEEDUP:g}x); only N <= {fit_target} counts: a "
-          f"2-worker campaign's batches of {TARGET_DURATION:g} s runs hold at most {fit_target} runs in half this "
-          "machine's available memory")
     print(f"load average after: {os.getloadavg()[0]:.1f}")
     return 0
 
