@@ -24,6 +24,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
@@ -256,6 +257,15 @@ def _workers_ignore_interrupts():
         signal.signal(signal.SIGINT, previous)
 
 
+#: glibc's malloc settings for the local workers, in place of Dask's MALLOC_TRIM_THRESHOLD_=65536, which gives
+#: freed memory back to the system at once: a batch allocates and frees the same arrays run after run (signals,
+#: results, metrics), and memory given back is slow to get again where the host reclaims it (a virtual
+#: machine's balloon: about 30 us per 4 KB page here, benchmarks/machine_limits.py). Arrays below 32 MiB come
+#: from the heap and up to 1 GiB of it is kept: a batch of 50 s runs took 15-20 % less per run in a Dask worker
+#: (docs/campaign.md).
+WORKER_MALLOC_ENVIRON = {"MALLOC_TRIM_THRESHOLD_": str(2**30), "MALLOC_MMAP_THRESHOLD_": str(2**25)}
+
+
 @contextmanager
 def dask_client(scheduler: str | None = None, workers: int = 2):
     """A Dask client: on a new LocalCluster of ``workers`` single-threaded worker processes
@@ -270,7 +280,8 @@ def dask_client(scheduler: str | None = None, workers: int = 2):
     if scheduler is None:
         # ":0": the scheduler's HTTP endpoint on a free port, so that clusters of other programs
         # on the default port 8787 neither clash nor warn.
-        with _workers_ignore_interrupts():
+        environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_MALLOC_ENVIRON}
+        with _workers_ignore_interrupts(), dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.ERROR)
     try:
