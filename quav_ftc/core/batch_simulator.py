@@ -46,6 +46,7 @@ from quav_ftc.core.forks import fork_groups
 from quav_ftc.core.plant import Plant
 from quav_ftc.core.result import SimulationResult
 from quav_ftc.core.rotors import RotorPlant
+from quav_ftc.core.scenario import Scenario
 from quav_ftc.core.sensors import Measurement
 from quav_ftc.core.simulator import (
     DIVERGENCE_LIMITS,
@@ -149,12 +150,31 @@ class _Run:
     error: Exception | None = None
 
 
-def _prepare(index: int, run: BatchRun) -> _Run:
-    """Everything the scalar simulator checks before its loop, in its order; raises what it raises."""
+def _known_series(scenario, like: _Run | None, n: int, dt: float) -> dict:
+    """The series of ``like`` (the run prepared before) that ``scenario`` has alike on the same grid, by the fields
+    that make them: the reference (``reference_spec``) and the disturbance (``disturbances``, ``wind``, sample
+    time, duration). Only for the core's :class:`~quav_ftc.core.scenario.Scenario`, whose traces these fields
+    define; a campaign's runs usually differ in their faults alone."""
+    if like is None or type(scenario) is not Scenario or type(like.run.scenario) is not Scenario:
+        return {}
+    if like.t.size != n or float(like.preset.sample_time) != dt:
+        return {}
+    a, b = scenario, like.run.scenario
+    known = {}
+    if a.reference_spec == b.reference_spec:
+        known["reference"] = like.reference.reshape(n, 4, 3)
+    if (a.disturbances, a.wind, a.sample_time, a.duration) == (b.disturbances, b.wind, b.sample_time, b.duration):
+        known["disturbance"] = like.disturbance
+    return known
+
+
+def _prepare(index: int, run: BatchRun, like: _Run | None = None) -> _Run:
+    """Everything the scalar simulator checks before its loop, in its order; raises what it raises. ``like``: the
+    run prepared before, whose reference and disturbance this one may share (:func:`_known_series`)."""
     preset, dt, n = resolve_timing(run.scenario, run.preset)
     check_memory(run_memory(run.scenario, preset), f"scenario {getattr(run.scenario, 'name', '?')}")
     t = np.arange(n) * dt
-    ref, rho, dist = _scenario_series(run.scenario, t)
+    ref, rho, dist = _scenario_series(run.scenario, t, _known_series(run.scenario, like, n, dt))
     x0 = np.asarray(run.scenario.initial_state, dtype=float).reshape(-1)
     if x0.size != 12 or not np.all(np.isfinite(x0)):
         raise ValueError(f"scenario initial_state must be 12 finite numbers, got {run.scenario.initial_state!r}")
@@ -245,9 +265,10 @@ def iter_batch(runs, *, fork: bool = True, pool: RecordPool | None = None):
         if reason:
             raise ValueError(f"run {i}: {reason}")
     groups: dict = {}
+    like = None
     for i, run in enumerate(runs):
         try:
-            prepared = _prepare(i, run)
+            prepared = like = _prepare(i, run, like)
         except (ValueError, TypeError) as exc:  # what simulate raises before its loop
             yield i, exc
             continue

@@ -197,6 +197,37 @@ def overshoot(error: np.ndarray, min_initial_error: float) -> float | None:
 # A run's metrics
 
 
+@dataclass(frozen=True)
+class _Windows:
+    """The sample windows every channel of a run shares (masks over ``t`` and the times inside them)."""
+
+    evaluation: np.ndarray
+    transient: np.ndarray
+    quiet: np.ndarray
+    te: np.ndarray
+    disturbed: np.ndarray | None
+    post: np.ndarray | None
+    t_post: np.ndarray | None
+    before: np.ndarray | None
+
+
+def _windows(t, fault_onset: float, disturbance_window, settings: "MetricSettings") -> _Windows:
+    first_event = min(fault_onset, math.inf if disturbance_window is None else disturbance_window[0])
+    evaluation = window_mask(t, settings.transient_end)
+    faulted = math.isfinite(fault_onset) and fault_onset <= t[-1]
+    post = window_mask(t, fault_onset) if faulted else None
+    return _Windows(
+        evaluation=evaluation,
+        transient=t < settings.transient_end,
+        quiet=t < first_event if first_event <= t[-1] else np.ones(t.size, bool),
+        te=t[evaluation],
+        disturbed=None if disturbance_window is None else window_mask(t, *disturbance_window),
+        post=post,
+        t_post=None if post is None else t[post],
+        before=(t >= fault_onset - settings.pre_fault_window) & (t < fault_onset) if faulted else None,
+    )
+
+
 def channel_metrics(
     result: SimulationResult,
     channel: str,
@@ -204,6 +235,7 @@ def channel_metrics(
     fault_onset: float = math.inf,
     disturbance_window: tuple[float, float] | None = None,
     settings: MetricSettings = MetricSettings(),
+    windows: _Windows | None = None,
 ) -> dict:
     """All of :data:`METRIC_NAMES` for one channel of one run (``None`` where undefined).
 
@@ -219,6 +251,9 @@ def channel_metrics(
         Start and end of the external disturbance [s]; ``None`` makes ``rmse_disturbed`` ``None``.
     settings : MetricSettings
         Windows and bands.
+    windows : optional
+        The windows of ``result.t`` for these arguments, as :func:`run_metrics` computes them once for all
+        channels (the same masks: the same values).
     """
     if channel not in CHANNELS:
         raise ValueError(f"unknown channel {channel!r} (expected one of {', '.join(CHANNELS)})")
@@ -230,11 +265,9 @@ def channel_metrics(
     control = result.control[:, CONTROL_NAMES.index(f"U_{channel}")]
     band = settings.band(channel)
 
-    evaluation = window_mask(t, settings.transient_end)
-    transient = t < settings.transient_end
-    first_event = min(fault_onset, math.inf if disturbance_window is None else disturbance_window[0])
-    quiet = t < first_event if first_event <= t[-1] else np.ones(t.size, bool)
-    te, ee, ue = t[evaluation], error[evaluation], control[evaluation]
+    w = _windows(t, fault_onset, disturbance_window, settings) if windows is None else windows
+    evaluation, transient, quiet = w.evaluation, w.transient, w.quiet
+    te, ee, ue = w.te, error[evaluation], control[evaluation]
     metrics = {
         "rmse": rms(ee),
         "iae": integral_abs(te, ee),
@@ -257,17 +290,17 @@ def channel_metrics(
         metrics["settling_time_s"] = time_to_stay_within(
             t[quiet], error[quiet], settings.settling_fraction * abs(error[0]), 0.0
         )
-    if disturbance_window is not None:
-        disturbed = window_mask(t, *disturbance_window)
+    if w.disturbed is not None:
+        disturbed = w.disturbed
         metrics["rmse_disturbed"] = rms(error[disturbed])
         metrics["max_abs_error_disturbed"] = max_abs(error[disturbed])
-    if math.isfinite(fault_onset) and fault_onset <= t[-1]:
-        post = window_mask(t, fault_onset)
+    if w.post is not None:
+        post = w.post
         metrics["rmse_post_fault"] = rms(error[post])
         metrics["max_abs_error_post_fault"] = max_abs(error[post])
         metrics["recovery_time_s"] = time_to_stay_within(t, error, band, fault_onset)
-        metrics["chattering_index_post_fault"] = total_variation_rate(t[post], control[post])
-        before = (t >= fault_onset - settings.pre_fault_window) & (t < fault_onset)
+        metrics["chattering_index_post_fault"] = total_variation_rate(w.t_post, control[post])
+        before = w.before
         if before.any():
             relative = max(settings.relative_band_factor * max_abs(error[before]), settings.relative_band_floor * band)
             metrics["recovery_time_relative_s"] = time_to_stay_within(t, error, relative, fault_onset)
@@ -282,8 +315,10 @@ def run_metrics(result: SimulationResult, scenario=None, settings: MetricSetting
     """
     onset = math.inf if scenario is None else scenario.fault_onset
     window = None if scenario is None else (scenario.disturbances.start, scenario.disturbances.end)
+    windows = _windows(result.t, onset, window, settings) if result.status == "ok" else None
     return {
-        channel: channel_metrics(result, channel, fault_onset=onset, disturbance_window=window, settings=settings)
+        channel: channel_metrics(result, channel, fault_onset=onset, disturbance_window=window, settings=settings,
+                                 windows=windows)
         for channel in CHANNELS
     }
 

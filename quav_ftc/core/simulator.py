@@ -50,18 +50,27 @@ def _resolve_preset(preset) -> Preset:
     return get_preset(preset) if isinstance(preset, str) else preset
 
 
-def _scenario_series(scenario, t: np.ndarray):
-    """Reference (N,4,3), effectiveness (N,6), disturbance (N,6) on the grid; vectorised if offered."""
+def _scenario_series(scenario, t: np.ndarray, known: dict | None = None):
+    """Reference (N,4,3), effectiveness (N,6), disturbance (N,6) on the grid; vectorised if offered.
+
+    ``known``: series already computed and checked for this grid (``"reference"``, ``"disturbance"``), taken
+    as they are (the batched simulator's runs that share them).
+    """
+    known = known or {}
     if all(hasattr(scenario, name) for name in ("reference_trace", "effectiveness_trace", "disturbance_trace")):
-        ref = np.asarray(scenario.reference_trace(t), dtype=float)
+        ref = known["reference"] if "reference" in known else np.asarray(scenario.reference_trace(t), dtype=float)
         rho = np.asarray(scenario.effectiveness_trace(t), dtype=float)
-        dist = np.asarray(scenario.disturbance_trace(t), dtype=float)
+        dist = known["disturbance"] if "disturbance" in known else np.asarray(scenario.disturbance_trace(t),
+                                                                             dtype=float)
     else:
         ref = np.array([scenario.reference(tk) for tk in t], dtype=float)
         rho = np.array([scenario.effectiveness(tk) for tk in t], dtype=float)
         dist = np.array([scenario.disturbance(tk) for tk in t], dtype=float)
     n = t.size
-    for name, arr, shape in (("reference", ref, (n, 4, 3)), ("effectiveness", rho, (n, 6)), ("disturbance", dist, (n, 6))):
+    series = (("reference", ref, (n, 4, 3)), ("effectiveness", rho, (n, 6)), ("disturbance", dist, (n, 6)))
+    for name, arr, shape in series:
+        if name in known:
+            continue
         if arr.shape != shape:
             raise ValueError(f"scenario {name} has shape {arr.shape}, expected {shape}")
         if not np.all(np.isfinite(arr)):
