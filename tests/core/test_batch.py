@@ -61,6 +61,14 @@ def _sensed(sc, seed=4):
         SensorFault("theta", "delay", 3, start=0.4), SensorFault("psi", "frozen", start=0.5, end=0.6))))
 
 
+def _other_reference(sc):
+    """``sc`` on a wider helix with a stronger disturbance: a run whose reference and disturbance are its own."""
+    terms = {name: tuple(dataclasses.replace(term, amplitude=1.5 * term.amplitude) for term in channel)
+             for name, channel in sc.disturbances.channels.items()}
+    return dataclasses.replace(sc, reference_spec=dataclasses.replace(sc.reference_spec, radius=0.8),
+                               disturbances=dataclasses.replace(sc.disturbances, channels=terms))
+
+
 def mixed_runs():
     paper, rigid = get_preset("paper"), get_preset("rigid_body")
     ramp = {"onset": 0.5, "profiles": {"Z": FaultProfile(type="ramp", value=0.4, duration=0.3)}}
@@ -80,7 +88,8 @@ def mixed_runs():
                  (_initial_error(_scenario("time_varying")), scale_input_gains(rigid, 0.7), controller),
                  (_scenario("constant"), get_preset("paper_input_gain_explicit"), controller),
                  (_sensed(_scenario("time_varying")), paper, controller),
-                 (_sensed(_scenario("constant"), seed=9), rigid, controller)]
+                 (_sensed(_scenario("constant"), seed=9), rigid, controller),
+                 (_other_reference(_scenario("constant")), paper, controller)]
     # Diverging runs: adrc with B0 assumed 20 times too small (|angular rate| > 1e5 rad/s), and an observer
     # whose estimate overflows inside the scalar controller (reported as its OverflowError).
     runs += [(_scenario("constant"), scale_input_gains(paper, 0.05), "adrc"),
