@@ -212,15 +212,19 @@ class RecordPool:
 
     def __init__(self):
         self._buffers: dict = {}
+        self._unused: dict = {}
 
     def array(self, shape, key: str = "record") -> np.ndarray:
         """An uninitialised float array of ``shape``: a view of the buffer kept for ``key`` when it is large enough
         and no view of it is alive any more (numpy views hold a reference to the buffer), else a new buffer, kept."""
         size = math.prod(shape)
         buffer = self._buffers.get(key)
-        # references: the dictionary, the local name and getrefcount's argument
-        if buffer is None or buffer.size < size or sys.getrefcount(buffer) > 3:
-            buffer = self._buffers[key] = np.empty(max(size, buffer.size if buffer is not None else 0))
+        # A buffer no view refers to has the reference count it had when it was made, counted here the same
+        # way (what an interpreter counts for locals and arguments differs between Python versions).
+        if buffer is None or buffer.size < size or sys.getrefcount(buffer) > self._unused[key]:
+            buffer = np.empty(max(size, buffer.size if buffer is not None else 0))
+            self._buffers[key] = buffer
+            self._unused[key] = sys.getrefcount(buffer)
         return buffer[:size].reshape(shape)
 
 
