@@ -59,8 +59,6 @@ from quav_ftc.core.simulator import (
     run_memory,
 )
 
-#: Below the smallest of the divergence limits a state needs no closer look.
-_SMALLEST_LIMIT = min(DIVERGENCE_LIMITS)
 #: Recorded doubles per run and sample: state 12, control 7, attitude references 2, ESO 18, true total
 #: disturbance 6.
 _RECORD_WIDTH = 45
