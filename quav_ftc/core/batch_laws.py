@@ -2,7 +2,8 @@
 implicit, fhan and Han's tracking differentiator, for the batched controller (:mod:`.batch_controllers`).
 
 A separate implementation by necessity: the scalar laws are float Python called through objects, which a
-compiled loop over many runs cannot call. Each function here is its scalar namesake statement by
+compiled loop over many runs cannot call; and they stay plain Python because the FMU slaves run them (a
+standalone FMU carries only what its slave imports, and numba with LLVM would add a compiler to every FMU). Each function here is its scalar namesake statement by
 statement, in the same arithmetic order and with the same branches (the implicit solver's three warm
 Newton steps, its bracketed Newton/bisection iteration and its three ways to stop), so an element equals
 the scalar value bit for bit (:mod:`quav_ftc.core.jit`; pinned in tests/core/test_batch.py). The gains of
